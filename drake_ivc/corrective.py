@@ -1,0 +1,69 @@
+"""The corrective controllers: hold the ZMP on an edge line or at a corner.
+
+"ZMP on the line {r : n·r = d}" and "ZMP at the point c" are ratios of
+affine functions of u; multiplied out by the (positive) denominator they are
+linear, A u = b (thesis-spec §2). A u = b is under-determined, and three
+solution options pick one u:
+
+1. ``least_norm``:      u = A⁺ b                              (min ‖u‖)
+2. ``least_deviation``: u = A⁺ b + (I − A⁺A) u_nom             (min ‖u − u_nom‖)
+3. ``weighted``:        u = W (AW)⁺ b + (I − W (AW)⁺ A) u_nom  (min ‖W⁻¹(u − u_nom)‖)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from drake_ivc.zmp import ZmpAffineMap
+
+SOLUTIONS = ("least_norm", "least_deviation", "weighted")
+
+# Relative singular-value floor below which a constraint counts as singular
+# (for example a pendulum lying along an edge normal, where A loses rank).
+SINGULAR_RCOND = 1e-9
+
+
+class SingularConstraint(Exception):
+    """A u = b has (numerically) dependent or zero rows."""
+
+
+def line_constraint(zmp_map: ZmpAffineMap, normal, offset: float):
+    """One row: A = n·N_u − d D_u, b = d D_0 − n·N_0."""
+    n = np.asarray(normal)
+    A = (n @ zmp_map.N_u - offset * zmp_map.D_u)[np.newaxis, :]
+    b = np.array([offset * zmp_map.D_0 - n @ zmp_map.N_0])
+    return A, b
+
+
+def point_constraint(zmp_map: ZmpAffineMap, p_WCorner_xy):
+    """Two rows: A = N_u − c D_uᵀ, b = c D_0 − N_0."""
+    c = np.asarray(p_WCorner_xy)
+    A = zmp_map.N_u - np.outer(c, zmp_map.D_u)
+    b = c * zmp_map.D_0 - zmp_map.N_0
+    return A, b
+
+
+def solve(A, b, *, u_nom, solution: str, weights=None) -> np.ndarray:
+    """The u satisfying A u = b chosen by the named solution option.
+
+    ``weights`` is the diagonal of W (used by ``weighted`` only). All three
+    options are the minimum-norm solution of a scaled problem,
+    u = u₀ + S (A S)⁺ (b − A u₀), with (u₀, S) = (0, I), (u_nom, I),
+    (u_nom, W); (A S)⁺ = (A S)ᵀ ((A S)(A S)ᵀ)⁻¹ for full row rank.
+    """
+    nv = A.shape[1]
+    if solution == "least_norm":
+        u0, s = np.zeros(nv), np.ones(nv)
+    elif solution == "least_deviation":
+        u0, s = u_nom, np.ones(nv)
+    elif solution == "weighted":
+        u0, s = u_nom, np.asarray(weights, dtype=float)
+    else:
+        raise ValueError(f"unknown solution option {solution!r}; expected one of {SOLUTIONS}")
+    AS = A * s  # A W for diagonal W
+    sigma = np.linalg.svd(AS, compute_uv=False)
+    if sigma[-1] <= SINGULAR_RCOND * max(sigma[0], 1e-300):
+        raise SingularConstraint(f"constraint matrix rank-deficient (singular values {sigma})")
+    residual = b - A @ u0
+    y = np.linalg.solve(AS @ AS.T, residual)
+    return u0 + s * (AS.T @ y)

@@ -1,0 +1,242 @@
+"""The invariance controller: switch between u_nom and a corrective u.
+
+Algorithms (thesis-spec §3), selected by ``algorithm``:
+
+- ``nominal``: always u_nom (no ZMP logic; the negative control).
+- ``basic`` (Algorithm 1): u_nom if its ZMP is inside, else the line
+  controller of edge argmax h_cur. Chatters near corners.
+- ``invariance`` (Algorithm 2): u_nom if inside; else try the line of edge
+  I1 = argmax h_cur, then the line of I2 = argmax h(u1), then the corner.
+
+h_cur is the ZMP distance of u_cur, the previous control step's output, at
+the current state; u_cur is discrete state in the Context.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from drake_ivc.corrective import (
+    SingularConstraint,
+    line_constraint,
+    point_constraint,
+    solve,
+)
+from drake_ivc.zmp import ZmpAffineMap
+
+ALGORITHMS = ("nominal", "basic", "invariance")
+
+MODE_NOMINAL, MODE_LINE, MODE_POINT = 0, 1, 2
+
+# Indices into the ``status`` state/output vector.
+STATUS_CORNER_VERTEX = 0  # vertex held in point mode, else -1
+STATUS_NONADJACENT = 1  # 1 if the corner's two edges were not adjacent
+STATUS_SINGULAR = 2  # 1 if a constraint was singular and the switch fell back
+STATUS_UNLOADED = 3  # 1 if the applied u needs D(u) ≤ 0 (foot would pull)
+STATUS_NONFINITE = 4  # 1 if an input was NaN/inf (u held at its last value)
+STATUS_SIZE = 5
+
+
+@dataclass
+class Decision:
+    """One control step's choice."""
+
+    u: np.ndarray
+    mode: int
+    active_edges: tuple[int, int]  # edges whose constraint is imposed, −1 = none
+    p_WZmp: np.ndarray  # ZMP of u (nan when the foot is unloaded)
+    max_h: float  # max_i h_i of that ZMP (inf when unloaded)
+    corner_vertex: int = -1
+    nonadjacent: bool = False
+    singular: bool = False
+    unloaded: bool = False
+    nonfinite: bool = False
+
+
+def zmp_distances(zmp_map: ZmpAffineMap, sole, u) -> tuple[np.ndarray, np.ndarray]:
+    """(p_WZmp, h) for command u; h = +inf on every edge if D(u) ≤ 0."""
+    D = zmp_map.denominator(u)
+    if not D > 0.0:
+        return np.full(2, np.nan), np.full(sole.num_edges, np.inf)
+    p = zmp_map.numerator(u) / D
+    return p, sole.h(p)
+
+
+def decide(
+    *,
+    zmp_map: ZmpAffineMap,
+    sole,
+    u_nom,
+    u_cur,
+    algorithm: str,
+    solution: str,
+    weights,
+    tolerance_m: float,
+) -> Decision:
+    """One step of Algorithm 1/2 (or pass-through), as a pure function."""
+    if algorithm not in ALGORITHMS:
+        raise ValueError(f"unknown algorithm {algorithm!r}; expected one of {ALGORITHMS}")
+    p_nom, h_nom = zmp_distances(zmp_map, sole, u_nom)
+    if algorithm == "nominal" or np.max(h_nom) <= tolerance_m:
+        return _decision(u_nom, MODE_NOMINAL, (-1, -1), p_nom, h_nom)
+
+    def line(edge):
+        A, b = line_constraint(zmp_map, sole.normals[edge], sole.offsets[edge])
+        u = solve(A, b, u_nom=u_nom, solution=solution, weights=weights)
+        p, h = zmp_distances(zmp_map, sole, u)
+        return u, p, h
+
+    _, h_cur = zmp_distances(zmp_map, sole, u_cur)
+    I1 = int(np.argmax(h_cur))
+    try:
+        u1, p1, h1 = line(I1)
+    except SingularConstraint:
+        return _decision(u_nom, MODE_NOMINAL, (-1, -1), p_nom, h_nom, singular=True)
+    if algorithm == "basic" or np.max(h1) <= tolerance_m:
+        return _decision(u1, MODE_LINE, (I1, -1), p1, h1)
+
+    I2 = int(np.argmax(h1))
+    try:
+        u2, p2, h2 = line(I2)
+    except SingularConstraint:
+        return _decision(u1, MODE_LINE, (I1, -1), p1, h1, singular=True)
+    if np.max(h2) <= tolerance_m:
+        return _decision(u2, MODE_LINE, (I2, -1), p2, h2)
+
+    vertex, adjacent = sole.corner(I1, I2)
+    A, b = point_constraint(zmp_map, sole.vertices[vertex])
+    try:
+        u3 = solve(A, b, u_nom=u_nom, solution=solution, weights=weights)
+    except SingularConstraint:
+        # Keep the better of the two line solutions.
+        if np.max(h1) <= np.max(h2):
+            return _decision(u1, MODE_LINE, (I1, -1), p1, h1, singular=True)
+        return _decision(u2, MODE_LINE, (I2, -1), p2, h2, singular=True)
+    p3, h3 = zmp_distances(zmp_map, sole, u3)
+    return _decision(
+        u3,
+        MODE_POINT,
+        sole.vertex_edges(vertex),
+        p3,
+        h3,
+        corner_vertex=vertex,
+        nonadjacent=not adjacent,
+    )
+
+
+def _decision(u, mode, edges, p, h, **flags) -> Decision:
+    max_h = float(np.max(h))
+    return Decision(
+        u=np.asarray(u, dtype=float),
+        mode=mode,
+        active_edges=edges,
+        p_WZmp=p,
+        max_h=max_h,
+        unloaded=not np.isfinite(max_h),
+        **flags,
+    )
+
+
+class InvarianceSwitch(LeafSystem):
+    """Chooses the applied auxiliary input u once per control period (ZOH).
+
+    .. pydrake_system::
+
+        name: InvarianceSwitch
+        input_ports:
+        - u_nom
+        - zmp_affine_map
+        output_ports:
+        - u
+        - mode
+        - active_edges
+        - zmp
+        - status
+
+    Every output is discrete state written by the periodic update, so between
+    updates the plant sees a held u. ``zmp`` is (x, y, max_h) of the applied
+    u at the update; ``status`` holds the flags named by the STATUS_* indices.
+    Outputs sampled at t_k (by a logger) show the decision taken at t_{k−1}:
+    Drake publishes before it runs the discrete updates due at the same time.
+
+    Args:
+        sole: the SolePolygon.
+        nv: number of generalised velocities (the size of u).
+        algorithm: one of ALGORITHMS.
+        solution: one of corrective.SOLUTIONS.
+        weights: diagonal of W (length nv).
+        period_s: control period (s).
+        tolerance_m: "inside" means max h ≤ tolerance_m (a ZMP held on an
+            edge has h = 0 up to rounding).
+    """
+
+    def __init__(
+        self, *, sole, nv, algorithm, solution, weights, period_s, tolerance_m=1e-9
+    ):
+        super().__init__()
+        self._sole = sole
+        self._nv = nv
+        self._algorithm = algorithm
+        self._solution = solution
+        self._weights = np.asarray(weights, dtype=float)
+        self._tolerance_m = tolerance_m
+        self._u_nom_port = self.DeclareVectorInputPort("u_nom", nv)
+        self._map_port = self.DeclareVectorInputPort("zmp_affine_map", ZmpAffineMap.size(nv))
+        # u_cur starts at zero ("hold still"); the first update is at t = 0,
+        # before the plant integrates at all.
+        self._u_state = self.DeclareDiscreteState(nv)
+        self._mode_state = self.DeclareDiscreteState(1)
+        self._edges_state = self.DeclareDiscreteState(np.array([-1.0, -1.0]))
+        self._zmp_state = self.DeclareDiscreteState(3)
+        status0 = np.zeros(STATUS_SIZE)
+        status0[STATUS_CORNER_VERTEX] = -1
+        self._status_state = self.DeclareDiscreteState(status0)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._Update)
+        self._u_port = self.DeclareStateOutputPort("u", self._u_state)
+        self._mode_port = self.DeclareStateOutputPort("mode", self._mode_state)
+        self._edges_port = self.DeclareStateOutputPort("active_edges", self._edges_state)
+        self._zmp_port = self.DeclareStateOutputPort("zmp", self._zmp_state)
+        self._status_port = self.DeclareStateOutputPort("status", self._status_state)
+
+    def _Update(self, context, discrete_state):
+        u_cur = context.get_discrete_state(self._u_state).get_value()
+        u_nom = self._u_nom_port.Eval(context)
+        map_vector = self._map_port.Eval(context)
+        if not (np.all(np.isfinite(u_nom)) and np.all(np.isfinite(map_vector))):
+            status = np.zeros(STATUS_SIZE)
+            status[STATUS_CORNER_VERTEX] = -1
+            status[STATUS_NONFINITE] = 1
+            discrete_state.get_mutable_vector(self._status_state).SetFromVector(status)
+            return
+        decision = decide(
+            zmp_map=ZmpAffineMap.from_vector(map_vector, self._nv),
+            sole=self._sole,
+            u_nom=u_nom,
+            u_cur=u_cur,
+            algorithm=self._algorithm,
+            solution=self._solution,
+            weights=self._weights,
+            tolerance_m=self._tolerance_m,
+        )
+        discrete_state.get_mutable_vector(self._u_state).SetFromVector(decision.u)
+        discrete_state.get_mutable_vector(self._mode_state).SetAtIndex(0, decision.mode)
+        discrete_state.get_mutable_vector(self._edges_state).SetFromVector(
+            np.array(decision.active_edges, dtype=float)
+        )
+        discrete_state.get_mutable_vector(self._zmp_state).SetFromVector(
+            np.array([*decision.p_WZmp, decision.max_h])
+        )
+        status = np.array(
+            [
+                decision.corner_vertex,
+                decision.nonadjacent,
+                decision.singular,
+                decision.unloaded,
+                decision.nonfinite,
+            ],
+            dtype=float,
+        )
+        discrete_state.get_mutable_vector(self._status_state).SetFromVector(status)

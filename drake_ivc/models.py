@@ -1,0 +1,78 @@
+"""Loading a robot model into a MultibodyPlant, with clear errors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from pydrake.multibody.parsing import Parser
+
+from drake_ivc.errors import ModelError
+
+# sdf/ beside the package in a checkout (editable install).
+SDF_DIR = Path(__file__).resolve().parent.parent / "sdf"
+
+
+def make_parser(plant) -> Parser:
+    """A Parser that resolves package://drake_ivc/<file> to sdf/<file>."""
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(SDF_DIR / "package.xml"))
+    return parser
+
+
+def add_robot(plant, *, model_file: str, stance_foot_body: str):
+    """Adds the robot to an unfinalized plant. Returns its model instance."""
+    parser = make_parser(plant)
+    try:
+        if "://" in model_file:
+            models = parser.AddModels(url=model_file)
+        else:
+            path = Path(model_file)
+            if not path.is_file():
+                raise ModelError(f"model file not found: {model_file}")
+            models = parser.AddModels(file_name=str(path))
+    except ModelError:
+        raise
+    except Exception as e:  # noqa: BLE001 - Drake's parser raises RuntimeError/ValueError
+        first = " ".join(str(e).split())[:300]
+        raise ModelError(f"cannot load model {model_file}: {first}") from None
+    if len(models) != 1:
+        raise ModelError(f"model {model_file} must hold exactly one model, found {len(models)}")
+    if not plant.HasBodyNamed(stance_foot_body, models[0]):
+        raise ModelError(
+            f"model {model_file} has no stance-foot body named {stance_foot_body!r}"
+        )
+    return models[0]
+
+
+def check_fixed_base(plant, *, model_file: str, stance_foot_body: str) -> None:
+    """After Finalize: the stance foot is welded to the world, every joint is
+    actuated one-to-one, and q̇ = v (so that q̈ = u)."""
+    foot = plant.GetBodyByName(stance_foot_body)
+    if plant.num_positions() != plant.num_velocities():
+        raise ModelError(
+            f"model {model_file}: has a floating or ball joint (nq != nv); the stance foot "
+            f"{stance_foot_body!r} must be welded to the world"
+        )
+    if not plant.IsAnchored(foot):
+        raise ModelError(
+            f"model {model_file}: stance foot {stance_foot_body!r} is not welded to the world"
+        )
+    if plant.num_velocities() == 0:
+        raise ModelError(f"model {model_file}: has no joints to control")
+    B = plant.MakeActuationMatrix()
+    if B.shape[0] != B.shape[1] or not np.allclose(B @ B.T, np.eye(B.shape[0])):
+        raise ModelError(
+            f"model {model_file}: every joint must have exactly one actuator "
+            f"(found {plant.num_actuators()} actuators for {plant.num_velocities()} joints)"
+        )
+
+
+def ankle_position(plant, plant_context, stance_foot_body: str) -> np.ndarray:
+    """World position of the first joint on the stance foot (the ankle)."""
+    foot = plant.GetBodyByName(stance_foot_body)
+    for joint_index in plant.GetJointIndices():
+        joint = plant.get_joint(joint_index)
+        if joint.num_velocities() > 0 and joint.parent_body().index() == foot.index():
+            return joint.frame_on_parent().CalcPoseInWorld(plant_context).translation()
+    raise ModelError(f"no joint is attached to the stance foot {stance_foot_body!r}")

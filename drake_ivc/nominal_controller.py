@@ -1,0 +1,54 @@
+"""The nominal controller's PD law on the auxiliary input (thesis-spec §2):
+
+    u_nom = q̈_des + K_D (q̇_des − q̇) + K_P (q_des − q)
+
+The torque that realises a u (nominal or corrective) is the computed-torque
+law τ = M(q) u + n(q, q̇), done by Drake's InverseDynamics system downstream
+of the invariance switch.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+
+class NominalController(LeafSystem):
+    """PD tracking on q̈ = u.
+
+    .. pydrake_system::
+
+        name: NominalController
+        input_ports:
+        - estimated_state
+        - desired_state
+        - desired_acceleration
+        output_ports:
+        - u_nom
+
+    Args:
+        kp: diagonal of K_P (1/s²), length n.
+        kd: diagonal of K_D (1/s), length n.
+    """
+
+    def __init__(self, *, kp, kd):
+        super().__init__()
+        self._kp = np.asarray(kp, dtype=float)
+        self._kd = np.asarray(kd, dtype=float)
+        n = len(self._kp)
+        self._n = n
+        self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * n)
+        self._desired_state_port = self.DeclareVectorInputPort("desired_state", 2 * n)
+        self._desired_acceleration_port = self.DeclareVectorInputPort(
+            "desired_acceleration", n
+        )
+        self._u_nom_port = self.DeclareVectorOutputPort("u_nom", n, self._CalcUNom)
+
+    def _CalcUNom(self, context, output: BasicVector):
+        x = self._state_port.Eval(context)
+        x_des = self._desired_state_port.Eval(context)
+        qdd_des = self._desired_acceleration_port.Eval(context)
+        n = self._n
+        output.SetFromVector(
+            qdd_des + self._kd * (x_des[n:] - x[n:]) + self._kp * (x_des[:n] - x[:n])
+        )

@@ -1,0 +1,213 @@
+"""Scenarios: one dataclass tree per experiment, loaded from YAML with
+``yaml_load_typed`` and overridden by ``--set KEY=VALUE`` pairs."""
+
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+from pydrake.common.yaml import yaml_dump, yaml_dump_typed, yaml_load_data, yaml_load_typed
+from pydrake.systems.analysis import SimulatorConfig
+
+from drake_ivc.errors import ScenarioError
+
+# Table A.1 of the thesis, in its order (the SolePolygon builds the hull).
+THESIS_SOLE_POLYGON = [
+    [-0.050, 0.012],
+    [-0.025, 0.035],
+    [0.000, 0.045],
+    [0.050, 0.050],
+    [0.100, 0.050],
+    [0.150, 0.040],
+    [0.175, 0.028],
+    [0.197, 0.000],
+    [0.175, -0.028],
+    [0.150, -0.040],
+    [0.100, -0.050],
+    [0.050, -0.050],
+    [0.000, -0.045],
+    [-0.025, -0.035],
+    [-0.050, -0.012],
+]
+
+FALL_RULES = ("joint_beyond_90deg", "link_below_ground")
+
+
+@dataclass
+class RobotConfig:
+    # Reported as "robot" in the summary.
+    name: str = "two_dof"
+    # package://drake_ivc/<file> (the sdf/ folder), an absolute path, or a path
+    # relative to the working directory or to the scenario file.
+    model_file: str = "package://drake_ivc/two_dof_pendulum.sdf"
+    # The body welded to the world whose sole carries the ZMP.
+    stance_foot_body: str = "foot"
+    # Sole vertices in the ground frame, m, in order around the boundary.
+    sole_polygon: list[list[float]] = field(default_factory=lambda: THESIS_SOLE_POLYGON)
+    # One of FALL_RULES.
+    fall_rule: str = "joint_beyond_90deg"
+
+
+@dataclass
+class ReferenceConfig:
+    """q_des,i(t) = A_i sin(2π f_i t) + c_i."""
+
+    # A_i, degrees.
+    amplitude_deg: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    # f_i, Hz.
+    frequency_hz: list[float] = field(default_factory=lambda: [1.0, 1.0])
+    # c_i, degrees.
+    offset_deg: list[float] = field(default_factory=lambda: [0.0, 0.0])
+
+
+@dataclass
+class ControllerConfig:
+    # nominal | basic (Algorithm 1) | invariance (Algorithm 2).
+    mode: str = "invariance"
+    # least_norm | least_deviation | weighted.
+    solution: str = "weighted"
+    # Diagonal of W (weighted option); empty = identity.
+    weights: list[float] = field(default_factory=list)
+    # K_P = kp I, 1/s².
+    kp: float = 5.0
+    # K_D = kd I, 1/s.
+    kd: float = 2.5
+    # Control period (zero-order hold on u), s.
+    period_s: float = 0.001
+    # "Inside" means max_i h_i ≤ tolerance_m, m.
+    tolerance_m: float = 1e-9
+
+
+@dataclass
+class Scenario:
+    # Reported as "scenario" in the summary.
+    name: str = "custom"
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    reference: ReferenceConfig = field(default_factory=ReferenceConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    # q(0), degrees.
+    initial_q_deg: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    # q̇(0), degrees/s; empty = at rest.
+    initial_qdot_deg_s: list[float] = field(default_factory=list)
+    # Simulated time, s.
+    duration_s: float = 5.0
+    # Gravity in the ground frame, m/s² (tilt it for an inclined ground).
+    gravity: list[float] = field(default_factory=lambda: [0.0, 0.0, -9.80665])
+    # Drake's integrator settings. Steps never straddle a control update.
+    simulator_config: SimulatorConfig = field(
+        default_factory=lambda: SimulatorConfig(
+            integration_scheme="runge_kutta3", max_step_size=0.001, accuracy=1e-8
+        )
+    )
+
+
+def builtin_scenarios() -> dict[str, Path]:
+    """Built-in scenario names and their YAML files."""
+    folder = resources.files("drake_ivc") / "scenarios"
+    return {Path(p.name).stem: Path(str(p)) for p in folder.iterdir() if p.name.endswith(".yaml")}
+
+
+_NESTED = {"robot": RobotConfig, "reference": ReferenceConfig, "controller": ControllerConfig}
+
+
+def _check_key(key: str) -> None:
+    parts = key.split(".")
+    top = {f.name for f in dataclasses.fields(Scenario)}
+    if parts[0] not in top:
+        raise ScenarioError(f"unknown scenario key {key!r}; top-level keys: {sorted(top)}")
+    if parts[0] in _NESTED:
+        sub = {f.name for f in dataclasses.fields(_NESTED[parts[0]])}
+        if len(parts) != 2 or parts[1] not in sub:
+            raise ScenarioError(
+                f"unknown scenario key {key!r}; keys under {parts[0]}: "
+                + ", ".join(f"{parts[0]}.{k}" for k in sorted(sub))
+            )
+    elif parts[0] == "simulator_config":
+        if len(parts) > 2:
+            raise ScenarioError(f"unknown scenario key {key!r}")
+    elif len(parts) != 1:
+        raise ScenarioError(f"unknown scenario key {key!r}: {parts[0]} has no sub-keys")
+
+
+def _load(*, defaults=None, data=None, filename=None):
+    try:
+        if filename is not None:
+            return yaml_load_typed(schema=Scenario, filename=str(filename), defaults=defaults)
+        return yaml_load_typed(schema=Scenario, data=data, defaults=defaults)
+    except (RuntimeError, ValueError, TypeError, KeyError, AssertionError) as e:
+        message = " ".join(str(e).split())
+        where = f"in {filename}: " if filename is not None else ""
+        raise ScenarioError(f"bad scenario {where}{message}") from None
+
+
+def load_scenario(name_or_path: str, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
+    """A built-in scenario by name, or a YAML file, with KEY=VALUE overrides
+    (VALUE is YAML, KEY dotted: ``controller.mode=basic``)."""
+    builtins = builtin_scenarios()
+    path = Path(name_or_path)
+    if name_or_path in builtins:
+        scenario = _load(defaults=Scenario(), filename=builtins[name_or_path])
+    elif path.suffix in (".yaml", ".yml"):
+        if not path.is_file():
+            raise ScenarioError(f"scenario file not found: {name_or_path}")
+        scenario = _load(defaults=Scenario(), filename=path)
+        # A relative model path in a scenario file means: next to that file.
+        model = Path(scenario.robot.model_file)
+        if "://" not in scenario.robot.model_file and not model.is_absolute():
+            beside = path.resolve().parent / model
+            if beside.is_file():
+                scenario.robot.model_file = str(beside)
+    else:
+        raise ScenarioError(
+            f"unknown scenario {name_or_path!r}; built-in: {', '.join(sorted(builtins))} "
+            "(or give a .yaml file)"
+        )
+    for item in overrides:
+        scenario = apply_override(scenario, item)
+    _check_finite(scenario)
+    return scenario
+
+
+def apply_override(scenario: Scenario, item: str) -> Scenario:
+    key, sep, value_text = item.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise ScenarioError(f"--set expects KEY=VALUE, got {item!r}")
+    _check_key(key)
+    try:
+        value = yaml_load_data(value_text) if value_text.strip() else None
+    except Exception as e:  # noqa: BLE001 - any YAML parse error
+        raise ScenarioError(f"--set {key}: value is not valid YAML ({e})") from None
+    tree = value
+    for part in reversed(key.split(".")):
+        tree = {part: tree}
+    try:
+        new = _load(defaults=scenario, data=yaml_dump(tree))
+    except ScenarioError as e:
+        raise ScenarioError(f"--set {key}={value_text}: {e}") from None
+    return new
+
+
+def _check_finite(scenario: Scenario) -> None:
+    def walk(obj, path):
+        if isinstance(obj, float):
+            if not math.isfinite(obj):
+                raise ScenarioError(f"scenario value {path} is not finite ({obj})")
+        elif isinstance(obj, list):
+            for i, x in enumerate(obj):
+                walk(x, f"{path}[{i}]")
+        elif dataclasses.is_dataclass(obj):
+            for f in dataclasses.fields(obj):
+                walk(getattr(obj, f.name), f"{path}.{f.name}" if path else f.name)
+
+    walk(scenario, "")
+    for name in ("max_step_size", "accuracy"):
+        value = getattr(scenario.simulator_config, name)
+        if not math.isfinite(value) or value <= 0:
+            raise ScenarioError(f"scenario value simulator_config.{name} must be > 0")
+
+
+def dump_scenario(scenario: Scenario) -> str:
+    return yaml_dump_typed(scenario)

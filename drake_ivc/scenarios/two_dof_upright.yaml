@@ -1,0 +1,22 @@
+# Thesis section 4.1.2: hold the pendulum upright (q_des = 0) from rest at
+# q(0) = (a, a); a small a recovers, a slightly larger a falls although the
+# ZMP never leaves the sole.
+name: two_dof_upright
+robot:
+  name: two_dof
+  model_file: package://drake_ivc/two_dof_pendulum.sdf
+  stance_foot_body: foot
+  fall_rule: joint_beyond_90deg
+reference:
+  amplitude_deg: [0.0, 0.0]
+  frequency_hz: [1.0, 1.0]
+  offset_deg: [0.0, 0.0]
+controller:
+  mode: invariance
+  solution: weighted
+  weights: [1.0, 1.0]         # W = I (section 4.1.2)
+  kp: 5.0
+  kd: 2.5
+  period_s: 0.001
+initial_q_deg: [8.0, 8.0]
+duration_s: 5.0

@@ -1,0 +1,317 @@
+"""Wiring the balance diagram and running it (the library behind ``run``)."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.controllers import InverseDynamics
+from pydrake.systems.framework import DiagramBuilder, EventStatus
+from pydrake.systems.primitives import (
+    Adder,
+    ConstantVectorSource,
+    LogVectorOutput,
+    MatrixGain,
+    Multiplexer,
+    Sine,
+)
+
+from drake_ivc import invariance_switch as switch_module
+from drake_ivc.corrective import SOLUTIONS
+from drake_ivc.errors import ScenarioError
+from drake_ivc.invariance_switch import ALGORITHMS, InvarianceSwitch
+from drake_ivc.models import add_robot, ankle_position, check_fixed_base
+from drake_ivc.nominal_controller import NominalController
+from drake_ivc.scenario import FALL_RULES, Scenario
+from drake_ivc.sole import SolePolygon
+from drake_ivc.zmp import ZmpEstimator
+
+# The ZMP of the applied command counts as "left the sole" beyond this, m.
+ZMP_EXIT_TOLERANCE_M = 1e-6
+
+
+@dataclass
+class BalanceDiagram:
+    """The built diagram and handles to the parts a caller needs."""
+
+    diagram: object
+    plant: object
+    sole: SolePolygon
+    switch: InvarianceSwitch
+    loggers: dict
+    q0: np.ndarray
+    v0: np.ndarray
+
+
+def _vector(values, n, name) -> np.ndarray:
+    array = np.asarray(values, dtype=float)
+    if array.shape != (n,):
+        raise ScenarioError(f"{name} must have {n} entries (one per joint), got {list(values)}")
+    return array
+
+
+def validate(scenario: Scenario, nv: int) -> dict:
+    """Checks the scenario against the robot; returns the per-joint vectors."""
+    c = scenario.controller
+    if c.mode not in ALGORITHMS:
+        raise ScenarioError(f"controller.mode must be one of {ALGORITHMS}, got {c.mode!r}")
+    if c.solution not in SOLUTIONS:
+        raise ScenarioError(f"controller.solution must be one of {SOLUTIONS}, got {c.solution!r}")
+    if scenario.robot.fall_rule not in FALL_RULES:
+        raise ScenarioError(f"robot.fall_rule must be one of {FALL_RULES}")
+    for name, value in (
+        ("controller.kp", c.kp),
+        ("controller.kd", c.kd),
+        ("controller.period_s", c.period_s),
+        ("duration_s", scenario.duration_s),
+    ):
+        if not value > 0:
+            raise ScenarioError(f"{name} must be > 0, got {value}")
+    if not c.tolerance_m >= 0:
+        raise ScenarioError(f"controller.tolerance_m must be >= 0, got {c.tolerance_m}")
+    weights = _vector(c.weights, nv, "controller.weights") if c.weights else np.ones(nv)
+    if not np.all(weights > 0):
+        raise ScenarioError(f"controller.weights must all be > 0, got {list(c.weights)}")
+    r = scenario.reference
+    qdot = scenario.initial_qdot_deg_s
+    return dict(
+        weights=weights,
+        amplitude=np.radians(_vector(r.amplitude_deg, nv, "reference.amplitude_deg")),
+        frequency_hz=_vector(r.frequency_hz, nv, "reference.frequency_hz"),
+        offset=np.radians(_vector(r.offset_deg, nv, "reference.offset_deg")),
+        q0=np.radians(_vector(scenario.initial_q_deg, nv, "initial_q_deg")),
+        v0=np.radians(_vector(qdot, nv, "initial_qdot_deg_s")) if qdot else np.zeros(nv),
+    )
+
+
+def build_diagram(scenario: Scenario) -> BalanceDiagram:
+    """Plant + reference + nominal controller + ZMP estimator + invariance
+    switch + computed torque, with loggers at the control period."""
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
+    robot = scenario.robot
+    add_robot(plant, model_file=robot.model_file, stance_foot_body=robot.stance_foot_body)
+    gravity = np.asarray(scenario.gravity, dtype=float)
+    if gravity.shape != (3,):
+        raise ScenarioError(f"gravity must be [gx, gy, gz], got {scenario.gravity}")
+    plant.mutable_gravity_field().set_gravity_vector(gravity)
+    plant.Finalize()
+    check_fixed_base(plant, model_file=robot.model_file, stance_foot_body=robot.stance_foot_body)
+    nv = plant.num_velocities()
+    params = validate(scenario, nv)
+    p_WAnkle = ankle_position(plant, plant.CreateDefaultContext(), robot.stance_foot_body)
+    sole = SolePolygon(vertices=robot.sole_polygon, p_WAnkle_xy=p_WAnkle[:2])
+    c = scenario.controller
+
+    sine = builder.AddNamedSystem(
+        "reference_sine",
+        Sine(params["amplitude"], 2 * math.pi * params["frequency_hz"], np.zeros(nv)),
+    )
+    offset = builder.AddNamedSystem("reference_offset", ConstantVectorSource(params["offset"]))
+    q_des = builder.AddNamedSystem("q_des", Adder(2, nv))
+    builder.Connect(sine.get_output_port(0), q_des.get_input_port(0))
+    builder.Connect(offset.get_output_port(), q_des.get_input_port(1))
+    desired_state = builder.AddNamedSystem("desired_state", Multiplexer([nv, nv]))
+    builder.Connect(q_des.get_output_port(), desired_state.get_input_port(0))
+    builder.Connect(sine.get_output_port(1), desired_state.get_input_port(1))
+
+    nominal = builder.AddNamedSystem(
+        "nominal_controller", NominalController(kp=np.full(nv, c.kp), kd=np.full(nv, c.kd))
+    )
+    builder.Connect(plant.get_state_output_port(), nominal.GetInputPort("estimated_state"))
+    builder.Connect(desired_state.get_output_port(), nominal.GetInputPort("desired_state"))
+    builder.Connect(sine.get_output_port(2), nominal.GetInputPort("desired_acceleration"))
+
+    zmp_estimator = builder.AddNamedSystem("zmp_estimator", ZmpEstimator(plant=plant, sole=sole))
+    builder.Connect(plant.get_state_output_port(), zmp_estimator.GetInputPort("estimated_state"))
+    builder.Connect(nominal.GetOutputPort("u_nom"), zmp_estimator.GetInputPort("u"))
+
+    switch = builder.AddNamedSystem(
+        "invariance_switch",
+        InvarianceSwitch(
+            sole=sole,
+            nv=nv,
+            algorithm=c.mode,
+            solution=c.solution,
+            weights=params["weights"],
+            period_s=c.period_s,
+            tolerance_m=c.tolerance_m,
+        ),
+    )
+    builder.Connect(nominal.GetOutputPort("u_nom"), switch.GetInputPort("u_nom"))
+    builder.Connect(
+        zmp_estimator.GetOutputPort("zmp_affine_map"), switch.GetInputPort("zmp_affine_map")
+    )
+
+    # τ = M(q) u + n(q, q̇) for the held u.
+    computed_torque = builder.AddNamedSystem("computed_torque", InverseDynamics(plant))
+    builder.Connect(plant.get_state_output_port(), computed_torque.get_input_port_estimated_state())
+    builder.Connect(switch.GetOutputPort("u"), computed_torque.get_input_port_desired_acceleration())
+    B = plant.MakeActuationMatrix()
+    tau_port = computed_torque.get_output_port_generalized_force()
+    if not np.array_equal(B, np.eye(nv)):
+        # Actuators listed in another order than the joints: actuation = Bᵀ τ.
+        permute = builder.AddNamedSystem("actuator_order", MatrixGain(B.T))
+        builder.Connect(tau_port, permute.get_input_port())
+        builder.Connect(permute.get_output_port(), plant.get_actuation_input_port())
+    else:
+        builder.Connect(tau_port, plant.get_actuation_input_port())
+
+    period = c.period_s
+    sources = {
+        "x": plant.get_state_output_port(),
+        "q_des": q_des.get_output_port(),
+        "u_nom": nominal.GetOutputPort("u_nom"),
+        "zmp_nominal": zmp_estimator.GetOutputPort("p_WZmp"),
+        "max_h_nominal": zmp_estimator.GetOutputPort("max_h"),
+        "tau": tau_port,
+        "u": switch.GetOutputPort("u"),
+        "mode": switch.GetOutputPort("mode"),
+        "active_edges": switch.GetOutputPort("active_edges"),
+        "zmp_applied": switch.GetOutputPort("zmp"),
+        "status": switch.GetOutputPort("status"),
+    }
+    loggers = {}
+    for name, port in sources.items():
+        logger = LogVectorOutput(port, builder, publish_period=period)
+        logger.set_name(f"log_{name}")
+        loggers[name] = logger
+    diagram = builder.Build()
+    diagram.set_name("invariance_controlled_balance")
+    return BalanceDiagram(
+        diagram=diagram,
+        plant=plant,
+        sole=sole,
+        switch=switch,
+        loggers=loggers,
+        q0=params["q0"],
+        v0=params["v0"],
+    )
+
+
+# Logs taken from the switch's state: the sample at t_k shows the decision of
+# t_{k−1} (Drake publishes before the discrete updates due at the same time).
+_DECISION_LOGS = ("u", "mode", "active_edges", "zmp_applied", "status")
+
+
+def _aligned_logs(balance: BalanceDiagram, context) -> dict[str, np.ndarray]:
+    """Logs on the control-step times t_j: the state at t_j and the decision
+    taken at t_j. ``tau`` is the torque over the hold interval starting at t_j,
+    sampled at its end (the torque is continuous within the interval)."""
+    raw = {name: logger.FindLog(context) for name, logger in balance.loggers.items()}
+    times = raw["x"].sample_times()
+    K = len(times) - 1  # the last sample has no decision logged after it
+    nv = balance.plant.num_velocities()
+    logs = {"t": times[:K]}
+    x = raw["x"].data()
+    logs["q"] = x[:nv, :K].T
+    logs["qdot"] = x[nv:, :K].T
+    for name in ("q_des", "u_nom", "zmp_nominal"):
+        logs[name] = raw[name].data()[:, :K].T
+    logs["max_h_nominal"] = raw["max_h_nominal"].data()[0, :K]
+    shifted = {name: raw[name].data()[:, 1 : K + 1].T for name in (*_DECISION_LOGS, "tau")}
+    logs["u"] = shifted["u"]
+    logs["tau"] = shifted["tau"]
+    logs["mode"] = shifted["mode"][:, 0].astype(int)
+    logs["active_edges"] = shifted["active_edges"].astype(int)
+    logs["zmp_applied"] = shifted["zmp_applied"][:, :2]
+    logs["max_h_applied"] = shifted["zmp_applied"][:, 2]
+    status = shifted["status"]
+    logs["corner_vertex"] = status[:, switch_module.STATUS_CORNER_VERTEX].astype(int)
+    logs["nonadjacent_corner"] = status[:, switch_module.STATUS_NONADJACENT].astype(bool)
+    logs["singular_fallback"] = status[:, switch_module.STATUS_SINGULAR].astype(bool)
+    logs["foot_unloaded"] = status[:, switch_module.STATUS_UNLOADED].astype(bool)
+    return logs
+
+
+@dataclass
+class SimulationResult:
+    logs: dict
+    summary: dict
+    balance: BalanceDiagram
+
+
+def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, outcome: dict):
+    plant = balance.plant
+    limit = math.pi / 2
+
+    def monitor(root_context):
+        plant_context = plant.GetMyContextFromRoot(root_context)
+        x = plant.GetPositionsAndVelocities(plant_context)
+        reason = None
+        if not np.all(np.isfinite(x)):
+            reason = "numerical_failure"
+        elif np.any(np.abs(x[: plant.num_positions()]) > limit):
+            reason = "joint_beyond_90deg"
+        if reason is not None:
+            outcome["fall_reason"] = reason
+            outcome["fall_time_s"] = root_context.get_time()
+            return EventStatus.ReachedTermination(balance.diagram, reason)
+        return EventStatus.DidNothing()
+
+    return monitor
+
+
+def simulate(scenario: Scenario) -> SimulationResult:
+    """Runs the scenario to its duration or to the first fall."""
+    balance = build_diagram(scenario)
+    simulator = Simulator(balance.diagram)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    # Steps never straddle a control update (events bound them), so the held u
+    # is piecewise constant on every step.
+    context = simulator.get_mutable_context()
+    plant_context = balance.plant.GetMyMutableContextFromRoot(context)
+    balance.plant.SetPositions(plant_context, balance.q0)
+    balance.plant.SetVelocities(plant_context, balance.v0)
+    outcome = {"fall_reason": None, "fall_time_s": None}
+    simulator.set_monitor(_fall_monitor(balance, scenario, outcome))
+    start = time.perf_counter()
+    simulator.Initialize()
+    simulator.AdvanceTo(scenario.duration_s)
+    wall_s = time.perf_counter() - start
+    logs = _aligned_logs(balance, context)
+    summary = summarize(
+        scenario=scenario,
+        logs=logs,
+        simulated_s=context.get_time(),
+        wall_s=wall_s,
+        outcome=outcome,
+    )
+    return SimulationResult(logs=logs, summary=summary, balance=balance)
+
+
+def summarize(*, scenario, logs, simulated_s, wall_s, outcome) -> dict:
+    """The run's summary (the keys of ``drake-ivc run --json``)."""
+    t = logs["t"]
+    max_h = logs["max_h_applied"]
+    outside = np.flatnonzero(max_h > ZMP_EXIT_TOLERANCE_M)
+    mode = logs["mode"]
+    corrective = mode != 0
+    entries = int(np.count_nonzero(corrective[1:] & ~corrective[:-1]) + int(corrective[:1].sum()))
+    tau = logs["tau"]
+    jump = float(np.max(np.abs(np.diff(tau, axis=0)))) if len(tau) > 1 else 0.0
+    final_error = (
+        float(np.degrees(np.max(np.abs(logs["q_des"][-1] - logs["q"][-1])))) if len(t) else 0.0
+    )
+    return {
+        "scenario": scenario.name,
+        "robot": scenario.robot.name,
+        "simulated_s": float(simulated_s),
+        "outcome": "fell" if outcome["fall_reason"] else "balanced",
+        "fall_time_s": outcome["fall_time_s"],
+        "fall_reason": outcome["fall_reason"],
+        "zmp_left_sole": bool(len(outside) > 0),
+        "first_zmp_exit_s": float(t[outside[0]]) if len(outside) else None,
+        "max_zmp_violation_m": float(np.max(max_h)) if len(max_h) else None,
+        "corrective_steps": int(np.count_nonzero(corrective)),
+        "corrective_episodes": entries,
+        "point_steps": int(np.count_nonzero(mode == 2)),
+        "max_torque_jump_Nm": jump,
+        "final_tracking_error_deg": final_error,
+        "wall_s": float(wall_s),
+        "realtime_factor": float(simulated_s / wall_s) if wall_s > 0 else None,
+    }
