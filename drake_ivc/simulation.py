@@ -237,16 +237,21 @@ class SimulationResult:
 
 def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, outcome: dict):
     plant = balance.plant
+    status_port = balance.switch.GetOutputPort("status")
     limit = math.pi / 2
 
     def monitor(root_context):
         plant_context = plant.GetMyContextFromRoot(root_context)
         x = plant.GetPositionsAndVelocities(plant_context)
+        status = status_port.Eval(balance.switch.GetMyContextFromRoot(root_context))
         reason = None
-        if not np.all(np.isfinite(x)):
+        if not np.all(np.isfinite(x)) or status[switch_module.STATUS_NONFINITE]:
             reason = "numerical_failure"
         elif np.any(np.abs(x[: plant.num_positions()]) > limit):
             reason = "joint_beyond_90deg"
+        elif status[switch_module.STATUS_UNLOADED]:
+            # D(u) ≤ 0: the foot would have to pull on the ground; it lifts off.
+            reason = "foot_unloaded"
         if reason is not None:
             outcome["fall_reason"] = reason
             outcome["fall_time_s"] = root_context.get_time()
@@ -287,7 +292,8 @@ def simulate(scenario: Scenario) -> SimulationResult:
 def summarize(*, scenario, logs, simulated_s, wall_s, outcome) -> dict:
     """The run's summary (the keys of ``drake-ivc run --json``)."""
     t = logs["t"]
-    max_h = logs["max_h_applied"]
+    # Unloaded steps (D ≤ 0) have no ZMP; they end the run as foot_unloaded.
+    max_h = np.where(logs["foot_unloaded"], np.nan, logs["max_h_applied"])
     outside = np.flatnonzero(max_h > ZMP_EXIT_TOLERANCE_M)
     mode = logs["mode"]
     corrective = mode != 0
@@ -306,7 +312,7 @@ def summarize(*, scenario, logs, simulated_s, wall_s, outcome) -> dict:
         "fall_reason": outcome["fall_reason"],
         "zmp_left_sole": bool(len(outside) > 0),
         "first_zmp_exit_s": float(t[outside[0]]) if len(outside) else None,
-        "max_zmp_violation_m": float(np.max(max_h)) if len(max_h) else None,
+        "max_zmp_violation_m": float(np.nanmax(max_h)) if np.any(np.isfinite(max_h)) else None,
         "corrective_steps": int(np.count_nonzero(corrective)),
         "corrective_episodes": entries,
         "point_steps": int(np.count_nonzero(mode == 2)),

@@ -111,8 +111,9 @@ class SolePolygon:
         return len(self.vertices)
 
     def h(self, p_WZmp_xy) -> np.ndarray:
-        """Signed distances h_i(r) = n_i·r − d_i of a point from every edge."""
-        return self.normals @ np.asarray(p_WZmp_xy, dtype=float) - self.offsets
+        """Signed distances h_i(r) = n_i·r − d_i from every edge: shape (k,)
+        for one point (2,), (m, k) for m points (m, 2)."""
+        return np.asarray(p_WZmp_xy, dtype=float) @ self.normals.T - self.offsets
 
     def contains(self, p_xy, *, tolerance: float = 0.0) -> bool:
         return bool(np.max(self.h(p_xy)) <= tolerance)

@@ -1,0 +1,121 @@
+"""drake-ivc: the command line. Thin: it parses, calls the library, writes."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from drake_ivc.errors import DrakeIvcError
+
+
+def _add_scenario_args(p):
+    p.add_argument("scenario", help="built-in scenario name (see 'list') or a YAML file")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario key; VALUE is YAML (repeatable), e.g. controller.mode=basic",
+    )
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="drake-ivc", description="Invariance-controlled one-foot balance on Drake."
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    sub.add_parser("list", help="list the built-in scenarios")
+
+    run = sub.add_parser("run", help="simulate a scenario")
+    _add_scenario_args(run)
+    run.add_argument("--output", type=Path, help="folder for logs (.npz), summary and figures")
+    run.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+
+    diagram = sub.add_parser("diagram", help="render the wired diagram as SVG")
+    _add_scenario_args(diagram)
+    diagram.add_argument("--output", type=Path, required=True, help="the .svg file to write")
+
+    figures = sub.add_parser("figures", help="the thesis's figures for one robot")
+    figures.add_argument("robot", choices=["two_dof"])
+    figures.add_argument("--output", type=Path, required=True, help="folder for the PNGs")
+    return parser
+
+
+def _cmd_list(args) -> int:
+    from drake_ivc.scenario import builtin_scenarios
+
+    for name, path in sorted(builtin_scenarios().items()):
+        first = path.read_text().splitlines()[0].lstrip("# ").strip()
+        print(f"{name:24s} {first}")
+    return 0
+
+
+def _cmd_run(args) -> int:
+    from drake_ivc.io import write_json, write_npz, write_text
+    from drake_ivc.scenario import dump_scenario, load_scenario
+    from drake_ivc.simulation import simulate
+
+    scenario = load_scenario(args.scenario, args.overrides)
+    result = simulate(scenario)
+    if args.output is not None:
+        from drake_ivc.figures import run_figures
+
+        write_npz(args.output / "logs.npz", result.logs)
+        write_json(args.output / "summary.json", result.summary)
+        write_text(args.output / "scenario.yaml", dump_scenario(scenario))
+        run_figures(result, args.output)
+    if args.json:
+        print(json.dumps(result.summary))
+    else:
+        s = result.summary
+        line = f"{s['scenario']}: {s['outcome']}"
+        if s["fall_reason"]:
+            line += f" ({s['fall_reason']} at {s['fall_time_s']:.3f} s)"
+        line += (
+            f"; ZMP left sole: {s['zmp_left_sole']}; corrective steps {s['corrective_steps']}"
+            f"; {s['simulated_s']:.2f} s simulated in {s['wall_s']:.2f} s"
+        )
+        print(line)
+    return 0
+
+
+def _cmd_diagram(args) -> int:
+    from drake_ivc.diagram_render import render_svg
+    from drake_ivc.io import write_text
+    from drake_ivc.scenario import load_scenario
+    from drake_ivc.simulation import build_diagram
+
+    balance = build_diagram(load_scenario(args.scenario, args.overrides))
+    write_text(args.output, render_svg(balance.diagram))
+    print(f"wrote {args.output}")
+    return 0
+
+
+def _cmd_figures(args) -> int:
+    from drake_ivc.figures import two_dof_figures
+
+    two_dof_figures(args.output)
+    print(f"wrote figures to {args.output}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    commands = {
+        "list": _cmd_list,
+        "run": _cmd_run,
+        "diagram": _cmd_diagram,
+        "figures": _cmd_figures,
+    }
+    try:
+        return commands[args.command](args)
+    except DrakeIvcError as e:
+        print(f"drake-ivc: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
