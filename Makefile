@@ -4,9 +4,16 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test lint diagrams tapes clean
+.PHONY: venv graphviz demo test lint diagrams tapes clean
 
 venv: $(STAMP)
+
+# Graphviz `dot` renders the diagram SVGs; Debian's package when missing.
+graphviz:
+	@command -v dot >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    apt-get update -qq && apt-get install -y -qq graphviz >/dev/null; \
+	  else echo "Graphviz 'dot' is missing: install the graphviz package" >&2; exit 1; fi; }
 
 # Re-installs only when the project's dependencies change (idempotent).
 $(STAMP): pyproject.toml
@@ -15,17 +22,17 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
-demo: venv
+demo: venv graphviz
 	$(BIN)/drake-ivc reproduce --output report
 
-test: venv
+test: venv graphviz
 	$(BIN)/python -m pytest -q
 
 lint: venv
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
-diagrams: venv
+diagrams: venv graphviz
 	$(BIN)/drake-ivc diagram two_dof_sine --output diagrams/two_dof_sine.svg
 
 # Regenerates the committed reference tapes (review the diff before committing).

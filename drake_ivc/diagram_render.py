@@ -16,9 +16,7 @@ def graphviz_source(diagram) -> str:
 def render_svg(diagram) -> str:
     dot = shutil.which("dot")
     if dot is None:
-        raise DrakeIvcError(
-            "Graphviz 'dot' is not installed (Debian: apt-get install graphviz)"
-        )
+        raise DrakeIvcError("Graphviz 'dot' is not installed (Debian: apt-get install graphviz)")
     result = subprocess.run(
         [dot, "-Tsvg"], input=graphviz_source(diagram), capture_output=True, text=True, check=False
     )

@@ -96,7 +96,9 @@ def two_dof_figures(folder, *, falling_start_deg=None) -> dict:
         "least_deviation": ["controller.solution=least_deviation"],
         "weighted": ["controller.solution=weighted"],
     }
-    results = {name: simulate(load_scenario("two_dof_sine", sets)) for name, sets in options.items()}
+    results = {
+        name: simulate(load_scenario("two_dof_sine", sets)) for name, sets in options.items()
+    }
     for name, r in results.items():
         numbers[f"sine_{name}"] = r.summary
 
@@ -124,7 +126,11 @@ def two_dof_figures(folder, *, falling_start_deg=None) -> dict:
     save_figure(fig, folder / "fig_4_1_torques_options.png")
     plt.close(fig)
 
-    weightings = {"W=diag(1,1)": [1.0, 1.0], "W=diag(1,10)": [1.0, 10.0], "W=diag(10,1)": [10.0, 1.0]}
+    weightings = {
+        "W=diag(1,1)": [1.0, 1.0],
+        "W=diag(1,10)": [1.0, 10.0],
+        "W=diag(10,1)": [10.0, 1.0],
+    }
     weighted = {}
     for label, w in weightings.items():
         weighted[label] = simulate(load_scenario("two_dof_sine", [f"controller.weights={w}"]))

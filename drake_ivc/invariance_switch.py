@@ -173,9 +173,7 @@ class InvarianceSwitch(LeafSystem):
             edge has h = 0 up to rounding).
     """
 
-    def __init__(
-        self, *, sole, nv, algorithm, solution, weights, period_s, tolerance_m=1e-9
-    ):
+    def __init__(self, *, sole, nv, algorithm, solution, weights, period_s, tolerance_m=1e-9):
         super().__init__()
         self._sole = sole
         self._nv = nv

@@ -39,9 +39,7 @@ def add_robot(plant, *, model_file: str, stance_foot_body: str):
     if len(models) != 1:
         raise ModelError(f"model {model_file} must hold exactly one model, found {len(models)}")
     if not plant.HasBodyNamed(stance_foot_body, models[0]):
-        raise ModelError(
-            f"model {model_file} has no stance-foot body named {stance_foot_body!r}"
-        )
+        raise ModelError(f"model {model_file} has no stance-foot body named {stance_foot_body!r}")
     return models[0]
 
 

@@ -39,9 +39,7 @@ class NominalController(LeafSystem):
         self._n = n
         self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * n)
         self._desired_state_port = self.DeclareVectorInputPort("desired_state", 2 * n)
-        self._desired_acceleration_port = self.DeclareVectorInputPort(
-            "desired_acceleration", n
-        )
+        self._desired_acceleration_port = self.DeclareVectorInputPort("desired_acceleration", n)
         self._u_nom_port = self.DeclareVectorOutputPort("u_nom", n, self._CalcUNom)
 
     def _CalcUNom(self, context, output: BasicVector):

@@ -1,7 +1,6 @@
 """Scenarios: one dataclass tree per experiment, loaded from YAML with
 ``yaml_load_typed`` and overridden by ``--set KEY=VALUE`` pairs."""
 
-
 import dataclasses
 import math
 from dataclasses import dataclass, field

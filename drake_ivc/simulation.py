@@ -150,7 +150,9 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
     # τ = M(q) u + n(q, q̇) for the held u.
     computed_torque = builder.AddNamedSystem("computed_torque", InverseDynamics(plant))
     builder.Connect(plant.get_state_output_port(), computed_torque.get_input_port_estimated_state())
-    builder.Connect(switch.GetOutputPort("u"), computed_torque.get_input_port_desired_acceleration())
+    builder.Connect(
+        switch.GetOutputPort("u"), computed_torque.get_input_port_desired_acceleration()
+    )
     B = plant.MakeActuationMatrix()
     tau_port = computed_torque.get_output_port_generalized_force()
     if not np.array_equal(B, np.eye(nv)):

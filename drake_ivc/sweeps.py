@@ -26,8 +26,12 @@ def bisect_upright_limit(*, lo=0.0, hi=30.0, tol=0.01, overrides=()) -> dict:
             lo, low = mid, s
         else:
             hi, high = mid, s
-    return {"largest_recovering_a_deg": lo, "smallest_falling_a_deg": hi,
-            "recovering": low, "falling": high}
+    return {
+        "largest_recovering_a_deg": lo,
+        "smallest_falling_a_deg": hi,
+        "recovering": low,
+        "falling": high,
+    }
 
 
 def nominal_first_exit() -> dict:

@@ -15,9 +15,7 @@ X0 = 0.069696  # foot mass x (sdf/two_dof_pendulum.sdf)
 @pytest.fixture
 def pendulum():
     plant = MultibodyPlant(0.0)
-    add_robot(
-        plant, model_file="package://drake_ivc/two_dof_pendulum.sdf", stance_foot_body="foot"
-    )
+    add_robot(plant, model_file="package://drake_ivc/two_dof_pendulum.sdf", stance_foot_body="foot")
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -G])
     plant.Finalize()
     return plant, plant.CreateDefaultContext()
@@ -82,7 +80,9 @@ def test_general_state_against_finite_differences(pendulum, rng):
         g = np.array([0, 0, -G])
         feet = np.array([X0, 0.0, H / 2])
         den = M0 * (0 - g[2]) + M1 * (a[2] - g[2])
-        rx = (M0 * (-g[2]) * feet[0] + M1 * (a[2] - g[2]) * p0[0] - M1 * (a[0] - g[0]) * p0[2]) / den
+        rx = (
+            M0 * (-g[2]) * feet[0] + M1 * (a[2] - g[2]) * p0[0] - M1 * (a[0] - g[0]) * p0[2]
+        ) / den
         ry = (M1 * (a[2] - g[2]) * p0[1] - M1 * (a[1] - g[1]) * p0[2]) / den
         np.testing.assert_allclose(zmp_of(plant, context, q, v, u), [rx, ry], atol=2e-7)
 

@@ -1,0 +1,32 @@
+"""The rendered diagram names every system of the thesis's block diagram."""
+
+from pathlib import Path
+
+from drake_ivc.cli import main
+
+EXPECTED = (
+    "plant",
+    "reference_sine",
+    "nominal_controller",
+    "zmp_estimator",
+    "invariance_switch",
+    "computed_torque",
+    "log_zmp_applied",
+    "(split)",  # plant/split: the plant's inputs and outputs drawn apart
+)
+COMMITTED = Path(__file__).resolve().parent.parent / "diagrams"
+
+
+def test_fresh_render_names_the_systems(tmp_path, capsys):
+    out = tmp_path / "d.svg"
+    assert main(["diagram", "two_dof_sine", "--output", str(out)]) == 0
+    svg = out.read_text()
+    assert svg.lstrip().startswith("<?xml") and "<svg" in svg
+    for name in EXPECTED:
+        assert name in svg, name
+
+
+def test_committed_svgs_are_current_in_names():
+    svg = (COMMITTED / "two_dof_sine.svg").read_text()
+    for name in EXPECTED:
+        assert name in svg, f"{name} missing: run 'make diagrams'"
