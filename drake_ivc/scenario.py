@@ -80,6 +80,22 @@ class ControllerConfig:
 
 
 @dataclass
+class PushConfig:
+    """An impulse J delivered as the constant force J / duration_s."""
+
+    # Start of the pulse, s.
+    time_s: float = 1.0
+    # J in the world frame, N·s.
+    impulse_Ns: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Pulse length, s.
+    duration_s: float = 0.01
+    # The body pushed.
+    body: str = "torso"
+    # Where on the body, in its frame, m.
+    p_BoBq_B: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+@dataclass
 class Scenario:
     # Reported as "scenario" in the summary.
     name: str = "custom"
@@ -90,6 +106,10 @@ class Scenario:
     initial_q_deg: list[float] = field(default_factory=lambda: [0.0, 0.0])
     # q̇(0), degrees/s; empty = at rest.
     initial_qdot_deg_s: list[float] = field(default_factory=list)
+    # Start on the reference: q(0) = q_des(0), q̇(0) = q̇_des(0) (overrides the two above).
+    start_on_reference: bool = False
+    # Pushes on the robot.
+    pushes: list[PushConfig] = field(default_factory=list)
     # Simulated time, s.
     duration_s: float = 5.0
     # Gravity in the ground frame, m/s² (tilt it for an inclined ground).

@@ -26,9 +26,10 @@ from drake_ivc.errors import ScenarioError
 from drake_ivc.invariance_switch import ALGORITHMS, InvarianceSwitch
 from drake_ivc.models import add_robot, ankle_position, check_fixed_base
 from drake_ivc.nominal_controller import NominalController
+from drake_ivc.pusher import Pusher
 from drake_ivc.scenario import FALL_RULES, Scenario
 from drake_ivc.sole import SolePolygon
-from drake_ivc.zmp import ZmpEstimator
+from drake_ivc.zmp import ZmpEstimator, point_masses
 
 # The ZMP of the applied command counts as "left the sole" beyond this, m.
 ZMP_EXIT_TOLERANCE_M = 1e-6
@@ -78,7 +79,7 @@ def validate(scenario: Scenario, nv: int) -> dict:
         raise ScenarioError(f"controller.weights must all be > 0, got {list(c.weights)}")
     r = scenario.reference
     qdot = scenario.initial_qdot_deg_s
-    return dict(
+    params = dict(
         weights=weights,
         amplitude=np.radians(_vector(r.amplitude_deg, nv, "reference.amplitude_deg")),
         frequency_hz=_vector(r.frequency_hz, nv, "reference.frequency_hz"),
@@ -86,6 +87,11 @@ def validate(scenario: Scenario, nv: int) -> dict:
         q0=np.radians(_vector(scenario.initial_q_deg, nv, "initial_q_deg")),
         v0=np.radians(_vector(qdot, nv, "initial_qdot_deg_s")) if qdot else np.zeros(nv),
     )
+    if scenario.start_on_reference:
+        # q_des(0) = c, q̇_des(0) = A ω (sin 0 = 0, cos 0 = 1).
+        params["q0"] = params["offset"].copy()
+        params["v0"] = params["amplitude"] * 2 * math.pi * params["frequency_hz"]
+    return params
 
 
 def build_diagram(scenario: Scenario) -> BalanceDiagram:
@@ -163,8 +169,14 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
     else:
         builder.Connect(tau_port, plant.get_actuation_input_port())
 
+    pusher = builder.AddNamedSystem("pusher", Pusher(plant=plant, pushes=scenario.pushes))
+    builder.Connect(
+        pusher.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port()
+    )
+
     period = c.period_s
     sources = {
+        "push_force": pusher.GetOutputPort("force_W"),
         "x": plant.get_state_output_port(),
         "q_des": q_des.get_output_port(),
         "u_nom": nominal.GetOutputPort("u_nom"),
@@ -212,7 +224,7 @@ def _aligned_logs(balance: BalanceDiagram, context) -> dict[str, np.ndarray]:
     x = raw["x"].data()
     logs["q"] = x[:nv, :K].T
     logs["qdot"] = x[nv:, :K].T
-    for name in ("q_des", "u_nom", "zmp_nominal"):
+    for name in ("q_des", "u_nom", "zmp_nominal", "push_force"):
         logs[name] = raw[name].data()[:, :K].T
     logs["max_h_nominal"] = raw["max_h_nominal"].data()[0, :K]
     shifted = {name: raw[name].data()[:, 1 : K + 1].T for name in (*_DECISION_LOGS, "tau")}
@@ -235,25 +247,58 @@ class SimulationResult:
     logs: dict
     summary: dict
     balance: BalanceDiagram
+    # Facts beyond the fixed summary keys (e.g. when a joint first passed 90°
+    # under a fall rule that does not stop on it).
+    details: dict
+
+
+def lowest_point_z(plant, plant_context, stance_foot_body: str) -> float:
+    """The lowest height of any moving link's point mass or joint origin."""
+    foot = plant.GetBodyByName(stance_foot_body).index()
+    world = plant.world_frame()
+    lowest = math.inf
+    for pm in point_masses(plant):
+        if pm.body_index == foot:
+            continue
+        frame = plant.get_body(pm.body_index).body_frame()
+        lowest = min(
+            lowest, plant.CalcPointsPositions(plant_context, frame, pm.p_BoBcm_B, world)[2, 0]
+        )
+    for joint_index in plant.GetJointIndices():
+        joint = plant.get_joint(joint_index)
+        if joint.num_velocities() > 0:
+            z = joint.frame_on_child().CalcPoseInWorld(plant_context).translation()[2]
+            lowest = min(lowest, z)
+    return lowest
 
 
 def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, outcome: dict):
     plant = balance.plant
     status_port = balance.switch.GetOutputPort("status")
     limit = math.pi / 2
+    rule = scenario.robot.fall_rule
+    # The 90° rule, noted (not stopping) when the fall rule is another one.
+    q0_beyond = np.abs(balance.q0) > limit
 
     def monitor(root_context):
         plant_context = plant.GetMyContextFromRoot(root_context)
         x = plant.GetPositionsAndVelocities(plant_context)
         status = status_port.Eval(balance.switch.GetMyContextFromRoot(root_context))
         reason = None
+        beyond = np.abs(x[: plant.num_positions()]) > limit
         if not np.all(np.isfinite(x)) or status[switch_module.STATUS_NONFINITE]:
             reason = "numerical_failure"
-        elif np.any(np.abs(x[: plant.num_positions()]) > limit):
+        elif rule == "joint_beyond_90deg" and np.any(beyond):
             reason = "joint_beyond_90deg"
+        elif rule == "link_below_ground" and (
+            lowest_point_z(plant, plant_context, scenario.robot.stance_foot_body) < 0.0
+        ):
+            reason = "link_below_ground"
         elif status[switch_module.STATUS_UNLOADED]:
             # D(u) ≤ 0: the foot would have to pull on the ground; it lifts off.
             reason = "foot_unloaded"
+        if outcome["joint_beyond_90deg_s"] is None and np.any(beyond & ~q0_beyond):
+            outcome["joint_beyond_90deg_s"] = root_context.get_time()
         if reason is not None:
             outcome["fall_reason"] = reason
             outcome["fall_time_s"] = root_context.get_time()
@@ -274,7 +319,7 @@ def simulate(scenario: Scenario) -> SimulationResult:
     plant_context = balance.plant.GetMyMutableContextFromRoot(context)
     balance.plant.SetPositions(plant_context, balance.q0)
     balance.plant.SetVelocities(plant_context, balance.v0)
-    outcome = {"fall_reason": None, "fall_time_s": None}
+    outcome = {"fall_reason": None, "fall_time_s": None, "joint_beyond_90deg_s": None}
     simulator.set_monitor(_fall_monitor(balance, scenario, outcome))
     start = time.perf_counter()
     simulator.Initialize()
@@ -288,7 +333,8 @@ def simulate(scenario: Scenario) -> SimulationResult:
         wall_s=wall_s,
         outcome=outcome,
     )
-    return SimulationResult(logs=logs, summary=summary, balance=balance)
+    details = {"joint_beyond_90deg_s": outcome["joint_beyond_90deg_s"]}
+    return SimulationResult(logs=logs, summary=summary, balance=balance, details=details)
 
 
 def summarize(*, scenario, logs, simulated_s, wall_s, outcome) -> dict:

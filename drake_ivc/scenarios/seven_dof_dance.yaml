@@ -1,0 +1,21 @@
+# Thesis section 4.2: the 7-DOF humanoid "dancing on one foot", no push.
+name: seven_dof_dance
+robot:
+  name: seven_dof
+  model_file: package://drake_ivc/seven_dof_humanoid.sdf
+  stance_foot_body: foot
+  fall_rule: link_below_ground
+reference:                         # table A.4: q_des,i = A_i sin(2π f t) + c_i
+  amplitude_deg: [2.5, 10, -10, 0, -10, 20, -20]
+  frequency_hz: [1, 1, 1, 1, 1, 1, 1]
+  offset_deg: [5, 20, -20, 0, 20, -90, -90]
+controller:
+  mode: invariance
+  solution: weighted
+  weights: [5, 1, 1, 5, 15, 10, 10]  # section 4.2
+  kp: 5.0
+  kd: 2.5
+  period_s: 0.001
+start_on_reference: true           # q(0) = q_des(0), q̇(0) = q̇_des(0)
+initial_q_deg: [5, 20, -20, 0, 20, -90, -90]
+duration_s: 5.0
