@@ -41,7 +41,62 @@ def _parser() -> argparse.ArgumentParser:
     figures = sub.add_parser("figures", help="the thesis's figures for one robot")
     figures.add_argument("robot", choices=["two_dof"])
     figures.add_argument("--output", type=Path, required=True, help="folder for the PNGs")
+    reproduce = sub.add_parser("reproduce", help="every thesis experiment, as an HTML report")
+    reproduce.add_argument("--output", type=Path, default=Path("report"))
+    reproduce.add_argument("--full", action="store_true", help="the fine grids (slower)")
+    reproduce.add_argument(
+        "--workers", type=int, default=None, help="processes (default: all cores)"
+    )
+
+    sweep = sub.add_parser("sweep", help="map where balance holds")
+    sweep_sub = sweep.add_subparsers(dest="sweep", required=True)
+    basin = sweep_sub.add_parser("basin", help="basin map over upright starts (fig. 4.17)")
+    basin.add_argument("--robot", default="two_dof", choices=["two_dof"])
+    basin.add_argument("--grid", type=int, default=21, help="cells per axis")
+    basin.add_argument("--range-deg", type=float, default=20.0, help="q(0) in [-R, R]^2")
+    basin.add_argument(
+        "--controller", default="invariance", choices=["invariance", "basic", "nominal"]
+    )
+    for p in (basin,):
+        p.add_argument("--output", type=Path, default=Path("out/basin"))
+        p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+        p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+        p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT")
     return parser
+
+
+def _cmd_reproduce(args) -> int:
+    from drake_ivc.report import reproduce
+
+    claims = reproduce(output=args.output, full=args.full, workers=args.workers)
+    for c in claims:
+        print(f"  {c.verdict:10s} §{c.section} {c.claim}")
+    return 0
+
+
+def _cmd_sweep(args) -> int:
+    from drake_ivc.io import write_json
+    from drake_ivc.sweeps import basin_figure, basin_map
+
+    if args.grid < 2 or not args.range_deg > 0:
+        raise DrakeIvcError("--grid must be >= 2 and --range-deg > 0")
+    basin = basin_map(
+        robot=args.robot,
+        grid=args.grid,
+        range_deg=args.range_deg,
+        controller=args.controller,
+        store=args.output / "runs",
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=not args.json,
+    )
+    write_json(args.output / "basin.json", basin)
+    basin_figure(basin, args.output / "basin.png")
+    if args.json:
+        print(json.dumps(basin))
+    else:
+        print(f"basin {args.grid}x{args.grid}: {basin['counts']}; wrote {args.output}")
+    return 0
 
 
 def _cmd_list(args) -> int:
@@ -109,6 +164,8 @@ def main(argv: list[str] | None = None) -> int:
         "run": _cmd_run,
         "diagram": _cmd_diagram,
         "figures": _cmd_figures,
+        "reproduce": _cmd_reproduce,
+        "sweep": _cmd_sweep,
     }
     try:
         return commands[args.command](args)

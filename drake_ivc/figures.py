@@ -100,7 +100,8 @@ def two_dof_figures(folder, *, falling_start_deg=None) -> dict:
         name: simulate(load_scenario("two_dof_sine", sets)) for name, sets in options.items()
     }
     for name, r in results.items():
-        numbers[f"sine_{name}"] = r.summary
+        zmp_step = np.linalg.norm(np.diff(r.logs["zmp_applied"], axis=0), axis=1)
+        numbers[f"sine_{name}"] = {**r.summary, "max_zmp_step_m": float(zmp_step.max())}
 
     fig, axes = plt.subplots(2, 2, figsize=(10, 6), sharex=True, sharey=True)
     for ax, (name, r) in zip(axes.ravel(), results.items(), strict=True):

@@ -95,10 +95,12 @@ def decide(
         u1, p1, h1 = line(I1)
     except SingularConstraint:
         return _decision(u_nom, MODE_NOMINAL, (-1, -1), p_nom, h_nom, singular=True)
-    if algorithm == "basic" or np.max(h1) <= tolerance_m:
+    if algorithm == "basic" or np.max(h1) <= tolerance_m or not np.all(np.isfinite(h1)):
+        # (Non-finite h: u1 would unload the foot; flagged, the run ends.)
         return _decision(u1, MODE_LINE, (I1, -1), p1, h1)
 
-    I2 = int(np.argmax(h1))
+    # The largest violation among the other edges (h1[I1] = 0 up to rounding).
+    I2 = int(np.argmax(np.where(np.arange(sole.num_edges) == I1, -np.inf, h1)))
     try:
         u2, p2, h2 = line(I2)
     except SingularConstraint:

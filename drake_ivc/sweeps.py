@@ -48,3 +48,107 @@ def nominal_first_exit() -> dict:
             list(result.balance.sole.edge_vertices(int(np.argmax(h))))
         ].tolist(),
     }
+
+
+# Basin map (thesis fig. 4.17) ------------------------------------------------
+
+BASIN_CLASSES = ("nominal_ok", "corrected_ok", "fell")
+BASIN_COLOURS = {"nominal_ok": "tab:blue", "corrected_ok": "tab:green", "fell": "tab:red"}
+BASIN_SCENARIOS = {"two_dof": "two_dof_upright"}
+
+
+def classify(summary: dict) -> str:
+    if summary["outcome"] == "fell":
+        return "fell"
+    return "nominal_ok" if summary["corrective_steps"] == 0 else "corrected_ok"
+
+
+def basin_tasks(*, robot="two_dof", grid=21, range_deg=20.0, controller="invariance", overrides=()):
+    from drake_ivc.runner import Task
+
+    if robot not in BASIN_SCENARIOS:
+        raise ValueError(f"basin maps exist for {sorted(BASIN_SCENARIOS)}, not {robot!r}")
+    axis = np.linspace(-range_deg, range_deg, grid)
+    tasks = [
+        Task(
+            BASIN_SCENARIOS[robot],
+            (
+                *overrides,
+                f"controller.mode={controller}",
+                f"initial_q_deg=[{float(q1)!r}, {float(q2)!r}]",
+            ),
+        )
+        for q1 in axis
+        for q2 in axis
+    ]
+    return axis, tasks
+
+
+def basin_map(
+    *,
+    robot="two_dof",
+    grid=21,
+    range_deg=20.0,
+    controller="invariance",
+    store,
+    workers=None,
+    scheduler=None,
+    progress=True,
+    overrides=(),
+) -> dict:
+    """Classifies a grid of upright starts q(0) = (q1, q2), from rest."""
+    import time
+
+    from drake_ivc.runner import run_tasks
+
+    axis, tasks = basin_tasks(
+        robot=robot, grid=grid, range_deg=range_deg, controller=controller, overrides=overrides
+    )
+    start = time.perf_counter()
+    summaries = run_tasks(
+        tasks,
+        store=store,
+        workers=workers,
+        scheduler=scheduler,
+        progress=progress,
+        description=f"basin {grid}x{grid}",
+    )
+    classes = [classify(s) for s in summaries]
+    grid_classes = [classes[i * grid : (i + 1) * grid] for i in range(grid)]
+    return {
+        "q1_deg": axis.tolist(),
+        "q2_deg": axis.tolist(),
+        "class": grid_classes,
+        "counts": {c: classes.count(c) for c in BASIN_CLASSES},
+        "wall_s": time.perf_counter() - start,
+    }
+
+
+def basin_figure(basin: dict, path, *, title="Basin of balance (thesis fig. 4.17)"):
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    from drake_ivc.io import save_figure
+
+    q1, q2 = np.array(basin["q1_deg"]), np.array(basin["q2_deg"])
+    index = np.array([[BASIN_CLASSES.index(c) for c in row] for row in basin["class"]])
+    step = (q1[1] - q1[0]) if len(q1) > 1 else 1.0
+    extent = [q1[0] - step / 2, q1[-1] + step / 2, q2[0] - step / 2, q2[-1] + step / 2]
+    fig, ax = plt.subplots(figsize=(5.5, 5))
+    cmap = ListedColormap([BASIN_COLOURS[c] for c in BASIN_CLASSES])
+    # class[i][j] is q1[i], q2[j]: put q1 on x, q2 on y.
+    ax.imshow(index.T, origin="lower", extent=extent, cmap=cmap, vmin=-0.5, vmax=2.5)
+    if len(q1) > 1:
+        ax.contour(q1, q2, (index == 0).T.astype(float), levels=[0.5], colors="k", linewidths=1.2)
+    ax.set_xlabel("q1(0) (deg)")
+    ax.set_ylabel("q2(0) (deg)")
+    ax.set_title(title, fontsize=10)
+    ax.legend(
+        handles=[Patch(color=BASIN_COLOURS[c], label=c) for c in BASIN_CLASSES]
+        + [Patch(facecolor="none", edgecolor="k", label="nominal-only basin")],
+        loc="upper right",
+        fontsize=7,
+    )
+    save_figure(fig, path)
+    plt.close(fig)

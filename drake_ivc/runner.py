@@ -1,0 +1,105 @@
+"""Running many simulations: a local process pool (default) or a Dask
+cluster, each finished run stored at once (atomic write) so that rerunning
+the same command resumes without repeating finished runs."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from drake_ivc.io import write_json
+
+
+@dataclass(frozen=True)
+class Task:
+    """One simulation: a scenario with overrides."""
+
+    scenario: str
+    overrides: tuple[str, ...] = field(default_factory=tuple)
+
+    @property
+    def key(self) -> str:
+        text = json.dumps([self.scenario, list(self.overrides)])
+        return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def run_task(task: Task) -> dict:
+    """Simulates one task; returns its summary (picklable, JSON-able)."""
+    from drake_ivc.scenario import load_scenario
+    from drake_ivc.simulation import simulate
+
+    return simulate(load_scenario(task.scenario, list(task.overrides))).summary
+
+
+def _stored(store: Path, task: Task):
+    path = store / f"{task.key}.json"
+    if path.is_file():
+        return json.loads(path.read_text())["summary"]
+    return None
+
+
+def run_tasks(
+    tasks: list[Task],
+    *,
+    store,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: bool = True,
+    description: str = "runs",
+) -> list[dict]:
+    """Summaries of every task, in order; finished ones are read from
+    ``store`` (a folder), the rest run and are stored as they finish."""
+    store = Path(store)
+    store.mkdir(parents=True, exist_ok=True)
+    results: dict[str, dict] = {}
+    todo = []
+    for task in tasks:
+        done = _stored(store, task)
+        if done is not None:
+            results[task.key] = done
+        elif task.key not in {t.key for t in todo}:
+            todo.append(task)
+    bar = None
+    if progress and todo:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc=description, unit="run")
+
+    def finish(task, summary):
+        write_json(
+            store / f"{task.key}.json",
+            {"scenario": task.scenario, "overrides": list(task.overrides), "summary": summary},
+        )
+        results[task.key] = summary
+        if bar is not None:
+            bar.update(1)
+
+    if scheduler:
+        _run_dask(todo, scheduler, finish)
+    elif todo:
+        workers = workers or os.cpu_count() or 1
+        if workers == 1:
+            for task in todo:
+                finish(task, run_task(task))
+        else:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                futures = {pool.submit(run_task, task): task for task in todo}
+                for future in as_completed(futures):
+                    finish(futures[future], future.result())
+    if bar is not None:
+        bar.close()
+    return [results[task.key] for task in tasks]
+
+
+def _run_dask(todo, scheduler, finish):
+    from dask.distributed import Client
+    from dask.distributed import as_completed as dask_completed
+
+    with Client(scheduler) as client:
+        futures = {client.submit(run_task, task, pure=False): task for task in todo}
+        for future in dask_completed(list(futures)):
+            finish(futures[future], future.result())
