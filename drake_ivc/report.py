@@ -68,7 +68,8 @@ def _claims_4_1_1(n: dict) -> list[Claim]:
     claims.append(
         Claim(
             "4.1.1",
-            "Option 1 (least norm) holds the ZMP on the boundary, but the ZMP and the torques jump.",
+            "Option 1 (least norm) holds the ZMP on the boundary, but the ZMP and the torques "
+            "jump.",
             {
                 "max_zmp_violation_m": opt1["max_zmp_violation_m"],
                 "max_torque_jump_Nm": opt1["max_torque_jump_Nm"],
