@@ -115,6 +115,8 @@ def _cmd_run(args) -> int:
 
     scenario = load_scenario(args.scenario, args.overrides)
     result = simulate(scenario)
+    if result.details["message"]:
+        print(f"drake-ivc: run stopped: {result.details['message']}", file=sys.stderr)
     if args.output is not None:
         from drake_ivc.figures import run_figures
 

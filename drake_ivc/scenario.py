@@ -3,11 +3,18 @@
 
 import dataclasses
 import math
+import typing
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from pydrake.common.yaml import yaml_dump, yaml_dump_typed, yaml_load_data, yaml_load_typed
+from pydrake.common.yaml import (
+    yaml_dump,
+    yaml_dump_typed,
+    yaml_load_data,
+    yaml_load_file,
+    yaml_load_typed,
+)
 from pydrake.systems.analysis import SimulatorConfig
 
 from drake_ivc.errors import ScenarioError
@@ -128,26 +135,56 @@ def builtin_scenarios() -> dict[str, Path]:
     return {Path(p.name).stem: Path(str(p)) for p in folder.iterdir() if p.name.endswith(".yaml")}
 
 
-_NESTED = {"robot": RobotConfig, "reference": ReferenceConfig, "controller": ControllerConfig}
+def _is_number(x) -> bool:
+    if isinstance(x, str):
+        # YAML 1.1 reads 1e300 (no dot) as a string; Drake's loader converts it.
+        try:
+            float(x)
+        except ValueError:
+            return False
+        return True
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
-def _check_key(key: str) -> None:
-    parts = key.split(".")
-    top = {f.name for f in dataclasses.fields(Scenario)}
-    if parts[0] not in top:
-        raise ScenarioError(f"unknown scenario key {key!r}; top-level keys: {sorted(top)}")
-    if parts[0] in _NESTED:
-        sub = {f.name for f in dataclasses.fields(_NESTED[parts[0]])}
-        if len(parts) != 2 or parts[1] not in sub:
+def _describe(kind) -> str:
+    return {float: "a number", int: "an integer", bool: "true or false", str: "a string"}.get(
+        kind, getattr(kind, "__name__", str(kind))
+    )
+
+
+def _check_tree(data, schema, path: str) -> None:
+    """Checks raw YAML data against a dataclass schema: unknown keys and the
+    type of every leaf, so that errors name the key (Drake's loader reports
+    'could not convert string to float' without saying where)."""
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{path or 'scenario'}: expected a mapping of keys, got {data!r}")
+    fields = {f.name: f.type for f in dataclasses.fields(schema)}
+    for key, value in data.items():
+        where = f"{path}.{key}" if path else str(key)
+        if key not in fields:
             raise ScenarioError(
-                f"unknown scenario key {key!r}; keys under {parts[0]}: "
-                + ", ".join(f"{parts[0]}.{k}" for k in sorted(sub))
+                f"unknown scenario key {where!r}; keys here: {', '.join(sorted(fields))}"
             )
-    elif parts[0] == "simulator_config":
-        if len(parts) > 2:
-            raise ScenarioError(f"unknown scenario key {key!r}")
-    elif len(parts) != 1:
-        raise ScenarioError(f"unknown scenario key {key!r}: {parts[0]} has no sub-keys")
+        _check_value(value, fields[key], where)
+
+
+def _check_value(value, kind, where: str) -> None:
+    origin = typing.get_origin(kind)
+    if dataclasses.is_dataclass(kind):
+        _check_tree(value, kind, where)
+    elif origin is list:
+        (item,) = typing.get_args(kind)
+        if not isinstance(value, list):
+            raise ScenarioError(f"{where}: expected a list, got {value!r}")
+        for i, x in enumerate(value):
+            _check_value(x, item, f"{where}[{i}]")
+    elif kind is float:
+        if not _is_number(value):
+            raise ScenarioError(f"{where}: expected a number, got {value!r}")
+    elif kind in (int, bool, str):
+        if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+            raise ScenarioError(f"{where}: expected {_describe(kind)}, got {value!r}")
+    # Drake's own config structs (SimulatorConfig) are checked by its loader.
 
 
 def _load(*, defaults=None, data=None, filename=None):
@@ -161,17 +198,30 @@ def _load(*, defaults=None, data=None, filename=None):
         raise ScenarioError(f"bad scenario {where}{message}") from None
 
 
+def _load_file(path) -> Scenario:
+    try:
+        data = yaml_load_file(str(path))
+    except Exception as e:  # noqa: BLE001 - any YAML parse error
+        message = " ".join(str(e).split())
+        raise ScenarioError(f"scenario file {path} is not valid YAML ({message})") from None
+    try:
+        _check_tree(data, Scenario, "")
+    except ScenarioError as e:
+        raise ScenarioError(f"in {path}: {e}") from None
+    return _load(defaults=Scenario(), filename=path)
+
+
 def load_scenario(name_or_path: str, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
     """A built-in scenario by name, or a YAML file, with KEY=VALUE overrides
     (VALUE is YAML, KEY dotted: ``controller.mode=basic``)."""
     builtins = builtin_scenarios()
     path = Path(name_or_path)
     if name_or_path in builtins:
-        scenario = _load(defaults=Scenario(), filename=builtins[name_or_path])
+        scenario = _load_file(builtins[name_or_path])
     elif path.suffix in (".yaml", ".yml"):
         if not path.is_file():
             raise ScenarioError(f"scenario file not found: {name_or_path}")
-        scenario = _load(defaults=Scenario(), filename=path)
+        scenario = _load_file(path)
         # A relative model path in a scenario file means: next to that file.
         model = Path(scenario.robot.model_file)
         if "://" not in scenario.robot.model_file and not model.is_absolute():
@@ -194,7 +244,6 @@ def apply_override(scenario: Scenario, item: str) -> Scenario:
     key = key.strip()
     if not sep or not key:
         raise ScenarioError(f"--set expects KEY=VALUE, got {item!r}")
-    _check_key(key)
     try:
         value = yaml_load_data(value_text) if value_text.strip() else None
     except Exception as e:  # noqa: BLE001 - any YAML parse error
@@ -202,6 +251,7 @@ def apply_override(scenario: Scenario, item: str) -> Scenario:
     tree = value
     for part in reversed(key.split(".")):
         tree = {part: tree}
+    _check_tree(tree, Scenario, "")
     try:
         new = _load(defaults=scenario, data=yaml_dump(tree))
     except ScenarioError as e:

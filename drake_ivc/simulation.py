@@ -322,8 +322,16 @@ def simulate(scenario: Scenario) -> SimulationResult:
     outcome = {"fall_reason": None, "fall_time_s": None, "joint_beyond_90deg_s": None}
     simulator.set_monitor(_fall_monitor(balance, scenario, outcome))
     start = time.perf_counter()
-    simulator.Initialize()
-    simulator.AdvanceTo(scenario.duration_s)
+    message = None
+    try:
+        simulator.Initialize()
+        simulator.AdvanceTo(scenario.duration_s)
+    except RuntimeError as e:
+        # Drake refuses a NaN/inf signal (e.g. torques overflowing at an
+        # absurd velocity); the run ends there as a numerical failure.
+        message = " ".join(str(e).split())
+        outcome["fall_reason"] = "numerical_failure"
+        outcome["fall_time_s"] = context.get_time()
     wall_s = time.perf_counter() - start
     logs = _aligned_logs(balance, context)
     summary = summarize(
@@ -333,7 +341,7 @@ def simulate(scenario: Scenario) -> SimulationResult:
         wall_s=wall_s,
         outcome=outcome,
     )
-    details = {"joint_beyond_90deg_s": outcome["joint_beyond_90deg_s"]}
+    details = {"joint_beyond_90deg_s": outcome["joint_beyond_90deg_s"], "message": message}
     return SimulationResult(logs=logs, summary=summary, balance=balance, details=details)
 
 

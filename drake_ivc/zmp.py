@@ -103,6 +103,10 @@ def CalcZmpAffineMap(plant, plant_context, masses: list[PointMass]) -> ZmpAffine
         bias = plant.CalcBiasTranslationalAcceleration(
             plant_context, JacobianWrtVariable.kV, frame, pm.p_BoBcm_B, world, world
         )[:, 0]
+        if not (np.all(np.isfinite(bias)) and np.all(np.isfinite(J))):
+            # Velocities so large that the bias accelerations overflow.
+            nan = np.full(nv, np.nan)
+            return ZmpAffineMap(N_u=np.full((2, nv), np.nan), N_0=nan[:2], D_u=nan, D_0=np.nan)
         m = pm.mass
         # z̈ − g_z = J_z u + (bias_z − g_z), and likewise for x, y.
         az_u, az_0 = J[2], bias[2] - g[2]
@@ -166,6 +170,11 @@ class ZmpEstimator(LeafSystem):
 
     def _CalcMap(self, context, output: BasicVector):
         x = self._state_port.Eval(context)
+        if not np.all(np.isfinite(x)):
+            # Drake aborts the process on a non-finite state; report NaN and
+            # let the switch flag it (the run ends as a numerical failure).
+            output.SetFromVector(np.full(ZmpAffineMap.size(self._nv), np.nan))
+            return
         self._plant.SetPositionsAndVelocities(self._plant_context, x)
         zmp_map = CalcZmpAffineMap(self._plant, self._plant_context, self._masses)
         output.SetFromVector(zmp_map.to_vector())
