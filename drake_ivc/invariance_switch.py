@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from drake_ivc.corrective import (
@@ -31,13 +32,15 @@ ALGORITHMS = ("nominal", "basic", "invariance")
 
 MODE_NOMINAL, MODE_LINE, MODE_POINT = 0, 1, 2
 
-# Indices into the ``status`` state/output vector.
-STATUS_CORNER_VERTEX = 0  # vertex held in point mode, else -1
-STATUS_NONADJACENT = 1  # 1 if the corner's two edges were not adjacent
-STATUS_SINGULAR = 2  # 1 if a constraint was singular and the switch fell back
-STATUS_UNLOADED = 3  # 1 if the applied u needs D(u) ≤ 0 (foot would pull)
-STATUS_NONFINITE = 4  # 1 if an input was NaN/inf (u held at its last value)
-STATUS_SIZE = 5
+# Indices into the ``diagnostics`` state/output vector.
+DIAG_ZMP_X, DIAG_ZMP_Y, DIAG_MAX_H = 0, 1, 2  # ZMP of the applied u, m
+DIAG_NOMINAL_ZMP_X, DIAG_NOMINAL_ZMP_Y, DIAG_NOMINAL_MAX_H = 3, 4, 5  # ZMP of u_nom, m
+DIAG_CORNER_VERTEX = 6  # vertex held in point mode, else −1
+DIAG_NONADJACENT = 7  # 1 if the corner's two edges were not adjacent
+DIAG_SINGULAR = 8  # 1 if a constraint was singular and the switch fell back
+DIAG_UNLOADED = 9  # 1 if the applied u needs D(u) ≤ 0 (foot would pull)
+DIAG_NONFINITE = 10  # 1 if an input was NaN/inf (u held at its last value)
+DIAG_SIZE = 11
 
 
 @dataclass
@@ -49,6 +52,8 @@ class Decision:
     active_edges: tuple[int, int]  # edges whose constraint is imposed, −1 = none
     p_WZmp: np.ndarray  # ZMP of u (nan when the foot is unloaded)
     max_h: float  # max_i h_i of that ZMP (inf when unloaded)
+    p_WZmp_nominal: np.ndarray  # ZMP of u_nom
+    max_h_nominal: float
     corner_vertex: int = -1
     nonadjacent: bool = False
     singular: bool = False
@@ -80,7 +85,23 @@ def decide(
     if algorithm not in ALGORITHMS:
         raise ValueError(f"unknown algorithm {algorithm!r}; expected one of {ALGORITHMS}")
     p_nom, h_nom = zmp_distances(zmp_map, sole, u_nom)
-    if algorithm == "nominal" or np.max(h_nom) <= tolerance_m:
+    max_h_nom = float(np.max(h_nom))
+
+    def _decision(u, mode, edges, p, h, **flags) -> Decision:
+        max_h = float(np.max(h))
+        return Decision(
+            u=np.asarray(u, dtype=float),
+            mode=mode,
+            active_edges=edges,
+            p_WZmp=p,
+            max_h=max_h,
+            p_WZmp_nominal=p_nom,
+            max_h_nominal=max_h_nom,
+            unloaded=not np.isfinite(max_h),
+            **flags,
+        )
+
+    if algorithm == "nominal" or max_h_nom <= tolerance_m:
         return _decision(u_nom, MODE_NOMINAL, (-1, -1), p_nom, h_nom)
 
     def line(edge):
@@ -129,19 +150,6 @@ def decide(
     )
 
 
-def _decision(u, mode, edges, p, h, **flags) -> Decision:
-    max_h = float(np.max(h))
-    return Decision(
-        u=np.asarray(u, dtype=float),
-        mode=mode,
-        active_edges=edges,
-        p_WZmp=p,
-        max_h=max_h,
-        unloaded=not np.isfinite(max_h),
-        **flags,
-    )
-
-
 class InvarianceSwitch(LeafSystem):
     """Chooses the applied auxiliary input u once per control period (ZOH).
 
@@ -155,14 +163,13 @@ class InvarianceSwitch(LeafSystem):
         - u
         - mode
         - active_edges
-        - zmp
-        - status
+        - diagnostics
 
-    Every output is discrete state written by the periodic update, so between
-    updates the plant sees a held u. ``zmp`` is (x, y, max_h) of the applied
-    u at the update; ``status`` holds the flags named by the STATUS_* indices.
-    Outputs sampled at t_k (by a logger) show the decision taken at t_{k−1}:
-    Drake publishes before it runs the discrete updates due at the same time.
+    Every output is discrete state written by the periodic update (the only
+    Python code the switch runs), so between updates the plant sees a held u.
+    ``diagnostics`` holds the values named by the DIAG_* indices. Outputs
+    sampled at t_k (by a logger) show the decision taken at t_{k−1}: Drake
+    publishes before it runs the discrete updates due at the same time.
 
     Args:
         sole: the SolePolygon.
@@ -184,35 +191,39 @@ class InvarianceSwitch(LeafSystem):
         self._weights = np.asarray(weights, dtype=float)
         self._tolerance_m = tolerance_m
         self._u_nom_port = self.DeclareVectorInputPort("u_nom", nv)
-        self._map_port = self.DeclareVectorInputPort("zmp_affine_map", ZmpAffineMap.size(nv))
+        self._map_port = self.DeclareAbstractInputPort(
+            "zmp_affine_map", AbstractValue.Make(ZmpAffineMap.nan(nv))
+        )
         # u_cur starts at zero ("hold still"); the first update is at t = 0,
         # before the plant integrates at all.
         self._u_state = self.DeclareDiscreteState(nv)
         self._mode_state = self.DeclareDiscreteState(1)
         self._edges_state = self.DeclareDiscreteState(np.array([-1.0, -1.0]))
-        self._zmp_state = self.DeclareDiscreteState(3)
-        status0 = np.zeros(STATUS_SIZE)
-        status0[STATUS_CORNER_VERTEX] = -1
-        self._status_state = self.DeclareDiscreteState(status0)
+        diagnostics = np.zeros(DIAG_SIZE)
+        diagnostics[DIAG_CORNER_VERTEX] = -1
+        self._diagnostics_state = self.DeclareDiscreteState(diagnostics)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._Update)
         self._u_port = self.DeclareStateOutputPort("u", self._u_state)
         self._mode_port = self.DeclareStateOutputPort("mode", self._mode_state)
         self._edges_port = self.DeclareStateOutputPort("active_edges", self._edges_state)
-        self._zmp_port = self.DeclareStateOutputPort("zmp", self._zmp_state)
-        self._status_port = self.DeclareStateOutputPort("status", self._status_state)
+        self._diagnostics_port = self.DeclareStateOutputPort("diagnostics", self._diagnostics_state)
+
+    @property
+    def diagnostics_state_index(self):
+        return self._diagnostics_state
 
     def _Update(self, context, discrete_state):
         u_cur = context.get_discrete_state(self._u_state).get_value()
         u_nom = self._u_nom_port.Eval(context)
-        map_vector = self._map_port.Eval(context)
-        if not (np.all(np.isfinite(u_nom)) and np.all(np.isfinite(map_vector))):
-            status = np.zeros(STATUS_SIZE)
-            status[STATUS_CORNER_VERTEX] = -1
-            status[STATUS_NONFINITE] = 1
-            discrete_state.get_mutable_vector(self._status_state).SetFromVector(status)
+        zmp_map = self._map_port.Eval(context)
+        if not (np.all(np.isfinite(u_nom)) and zmp_map.is_finite()):
+            diagnostics = np.zeros(DIAG_SIZE)
+            diagnostics[DIAG_CORNER_VERTEX] = -1
+            diagnostics[DIAG_NONFINITE] = 1
+            discrete_state.get_mutable_vector(self._diagnostics_state).SetFromVector(diagnostics)
             return
-        decision = decide(
-            zmp_map=ZmpAffineMap.from_vector(map_vector, self._nv),
+        d = decide(
+            zmp_map=zmp_map,
             sole=self._sole,
             u_nom=u_nom,
             u_cur=u_cur,
@@ -221,22 +232,21 @@ class InvarianceSwitch(LeafSystem):
             weights=self._weights,
             tolerance_m=self._tolerance_m,
         )
-        discrete_state.get_mutable_vector(self._u_state).SetFromVector(decision.u)
-        discrete_state.get_mutable_vector(self._mode_state).SetAtIndex(0, decision.mode)
-        discrete_state.get_mutable_vector(self._edges_state).SetFromVector(
-            np.array(decision.active_edges, dtype=float)
-        )
-        discrete_state.get_mutable_vector(self._zmp_state).SetFromVector(
-            np.array([*decision.p_WZmp, decision.max_h])
-        )
-        status = np.array(
+        discrete_state.get_mutable_vector(self._u_state).SetFromVector(d.u)
+        discrete_state.get_mutable_vector(self._mode_state).SetAtIndex(0, d.mode)
+        discrete_state.get_mutable_vector(self._edges_state).SetFromVector(d.active_edges)
+        discrete_state.get_mutable_vector(self._diagnostics_state).SetFromVector(
             [
-                decision.corner_vertex,
-                decision.nonadjacent,
-                decision.singular,
-                decision.unloaded,
-                decision.nonfinite,
-            ],
-            dtype=float,
+                d.p_WZmp[0],
+                d.p_WZmp[1],
+                d.max_h,
+                d.p_WZmp_nominal[0],
+                d.p_WZmp_nominal[1],
+                d.max_h_nominal,
+                d.corner_vertex,
+                d.nonadjacent,
+                d.singular,
+                d.unloaded,
+                d.nonfinite,
+            ]
         )
-        discrete_state.get_mutable_vector(self._status_state).SetFromVector(status)

@@ -87,6 +87,13 @@ class ControllerConfig:
 
 
 @dataclass
+class ZmpConfig:
+    # point_mass (the thesis's formula: every body a point mass at its CoM)
+    # | wrench (centre of pressure of the full rigid-body reaction wrench).
+    method: str = "point_mass"
+
+
+@dataclass
 class PushConfig:
     """An impulse J delivered as the constant force J / duration_s."""
 
@@ -109,6 +116,7 @@ class Scenario:
     robot: RobotConfig = field(default_factory=RobotConfig)
     reference: ReferenceConfig = field(default_factory=ReferenceConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
+    zmp: ZmpConfig = field(default_factory=ZmpConfig)
     # q(0), degrees.
     initial_q_deg: list[float] = field(default_factory=lambda: [0.0, 0.0])
     # q̇(0), degrees/s; empty = at rest.

@@ -20,7 +20,7 @@ from pydrake.systems.primitives import (
     Sine,
 )
 
-from drake_ivc import invariance_switch as switch_module
+from drake_ivc import invariance_switch as sw
 from drake_ivc.corrective import SOLUTIONS
 from drake_ivc.errors import ScenarioError
 from drake_ivc.invariance_switch import ALGORITHMS, InvarianceSwitch
@@ -29,7 +29,7 @@ from drake_ivc.nominal_controller import NominalController
 from drake_ivc.pusher import Pusher
 from drake_ivc.scenario import FALL_RULES, Scenario
 from drake_ivc.sole import SolePolygon
-from drake_ivc.zmp import ZmpEstimator, point_masses
+from drake_ivc.zmp import ZMP_METHODS, ZmpEstimator, ZmpModel, point_masses
 
 # The ZMP of the applied command counts as "left the sole" beyond this, m.
 ZMP_EXIT_TOLERANCE_M = 1e-6
@@ -132,7 +132,17 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
     builder.Connect(desired_state.get_output_port(), nominal.GetInputPort("desired_state"))
     builder.Connect(sine.get_output_port(2), nominal.GetInputPort("desired_acceleration"))
 
-    zmp_estimator = builder.AddNamedSystem("zmp_estimator", ZmpEstimator(plant=plant, sole=sole))
+    if scenario.zmp.method not in ZMP_METHODS:
+        raise ScenarioError(f"zmp.method must be one of {ZMP_METHODS}, got {scenario.zmp.method!r}")
+    zmp_model = ZmpModel(
+        plant=plant,
+        model_file=robot.model_file,
+        stance_foot_body=robot.stance_foot_body,
+        method=scenario.zmp.method,
+    )
+    zmp_estimator = builder.AddNamedSystem(
+        "zmp_estimator", ZmpEstimator(zmp_model=zmp_model, sole=sole, nv=nv)
+    )
     builder.Connect(plant.get_state_output_port(), zmp_estimator.GetInputPort("estimated_state"))
     builder.Connect(nominal.GetOutputPort("u_nom"), zmp_estimator.GetInputPort("u"))
 
@@ -180,14 +190,11 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
         "x": plant.get_state_output_port(),
         "q_des": q_des.get_output_port(),
         "u_nom": nominal.GetOutputPort("u_nom"),
-        "zmp_nominal": zmp_estimator.GetOutputPort("p_WZmp"),
-        "max_h_nominal": zmp_estimator.GetOutputPort("max_h"),
         "tau": tau_port,
         "u": switch.GetOutputPort("u"),
         "mode": switch.GetOutputPort("mode"),
         "active_edges": switch.GetOutputPort("active_edges"),
-        "zmp_applied": switch.GetOutputPort("zmp"),
-        "status": switch.GetOutputPort("status"),
+        "diagnostics": switch.GetOutputPort("diagnostics"),
     }
     loggers = {}
     for name, port in sources.items():
@@ -209,7 +216,7 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
 
 # Logs taken from the switch's state: the sample at t_k shows the decision of
 # t_{k−1} (Drake publishes before the discrete updates due at the same time).
-_DECISION_LOGS = ("u", "mode", "active_edges", "zmp_applied", "status")
+_DECISION_LOGS = ("u", "mode", "active_edges", "diagnostics")
 
 
 def _aligned_logs(balance: BalanceDiagram, context) -> dict[str, np.ndarray]:
@@ -224,21 +231,22 @@ def _aligned_logs(balance: BalanceDiagram, context) -> dict[str, np.ndarray]:
     x = raw["x"].data()
     logs["q"] = x[:nv, :K].T
     logs["qdot"] = x[nv:, :K].T
-    for name in ("q_des", "u_nom", "zmp_nominal", "push_force"):
+    for name in ("q_des", "u_nom", "push_force"):
         logs[name] = raw[name].data()[:, :K].T
-    logs["max_h_nominal"] = raw["max_h_nominal"].data()[0, :K]
     shifted = {name: raw[name].data()[:, 1 : K + 1].T for name in (*_DECISION_LOGS, "tau")}
     logs["u"] = shifted["u"]
     logs["tau"] = shifted["tau"]
     logs["mode"] = shifted["mode"][:, 0].astype(int)
     logs["active_edges"] = shifted["active_edges"].astype(int)
-    logs["zmp_applied"] = shifted["zmp_applied"][:, :2]
-    logs["max_h_applied"] = shifted["zmp_applied"][:, 2]
-    status = shifted["status"]
-    logs["corner_vertex"] = status[:, switch_module.STATUS_CORNER_VERTEX].astype(int)
-    logs["nonadjacent_corner"] = status[:, switch_module.STATUS_NONADJACENT].astype(bool)
-    logs["singular_fallback"] = status[:, switch_module.STATUS_SINGULAR].astype(bool)
-    logs["foot_unloaded"] = status[:, switch_module.STATUS_UNLOADED].astype(bool)
+    d = shifted["diagnostics"]
+    logs["zmp_applied"] = d[:, [sw.DIAG_ZMP_X, sw.DIAG_ZMP_Y]]
+    logs["max_h_applied"] = d[:, sw.DIAG_MAX_H]
+    logs["zmp_nominal"] = d[:, [sw.DIAG_NOMINAL_ZMP_X, sw.DIAG_NOMINAL_ZMP_Y]]
+    logs["max_h_nominal"] = d[:, sw.DIAG_NOMINAL_MAX_H]
+    logs["corner_vertex"] = d[:, sw.DIAG_CORNER_VERTEX].astype(int)
+    logs["nonadjacent_corner"] = d[:, sw.DIAG_NONADJACENT].astype(bool)
+    logs["singular_fallback"] = d[:, sw.DIAG_SINGULAR].astype(bool)
+    logs["foot_unloaded"] = d[:, sw.DIAG_UNLOADED].astype(bool)
     return logs
 
 
@@ -252,52 +260,68 @@ class SimulationResult:
     details: dict
 
 
-def lowest_point_z(plant, plant_context, stance_foot_body: str) -> float:
-    """The lowest height of any moving link's point mass or joint origin."""
-    foot = plant.GetBodyByName(stance_foot_body).index()
-    world = plant.world_frame()
-    lowest = math.inf
-    for pm in point_masses(plant):
-        if pm.body_index == foot:
-            continue
-        frame = plant.get_body(pm.body_index).body_frame()
-        lowest = min(
-            lowest, plant.CalcPointsPositions(plant_context, frame, pm.p_BoBcm_B, world)[2, 0]
+class GroundClearance:
+    """The lowest height of any moving link's point mass or joint origin
+    (the link_below_ground rule), one kinematics call per moving body."""
+
+    def __init__(self, plant, stance_foot_body: str):
+        self._plant = plant
+        foot = plant.GetBodyByName(stance_foot_body).index()
+        points: dict = {}
+        for pm in point_masses(plant):
+            if pm.p_WBcm_anchored is None:
+                points.setdefault(pm.body_index, []).append(pm.p_BoBcm_B)
+        for joint_index in plant.GetJointIndices():
+            joint = plant.get_joint(joint_index)
+            if joint.num_velocities() > 0 and joint.child_body().index() != foot:
+                frame = joint.frame_on_child()
+                X_BJ = frame.GetFixedPoseInBodyFrame()
+                points.setdefault(joint.child_body().index(), []).append(X_BJ.translation())
+        self._frames = [
+            (plant.get_body(b).body_frame(), np.column_stack(p)) for b, p in points.items()
+        ]
+
+    def lowest_z(self, plant_context) -> float:
+        world = self._plant.world_frame()
+        return min(
+            float(self._plant.CalcPointsPositions(plant_context, frame, p_BQ, world)[2].min())
+            for frame, p_BQ in self._frames
         )
-    for joint_index in plant.GetJointIndices():
-        joint = plant.get_joint(joint_index)
-        if joint.num_velocities() > 0:
-            z = joint.frame_on_child().CalcPoseInWorld(plant_context).translation()[2]
-            lowest = min(lowest, z)
-    return lowest
 
 
 def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, outcome: dict):
     plant = balance.plant
-    status_port = balance.switch.GetOutputPort("status")
+    nq = plant.num_positions()
+    switch = balance.switch
+    diagnostics_index = switch.diagnostics_state_index
     limit = math.pi / 2
-    rule = scenario.robot.fall_rule
-    # The 90° rule, noted (not stopping) when the fall rule is another one.
+    clearance = (
+        GroundClearance(plant, scenario.robot.stance_foot_body)
+        if scenario.robot.fall_rule == "link_below_ground"
+        else None
+    )
+    # The 90° rule, noted (not stopping) when the fall rule is another one;
+    # joints that start beyond 90° (arms hanging at −90°) do not count.
     q0_beyond = np.abs(balance.q0) > limit
 
     def monitor(root_context):
         plant_context = plant.GetMyContextFromRoot(root_context)
-        x = plant.GetPositionsAndVelocities(plant_context)
-        status = status_port.Eval(balance.switch.GetMyContextFromRoot(root_context))
+        x = plant_context.get_continuous_state_vector().CopyToVector()
+        diagnostics = switch.GetMyContextFromRoot(root_context).get_discrete_state(
+            diagnostics_index
+        )
         reason = None
-        beyond = np.abs(x[: plant.num_positions()]) > limit
-        if not np.all(np.isfinite(x)) or status[switch_module.STATUS_NONFINITE]:
+        beyond = np.abs(x[:nq]) > limit
+        if not np.isfinite(x.sum()) or diagnostics.GetAtIndex(sw.DIAG_NONFINITE):
             reason = "numerical_failure"
-        elif rule == "joint_beyond_90deg" and np.any(beyond):
+        elif clearance is None and beyond.any():
             reason = "joint_beyond_90deg"
-        elif rule == "link_below_ground" and (
-            lowest_point_z(plant, plant_context, scenario.robot.stance_foot_body) < 0.0
-        ):
+        elif clearance is not None and clearance.lowest_z(plant_context) < 0.0:
             reason = "link_below_ground"
-        elif status[switch_module.STATUS_UNLOADED]:
+        elif diagnostics.GetAtIndex(sw.DIAG_UNLOADED):
             # D(u) ≤ 0: the foot would have to pull on the ground; it lifts off.
             reason = "foot_unloaded"
-        if outcome["joint_beyond_90deg_s"] is None and np.any(beyond & ~q0_beyond):
+        if outcome["joint_beyond_90deg_s"] is None and (beyond & ~q0_beyond).any():
             outcome["joint_beyond_90deg_s"] = root_context.get_time()
         if reason is not None:
             outcome["fall_reason"] = reason

@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import BodyIndex, JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem
 
@@ -39,6 +40,20 @@ class ZmpAffineMap:
     def zmp(self, u) -> np.ndarray:
         """The ZMP (x, y) in the ground frame implied by the command u."""
         return self.numerator(u) / self.denominator(u)
+
+    def is_finite(self) -> bool:
+        return bool(
+            np.isfinite(self.D_0)
+            and np.all(np.isfinite(self.N_0))
+            and np.all(np.isfinite(self.N_u))
+            and np.all(np.isfinite(self.D_u))
+        )
+
+    @staticmethod
+    def nan(nv: int) -> ZmpAffineMap:
+        """A map of NaNs: what a non-finite state gives."""
+        row = np.full(nv, np.nan)
+        return ZmpAffineMap(N_u=np.vstack([row, row]), N_0=row[:2].copy(), D_u=row, D_0=np.nan)
 
     def to_vector(self) -> np.ndarray:
         return np.concatenate([self.N_u.ravel(), self.N_0, self.D_u, [self.D_0]])
@@ -66,18 +81,25 @@ class PointMass:
     body_index: BodyIndex
     mass: float  # kg
     p_BoBcm_B: np.ndarray  # m
+    # For a body welded to the world (the stance foot): its fixed p_WBcm, m.
+    p_WBcm_anchored: np.ndarray | None = None
 
 
 def point_masses(plant) -> list[PointMass]:
-    """Every body of the plant that has mass, at its default CoM."""
+    """Every body of the (finalized) plant that has mass, at its default CoM."""
+    context = plant.CreateDefaultContext()
     result = []
     for i in range(plant.num_bodies()):
         body = plant.get_body(BodyIndex(i))
-        if body.index() == plant.world_body().index():
+        if body.index() == plant.world_body().index() or not body.default_mass() > 0.0:
             continue
-        mass = body.default_mass()
-        if mass > 0.0:
-            result.append(PointMass(body.index(), mass, np.array(body.default_com())))
+        p_BoBcm_B = np.array(body.default_com())
+        anchored = None
+        if plant.IsAnchored(body):
+            anchored = plant.CalcPointsPositions(
+                context, body.body_frame(), p_BoBcm_B, plant.world_frame()
+            )[:, 0]
+        result.append(PointMass(body.index(), body.default_mass(), p_BoBcm_B, anchored))
     return result
 
 
@@ -86,36 +108,159 @@ def CalcZmpAffineMap(plant, plant_context, masses: list[PointMass]) -> ZmpAffine
 
     Gravity is the plant's own gravity vector (a tilted vector models an
     inclined ground). Assumes q̇ = v (revolute/prismatic joints), so q̈ = u.
+    Non-finite velocities give a non-finite map (callers check it).
     """
     world = plant.world_frame()
     g = plant.gravity_field().gravity_vector()
     nv = plant.num_velocities()
-    N_u = np.zeros((2, nv))
-    N_0 = np.zeros(2)
-    D_u = np.zeros(nv)
-    D_0 = 0.0
-    for pm in masses:
+    k = len(masses)
+    m = np.empty(k)
+    P = np.empty((k, 3))  # p_WBcm per mass
+    J = np.zeros((k, 3, nv))  # translational Jacobians wrt v
+    B = np.zeros((k, 3))  # bias accelerations J̇ v
+    for i, pm in enumerate(masses):
+        m[i] = pm.mass
+        if pm.p_WBcm_anchored is not None:
+            P[i] = pm.p_WBcm_anchored  # welded: no motion, J = 0, bias = 0
+            continue
         frame = plant.get_body(pm.body_index).body_frame()
-        p = plant.CalcPointsPositions(plant_context, frame, pm.p_BoBcm_B, world)[:, 0]
-        J = plant.CalcJacobianTranslationalVelocity(
+        P[i] = plant.CalcPointsPositions(plant_context, frame, pm.p_BoBcm_B, world)[:, 0]
+        J[i] = plant.CalcJacobianTranslationalVelocity(
             plant_context, JacobianWrtVariable.kV, frame, pm.p_BoBcm_B, world, world
         )
-        bias = plant.CalcBiasTranslationalAcceleration(
+        B[i] = plant.CalcBiasTranslationalAcceleration(
             plant_context, JacobianWrtVariable.kV, frame, pm.p_BoBcm_B, world, world
         )[:, 0]
-        if not (np.all(np.isfinite(bias)) and np.all(np.isfinite(J))):
-            # Velocities so large that the bias accelerations overflow.
-            nan = np.full(nv, np.nan)
-            return ZmpAffineMap(N_u=np.full((2, nv), np.nan), N_0=nan[:2], D_u=nan, D_0=np.nan)
-        m = pm.mass
-        # z̈ − g_z = J_z u + (bias_z − g_z), and likewise for x, y.
-        az_u, az_0 = J[2], bias[2] - g[2]
-        D_u += m * az_u
-        D_0 += m * az_0
-        for row, k in ((0, 0), (1, 1)):
-            N_u[row] += m * (p[k] * az_u - p[2] * J[k])
-            N_0[row] += m * (p[k] * az_0 - p[2] * (bias[k] - g[k]))
+    # Overflowing velocities make inf·0 here; the result is then non-finite
+    # and the switch treats it as a numerical failure.
+    with np.errstate(invalid="ignore", over="ignore"):
+        A0 = B - g  # (ẍ, ÿ, z̈) − g at u = 0
+        az_u = J[:, 2, :]  # ∂z̈/∂u
+        N_u = np.empty((2, nv))
+        N_0 = np.empty(2)
+        for r in (0, 1):
+            N_u[r] = (m * P[:, r]) @ az_u - (m * P[:, 2]) @ J[:, r, :]
+            N_0[r] = (m * P[:, r]) @ A0[:, 2] - (m * P[:, 2]) @ A0[:, r]
+        D_u = m @ az_u
+        D_0 = float(m @ A0[:, 2])
     return ZmpAffineMap(N_u=N_u, N_0=N_0, D_u=D_u, D_0=D_0)
+
+
+ZMP_METHODS = ("point_mass", "wrench")
+
+
+class ZmpModel:
+    """The ZMP's affine map from the ground reaction wrench, by inverse
+    dynamics of a copy of the robot whose stance foot is free (a floating
+    base) but held at its weld pose with zero acceleration: the floating
+    joint's six generalised forces are the wrench the ground must apply.
+
+    ``method="wrench"`` uses the model's inertias: the exact ZMP (centre of
+    pressure). ``method="point_mass"`` gives every body of the copy a point
+    mass at its CoM: the thesis's formula, CalcZmpAffineMap() above, in a few
+    C++ calls instead of three per body.
+
+    Args:
+        plant: the finalized (welded) plant, for gravity and joint names.
+        model_file: the same model file, parsed again for the copy.
+        stance_foot_body: the body welded to the world.
+        method: one of ZMP_METHODS.
+    """
+
+    def __init__(self, *, plant, model_file, stance_foot_body, method="point_mass"):
+        from pydrake.multibody.plant import MultibodyPlant
+        from pydrake.multibody.tree import RotationalInertia, SpatialInertia
+
+        from drake_ivc.errors import ModelError
+        from drake_ivc.models import add_robot
+
+        if method not in ZMP_METHODS:
+            raise ValueError(f"zmp method must be one of {ZMP_METHODS}, got {method!r}")
+        copy = MultibodyPlant(0.0)
+        add_robot(copy, model_file=model_file, stance_foot_body=stance_foot_body)
+        copy.mutable_gravity_field().set_gravity_vector(plant.gravity_field().gravity_vector())
+        foot = copy.GetBodyByName(stance_foot_body)
+        weld = [
+            copy.get_joint(j)
+            for j in copy.GetJointIndices()
+            if copy.get_joint(j).num_velocities() == 0
+            and {copy.get_joint(j).parent_body().index(), copy.get_joint(j).child_body().index()}
+            == {copy.world_body().index(), foot.index()}
+        ]
+        if len(weld) != 1:
+            raise ModelError(
+                f"{model_file}: the stance foot {stance_foot_body!r} must be welded directly "
+                "to the world"
+            )
+        copy.RemoveJoint(weld[0])
+        copy.Finalize()
+        context = copy.CreateDefaultContext()
+        if method == "point_mass":
+            for i in range(copy.num_bodies()):
+                body = copy.get_body(BodyIndex(i))
+                if body.index() == copy.world_body().index():
+                    continue
+                M_BBo_B = body.CalcSpatialInertiaInBodyFrame(context)
+                point = (
+                    SpatialInertia.MakeFromCentralInertia(
+                        M_BBo_B.get_mass(), M_BBo_B.get_com(), RotationalInertia(0.0, 0.0, 0.0)
+                    )
+                    if M_BBo_B.get_mass() > 0.0
+                    else SpatialInertia.Zero()
+                )
+                body.SetSpatialInertiaInBodyFrame(context, point)
+        # The foot held where the weld puts it.
+        X_WF = plant.GetBodyByName(stance_foot_body).EvalPoseInWorld(plant.CreateDefaultContext())
+        copy.SetFreeBodyPose(context, foot, X_WF)
+        self._p_WFo = X_WF.translation()
+        self._copy = copy
+        self._context = context
+        self._nv = plant.num_velocities()
+        # Original joint dofs -> the copy's dofs (matched by joint name).
+        q_index, v_index = np.empty(plant.num_positions(), int), np.empty(self._nv, int)
+        for j in plant.GetJointIndices():
+            joint = plant.get_joint(j)
+            if joint.num_velocities() == 0:
+                continue
+            twin = copy.GetJointByName(joint.name())
+            for k in range(joint.num_positions()):
+                q_index[joint.position_start() + k] = twin.position_start() + k
+            for k in range(joint.num_velocities()):
+                v_index[joint.velocity_start() + k] = twin.velocity_start() + k
+        self._q_index, self._v_index = q_index, v_index
+        start = foot.floating_velocities_start_in_v()
+        # QuaternionFloatingJoint velocities: ω_WF (in W), then v_WFo (in W).
+        self._base = np.arange(start, start + 6)
+        self._q_full = copy.GetPositions(context).copy()
+        self._v_full = np.zeros(copy.num_velocities())
+
+    def calc(self, x) -> ZmpAffineMap:
+        """The affine map at the welded robot's state x = (q, v); all NaN if x
+        is not finite (Drake aborts the process on a non-finite state)."""
+        if not np.all(np.isfinite(x)):
+            return ZmpAffineMap.nan(self._nv)
+        nq = len(self._q_index)
+        self._q_full[self._q_index] = x[:nq]
+        self._v_full[self._v_index] = x[nq:]
+        copy, context = self._copy, self._context
+        copy.SetPositions(context, self._q_full)
+        copy.SetVelocities(context, self._v_full)
+        M = copy.CalcMassMatrix(context)
+        tau_0 = copy.CalcBiasTerm(context) - copy.CalcGravityGeneralizedForces(context)
+        W_u = M[np.ix_(self._base, self._v_index)]  # ∂(n_Fo, f)/∂u
+        W_0 = tau_0[self._base]
+        # Moment about the world origin: n_O = n_Fo + p_WFo × f.
+        p = self._p_WFo
+        skew = np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
+        n_u = W_u[:3] + skew @ W_u[3:]
+        n_0 = W_0[:3] + skew @ W_0[3:]
+        # CoP on z = 0: x = −n_Oy / f_z, y = n_Ox / f_z.
+        return ZmpAffineMap(
+            N_u=np.vstack([-n_u[1], n_u[0]]),
+            N_0=np.array([-n_0[1], n_0[0]]),
+            D_u=W_u[5].copy(),
+            D_0=float(W_0[5]),
+        )
 
 
 class ZmpEstimator(LeafSystem):
@@ -128,63 +273,41 @@ class ZmpEstimator(LeafSystem):
         - estimated_state
         - u
         output_ports:
-        - p_WZmp
-        - max_h
         - zmp_affine_map
+        - zmp
 
     ``zmp_affine_map`` depends on the state only (it is what the invariance
-    switch needs); ``p_WZmp`` evaluates it at ``u``; ``max_h`` is the largest
-    signed distance of that ZMP from the sole's edges (negative = inside).
+    switch needs); ``zmp`` is (x, y, max_h): the ZMP of ``u`` and its largest
+    signed distance from the sole's edges (negative = inside).
 
     Args:
-        plant: the finalized MultibodyPlant (not owned; must outlive this).
+        zmp_model: a ZmpModel of the robot.
         sole: the SolePolygon.
+        nv: number of generalised velocities.
     """
 
-    def __init__(self, *, plant, sole):
+    def __init__(self, *, zmp_model, sole, nv):
         super().__init__()
-        self._plant = plant
+        self._zmp_model = zmp_model
         self._sole = sole
-        self._masses = point_masses(plant)
-        self._nv = plant.num_velocities()
-        nx = plant.num_multibody_states()
-        # Scratch context: fully rewritten from the input at every calc, so it
-        # carries no memory between calls (output ports are cached anyway).
-        self._plant_context = plant.CreateDefaultContext()
-        self._state_port = self.DeclareVectorInputPort("estimated_state", nx)
-        self._u_port = self.DeclareVectorInputPort("u", self._nv)
+        self._nv = nv
+        self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * nv)
+        self._u_port = self.DeclareVectorInputPort("u", nv)
         state_ticket = {self.input_port_ticket(self._state_port.get_index())}
         both_tickets = state_ticket | {self.input_port_ticket(self._u_port.get_index())}
-        self._map_port = self.DeclareVectorOutputPort(
+        self._map_port = self.DeclareAbstractOutputPort(
             "zmp_affine_map",
-            ZmpAffineMap.size(self._nv),
+            lambda: AbstractValue.Make(ZmpAffineMap.nan(nv)),
             self._CalcMap,
             prerequisites_of_calc=state_ticket,
         )
         self._zmp_port = self.DeclareVectorOutputPort(
-            "p_WZmp", 2, self._CalcZmp, prerequisites_of_calc=both_tickets
-        )
-        self._max_h_port = self.DeclareVectorOutputPort(
-            "max_h", 1, self._CalcMaxH, prerequisites_of_calc=both_tickets
+            "zmp", 3, self._CalcZmp, prerequisites_of_calc=both_tickets
         )
 
-    def _CalcMap(self, context, output: BasicVector):
-        x = self._state_port.Eval(context)
-        if not np.all(np.isfinite(x)):
-            # Drake aborts the process on a non-finite state; report NaN and
-            # let the switch flag it (the run ends as a numerical failure).
-            output.SetFromVector(np.full(ZmpAffineMap.size(self._nv), np.nan))
-            return
-        self._plant.SetPositionsAndVelocities(self._plant_context, x)
-        zmp_map = CalcZmpAffineMap(self._plant, self._plant_context, self._masses)
-        output.SetFromVector(zmp_map.to_vector())
-
-    def _zmp(self, context) -> np.ndarray:
-        zmp_map = ZmpAffineMap.from_vector(self._map_port.Eval(context), self._nv)
-        return zmp_map.zmp(self._u_port.Eval(context))
+    def _CalcMap(self, context, output):
+        output.set_value(self._zmp_model.calc(self._state_port.Eval(context)))
 
     def _CalcZmp(self, context, output: BasicVector):
-        output.SetFromVector(self._zmp(context))
-
-    def _CalcMaxH(self, context, output: BasicVector):
-        output.SetAtIndex(0, float(np.max(self._sole.h(self._zmp(context)))))
+        p = self._map_port.Eval(context).zmp(self._u_port.Eval(context))
+        output.SetFromVector([p[0], p[1], float(np.max(self._sole.h(p)))])

@@ -7,11 +7,12 @@ from drake_ivc.cli import main
 EXPECTED = (
     "plant",
     "reference_sine",
+    "pusher",
     "nominal_controller",
     "zmp_estimator",
     "invariance_switch",
     "computed_torque",
-    "log_zmp_applied",
+    "log_diagnostics",
     "(split)",  # plant/split: the plant's inputs and outputs drawn apart
 )
 COMMITTED = Path(__file__).resolve().parent.parent / "diagrams"

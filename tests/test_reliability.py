@@ -6,7 +6,7 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from drake_ivc.cli import main
-from drake_ivc.invariance_switch import MODE_LINE, decide
+from drake_ivc.invariance_switch import DIAG_NONFINITE, MODE_LINE, decide
 from drake_ivc.scenario import load_scenario
 from drake_ivc.simulation import build_diagram, simulate
 from drake_ivc.zmp import ZmpAffineMap
@@ -20,7 +20,7 @@ def test_zmp_estimator_never_hands_a_nan_state_to_the_plant():
     context = estimator.CreateDefaultContext()
     estimator.GetInputPort("estimated_state").FixValue(context, [np.nan, 0.0, 0.0, 0.0])
     estimator.GetInputPort("u").FixValue(context, [0.0, 0.0])
-    assert np.all(np.isnan(estimator.GetOutputPort("zmp_affine_map").Eval(context)))
+    assert not estimator.GetOutputPort("zmp_affine_map").Eval(context).is_finite()
 
 
 def test_switch_holds_u_and_flags_nonfinite_input():
@@ -29,12 +29,14 @@ def test_switch_holds_u_and_flags_nonfinite_input():
     context = switch.CreateDefaultContext()
     context.SetDiscreteState(0, [0.25, -0.5])
     switch.GetInputPort("u_nom").FixValue(context, [np.nan, 0.0])
-    switch.GetInputPort("zmp_affine_map").FixValue(context, np.zeros(ZmpAffineMap.size(2)))
+    zmp_map = ZmpAffineMap(N_u=np.zeros((2, 2)), N_0=np.zeros(2), D_u=np.zeros(2), D_0=60.0)
+    switch.GetInputPort("zmp_affine_map").FixValue(context, zmp_map)
     simulator = Simulator(switch, context)
     simulator.AdvanceTo(0.0005)  # runs the periodic update at t = 0
     state = simulator.get_context().get_discrete_state()
     np.testing.assert_array_equal(state.get_vector(0).get_value(), [0.25, -0.5])
-    assert state.get_vector(4).get_value()[4] == 1.0  # STATUS_NONFINITE
+    diagnostics = state.get_vector(switch.diagnostics_state_index).get_value()
+    assert diagnostics[DIAG_NONFINITE] == 1.0
 
 
 def test_overflowing_state_ends_as_numerical_failure_not_abort():
