@@ -216,7 +216,7 @@ class InvarianceSwitch(LeafSystem):
         u_cur = context.get_discrete_state(self._u_state).get_value()
         u_nom = self._u_nom_port.Eval(context)
         zmp_map = self._map_port.Eval(context)
-        if not (np.all(np.isfinite(u_nom)) and zmp_map.is_finite()):
+        if not (np.isfinite(u_nom.sum()) and zmp_map.is_finite()):
             diagnostics = np.zeros(DIAG_SIZE)
             diagnostics[DIAG_CORNER_VERTEX] = -1
             diagnostics[DIAG_NONFINITE] = 1

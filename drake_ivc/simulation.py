@@ -311,17 +311,22 @@ def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, outcome: dict):
             diagnostics_index
         )
         reason = None
-        beyond = np.abs(x[:nq]) > limit
+        abs_q = np.abs(x[:nq])
+        any_beyond = abs_q.max() > limit
         if not np.isfinite(x.sum()) or diagnostics.GetAtIndex(sw.DIAG_NONFINITE):
             reason = "numerical_failure"
-        elif clearance is None and beyond.any():
+        elif clearance is None and any_beyond:
             reason = "joint_beyond_90deg"
         elif clearance is not None and clearance.lowest_z(plant_context) < 0.0:
             reason = "link_below_ground"
         elif diagnostics.GetAtIndex(sw.DIAG_UNLOADED):
             # D(u) ≤ 0: the foot would have to pull on the ground; it lifts off.
             reason = "foot_unloaded"
-        if outcome["joint_beyond_90deg_s"] is None and (beyond & ~q0_beyond).any():
+        if (
+            any_beyond
+            and outcome["joint_beyond_90deg_s"] is None
+            and ((abs_q > limit) & ~q0_beyond).any()
+        ):
             outcome["joint_beyond_90deg_s"] = root_context.get_time()
         if reason is not None:
             outcome["fall_reason"] = reason

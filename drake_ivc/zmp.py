@@ -231,13 +231,20 @@ class ZmpModel:
         start = foot.floating_velocities_start_in_v()
         # QuaternionFloatingJoint velocities: ω_WF (in W), then v_WFo (in W).
         self._base = np.arange(start, start + 6)
+        self._base_by_joints = np.ix_(self._base, v_index)
+        # Moment about the world origin n_O = n_Fo + p_WFo × f; the CoP on z = 0
+        # is x = −n_Oy / f_z, y = n_Ox / f_z: rows (N_x, N_y, D) of a 3×6 map.
+        p = self._p_WFo
+        skew = np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
+        to_origin = np.hstack([np.eye(3), skew])  # n_O = to_origin @ (n_Fo, f)
+        self._wrench_to_zmp = np.vstack([-to_origin[1], to_origin[0], np.eye(6)[5]])
         self._q_full = copy.GetPositions(context).copy()
         self._v_full = np.zeros(copy.num_velocities())
 
     def calc(self, x) -> ZmpAffineMap:
         """The affine map at the welded robot's state x = (q, v); all NaN if x
         is not finite (Drake aborts the process on a non-finite state)."""
-        if not np.all(np.isfinite(x)):
+        if not np.isfinite(x.sum()):
             return ZmpAffineMap.nan(self._nv)
         nq = len(self._q_index)
         self._q_full[self._q_index] = x[:nq]
@@ -247,20 +254,12 @@ class ZmpModel:
         copy.SetVelocities(context, self._v_full)
         M = copy.CalcMassMatrix(context)
         tau_0 = copy.CalcBiasTerm(context) - copy.CalcGravityGeneralizedForces(context)
-        W_u = M[np.ix_(self._base, self._v_index)]  # ∂(n_Fo, f)/∂u
+        W_u = M[self._base_by_joints]  # ∂(n_Fo, f)/∂u
         W_0 = tau_0[self._base]
-        # Moment about the world origin: n_O = n_Fo + p_WFo × f.
-        p = self._p_WFo
-        skew = np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
-        n_u = W_u[:3] + skew @ W_u[3:]
-        n_0 = W_0[:3] + skew @ W_0[3:]
-        # CoP on z = 0: x = −n_Oy / f_z, y = n_Ox / f_z.
-        return ZmpAffineMap(
-            N_u=np.vstack([-n_u[1], n_u[0]]),
-            N_0=np.array([-n_0[1], n_0[0]]),
-            D_u=W_u[5].copy(),
-            D_0=float(W_0[5]),
-        )
+        # (N_x, N_y, D) = S (n_Fo, f), precomputed in __init__.
+        S = self._wrench_to_zmp
+        ND_u, ND_0 = S @ W_u, S @ W_0
+        return ZmpAffineMap(N_u=ND_u[:2], N_0=ND_0[:2], D_u=ND_u[2], D_0=float(ND_0[2]))
 
 
 class ZmpEstimator(LeafSystem):
