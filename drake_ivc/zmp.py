@@ -254,6 +254,8 @@ class ZmpModel:
         copy.SetVelocities(context, self._v_full)
         M = copy.CalcMassMatrix(context)
         tau_0 = copy.CalcBiasTerm(context) - copy.CalcGravityGeneralizedForces(context)
+        if not np.isfinite(tau_0.sum()):
+            return ZmpAffineMap.nan(self._nv)  # velocities so large they overflow
         W_u = M[self._base_by_joints]  # ∂(n_Fo, f)/∂u
         W_0 = tau_0[self._base]
         # (N_x, N_y, D) = S (n_Fo, f), precomputed in __init__.
