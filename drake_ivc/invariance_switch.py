@@ -26,9 +26,10 @@ from drake_ivc.corrective import (
     point_constraint,
     solve,
 )
+from drake_ivc.qp import qp_filter
 from drake_ivc.zmp import ZmpAffineMap
 
-ALGORITHMS = ("nominal", "basic", "invariance")
+ALGORITHMS = ("nominal", "basic", "invariance", "qp")
 
 MODE_NOMINAL, MODE_LINE, MODE_POINT = 0, 1, 2
 
@@ -40,7 +41,8 @@ DIAG_NONADJACENT = 7  # 1 if the corner's two edges were not adjacent
 DIAG_SINGULAR = 8  # 1 if a constraint was singular and the switch fell back
 DIAG_UNLOADED = 9  # 1 if the applied u needs D(u) ≤ 0 (foot would pull)
 DIAG_NONFINITE = 10  # 1 if an input was NaN/inf (u held at its last value)
-DIAG_SIZE = 11
+DIAG_INFEASIBLE = 11  # 1 if the QP's foot-load bound made it infeasible
+DIAG_SIZE = 12
 
 
 @dataclass
@@ -59,6 +61,7 @@ class Decision:
     singular: bool = False
     unloaded: bool = False
     nonfinite: bool = False
+    infeasible: bool = False
 
 
 def zmp_distances(zmp_map: ZmpAffineMap, sole, u) -> tuple[np.ndarray, np.ndarray]:
@@ -80,8 +83,11 @@ def decide(
     solution: str,
     weights,
     tolerance_m: float,
+    margin_m: float = 0.0,
+    min_normal_force_N: float = 1.0,
 ) -> Decision:
-    """One step of Algorithm 1/2 (or pass-through), as a pure function."""
+    """One step of Algorithm 1/2, the QP filter, or pass-through, as a pure
+    function. ``margin_m`` and ``min_normal_force_N`` are the QP's."""
     if algorithm not in ALGORITHMS:
         raise ValueError(f"unknown algorithm {algorithm!r}; expected one of {ALGORITHMS}")
     p_nom, h_nom = zmp_distances(zmp_map, sole, u_nom)
@@ -101,6 +107,19 @@ def decide(
             **flags,
         )
 
+    if algorithm == "qp":
+        u, edges, feasible = qp_filter(
+            zmp_map,
+            sole,
+            u_nom=u_nom,
+            weights=weights,
+            margin_m=margin_m,
+            min_normal_force_N=min_normal_force_N,
+        )
+        p, h = zmp_distances(zmp_map, sole, u)
+        mode = (MODE_NOMINAL, MODE_LINE)[min(len(edges), 1)] if len(edges) < 2 else MODE_POINT
+        padded = (*edges, -1, -1)[:2]
+        return _decision(u, mode, padded, p, h, infeasible=not feasible)
     if algorithm == "nominal" or max_h_nom <= tolerance_m:
         return _decision(u_nom, MODE_NOMINAL, (-1, -1), p_nom, h_nom)
 
@@ -180,10 +199,26 @@ class InvarianceSwitch(LeafSystem):
         period_s: control period (s).
         tolerance_m: "inside" means max h ≤ tolerance_m (a ZMP held on an
             edge has h = 0 up to rounding).
+        margin_m: the QP's required distance inside every edge (m).
+        min_normal_force_N: the QP's lower bound on D(u) (N).
     """
 
-    def __init__(self, *, sole, nv, algorithm, solution, weights, period_s, tolerance_m=1e-9):
+    def __init__(
+        self,
+        *,
+        sole,
+        nv,
+        algorithm,
+        solution,
+        weights,
+        period_s,
+        tolerance_m=1e-9,
+        margin_m=0.0,
+        min_normal_force_N=1.0,
+    ):
         super().__init__()
+        self._margin_m = margin_m
+        self._min_normal_force_N = min_normal_force_N
         self._sole = sole
         self._nv = nv
         self._algorithm = algorithm
@@ -231,6 +266,8 @@ class InvarianceSwitch(LeafSystem):
             solution=self._solution,
             weights=self._weights,
             tolerance_m=self._tolerance_m,
+            margin_m=self._margin_m,
+            min_normal_force_N=self._min_normal_force_N,
         )
         discrete_state.get_mutable_vector(self._u_state).SetFromVector(d.u)
         discrete_state.get_mutable_vector(self._mode_state).SetAtIndex(0, d.mode)
@@ -248,5 +285,6 @@ class InvarianceSwitch(LeafSystem):
                 d.singular,
                 d.unloaded,
                 d.nonfinite,
+                d.infeasible,
             ]
         )

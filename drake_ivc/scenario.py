@@ -70,7 +70,7 @@ class ReferenceConfig:
 
 @dataclass
 class ControllerConfig:
-    # nominal | basic (Algorithm 1) | invariance (Algorithm 2).
+    # nominal | basic (Algorithm 1) | invariance (Algorithm 2) | qp (all edges at once).
     mode: str = "invariance"
     # least_norm | least_deviation | weighted.
     solution: str = "weighted"
@@ -84,6 +84,10 @@ class ControllerConfig:
     period_s: float = 0.001
     # "Inside" means max_i h_i ≤ tolerance_m, m.
     tolerance_m: float = 1e-9
+    # qp only: distance kept inside every edge, m.
+    margin_m: float = 0.0
+    # qp only: lower bound on the foot's normal force D(u), N.
+    min_normal_force_N: float = 1.0
 
 
 @dataclass

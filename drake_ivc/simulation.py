@@ -74,6 +74,12 @@ def validate(scenario: Scenario, nv: int) -> dict:
             raise ScenarioError(f"{name} must be > 0, got {value}")
     if not c.tolerance_m >= 0:
         raise ScenarioError(f"controller.tolerance_m must be >= 0, got {c.tolerance_m}")
+    if not c.margin_m >= 0:
+        raise ScenarioError(f"controller.margin_m must be >= 0, got {c.margin_m}")
+    if not c.min_normal_force_N > 0:
+        raise ScenarioError(
+            f"controller.min_normal_force_N must be > 0, got {c.min_normal_force_N}"
+        )
     weights = _vector(c.weights, nv, "controller.weights") if c.weights else np.ones(nv)
     if not np.all(weights > 0):
         raise ScenarioError(f"controller.weights must all be > 0, got {list(c.weights)}")
@@ -156,6 +162,8 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
             weights=params["weights"],
             period_s=c.period_s,
             tolerance_m=c.tolerance_m,
+            margin_m=c.margin_m,
+            min_normal_force_N=c.min_normal_force_N,
         ),
     )
     builder.Connect(nominal.GetOutputPort("u_nom"), switch.GetInputPort("u_nom"))
@@ -247,6 +255,7 @@ def _aligned_logs(balance: BalanceDiagram, context) -> dict[str, np.ndarray]:
     logs["nonadjacent_corner"] = d[:, sw.DIAG_NONADJACENT].astype(bool)
     logs["singular_fallback"] = d[:, sw.DIAG_SINGULAR].astype(bool)
     logs["foot_unloaded"] = d[:, sw.DIAG_UNLOADED].astype(bool)
+    logs["qp_infeasible"] = d[:, sw.DIAG_INFEASIBLE].astype(bool)
     return logs
 
 

@@ -1,0 +1,107 @@
+"""The QP safety filter (beyond the thesis): every edge at once.
+
+Each control step: minimise ‖W⁻¹(u − u_nom)‖² subject to h_i(u) ≤ −margin for
+every edge i, written linearly by multiplying with the positive denominator,
+
+    (n_i·N_u − (d_i − margin) D_u) u ≤ (d_i − margin) D_0 − n_i·N_0,
+
+and D(u) ≥ D_min (the foot stays loaded). With y = W⁻¹(u − u_nom) this is the
+least-distance problem min ½‖y‖² s.t. G y ≤ g, solved exactly by the dual
+active-set method of Goldfarb and Idnani (for the identity Hessian): start at
+the unconstrained optimum y = 0 and add the most violated constraint, keeping
+the multipliers non-negative. A handful of constraints and at most nv + 1
+active ones make this exact and fast; tests check it against a brute-force
+enumeration of active sets and against Drake's MathematicalProgram.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+FEASIBILITY_TOL = 1e-12  # scaled constraint units
+
+
+@dataclass
+class QpResult:
+    y: np.ndarray
+    active: list[int]  # indices of the constraints active at the solution
+    multipliers: np.ndarray  # λ ≥ 0 of the active constraints
+    feasible: bool
+
+
+def least_distance(G: np.ndarray, g: np.ndarray, *, tol: float = FEASIBILITY_TOL) -> QpResult:
+    """min ½‖y‖² s.t. G y ≤ g (Goldfarb–Idnani with H = I)."""
+    n = G.shape[1]
+    y = np.zeros(n)
+    active: list[int] = []
+    lam = np.zeros(0)
+    scale = np.maximum(np.linalg.norm(G, axis=1), 1e-300)
+    for _ in range(4 * (len(g) + n) + 10):
+        violation = (G @ y - g) / scale
+        if active:
+            violation[active] = -np.inf
+        p = int(np.argmax(violation))
+        if not violation[p] > tol:
+            return QpResult(y=y, active=active, multipliers=lam, feasible=True)
+        lam_p = 0.0
+        while True:
+            a = G[p]
+            if active:
+                N = G[active].T  # n × m
+                r = np.linalg.lstsq(N, a, rcond=None)[0]
+                z = a - N @ r
+            else:
+                r = np.zeros(0)
+                z = a.copy()
+            zz = float(z @ z)
+            s = float(a @ y - g[p])
+            t2 = s / zz if zz > 1e-14 * max(float(a @ a), 1e-300) else np.inf
+            blocking = [(lam[j] / r[j], j) for j in range(len(active)) if r[j] > 1e-14]
+            t1, j1 = min(blocking) if blocking else (np.inf, -1)
+            if not np.isfinite(t1) and not np.isfinite(t2):
+                return QpResult(y=y, active=active, multipliers=lam, feasible=False)
+            t = min(t1, t2)
+            if np.isfinite(t2):
+                y = y - t * z
+            lam = lam - t * r
+            lam_p += t
+            if t2 <= t1:
+                active = [*active, p]
+                lam = np.append(lam, lam_p)
+                break
+            # A multiplier reached zero first: drop that constraint, retry p.
+            del active[j1]
+            lam = np.delete(lam, j1)
+    return QpResult(y=y, active=active, multipliers=lam, feasible=False)
+
+
+def zmp_constraints(zmp_map, sole, *, margin_m: float, min_normal_force_N: float):
+    """Rows (A, b) of A u ≤ b: every edge's h_i ≤ −margin, then D(u) ≥ D_min."""
+    d = sole.offsets - margin_m
+    A_edges = sole.normals @ zmp_map.N_u - np.outer(d, zmp_map.D_u)
+    b_edges = d * zmp_map.D_0 - sole.normals @ zmp_map.N_0
+    A = np.vstack([A_edges, -zmp_map.D_u])
+    b = np.append(b_edges, zmp_map.D_0 - min_normal_force_N)
+    return A, b
+
+
+def qp_filter(zmp_map, sole, *, u_nom, weights, margin_m=0.0, min_normal_force_N=1.0):
+    """The filtered u, the active edges, and whether it was feasible.
+
+    When the denominator bound makes the set empty, returns the solution with
+    the ZMP edges only (the least-violating choice for the foot load) and
+    feasible = False.
+    """
+    s = np.asarray(weights, dtype=float)
+    A, b = zmp_constraints(zmp_map, sole, margin_m=margin_m, min_normal_force_N=min_normal_force_N)
+    G = A * s  # A W
+    g = b - A @ u_nom
+    result = least_distance(G, g)
+    feasible = result.feasible
+    if not feasible:
+        result = least_distance(G[:-1], g[:-1])
+    u = u_nom + s * result.y
+    edges = sorted(i for i in result.active if i < sole.num_edges)
+    return u, edges, feasible

@@ -1,0 +1,130 @@
+"""The QP filter's exact solver against brute force and Drake's solvers."""
+
+import itertools
+
+import numpy as np
+import pytest
+from pydrake.solvers import MathematicalProgram, Solve
+
+from drake_ivc.invariance_switch import decide
+from drake_ivc.qp import least_distance, qp_filter, zmp_constraints
+from drake_ivc.zmp import ZmpAffineMap
+
+
+def brute_force(G, g):
+    """Every active set of up to n constraints; keep the KKT point."""
+    n = G.shape[1]
+    best = None
+    for k in range(0, n + 1):
+        for S in itertools.combinations(range(len(g)), k):
+            S = list(S)
+            if S:
+                N = G[S]
+                if np.linalg.matrix_rank(N) < k:
+                    continue
+                lam = np.linalg.solve(N @ N.T, -g[S])  # y = −Nᵀλ, N y = g_S
+                y = -N.T @ lam
+                if np.any(lam < -1e-9):
+                    continue
+            else:
+                y = np.zeros(n)
+            if np.all(G @ y <= g + 1e-9) and (best is None or y @ y < best @ best - 1e-12):
+                best = y
+    return best
+
+
+@pytest.mark.parametrize("n, m", [(2, 5), (3, 8), (7, 16)])
+def test_least_distance_matches_brute_force(rng, n, m):
+    for _ in range(30):
+        G = rng.normal(size=(m, n))
+        g = rng.normal(size=m) + 0.3  # mostly feasible problems
+        r = least_distance(G, g)
+        expected = brute_force(G, g) if n <= 3 else None
+        if expected is None and n <= 3:
+            assert not r.feasible
+            continue
+        if not r.feasible:
+            continue
+        assert np.all(G @ r.y <= g + 1e-9)
+        assert np.all(r.multipliers >= -1e-12)
+        # KKT: y + Gᵀ_active λ = 0.
+        np.testing.assert_allclose(r.y + G[r.active].T @ r.multipliers, 0.0, atol=1e-9)
+        if expected is not None:
+            np.testing.assert_allclose(r.y, expected, atol=1e-8)
+
+
+def random_map(rng, nv):
+    """A ZMP map like the robots': D ≈ m g plus a u-dependent part."""
+    return ZmpAffineMap(
+        N_u=rng.normal(size=(2, nv)),
+        N_0=rng.normal(size=2) * 3.0,
+        D_u=rng.normal(size=nv) * 0.5,
+        D_0=60.0,
+    )
+
+
+def test_qp_agrees_with_drakes_mathematical_program(rng, sole):
+    for _ in range(20):
+        zmp_map = random_map(rng, 3)
+        u_nom = rng.normal(size=3) * 10
+        w = rng.uniform(0.5, 5.0, 3)
+        u, _, feasible = qp_filter(zmp_map, sole, u_nom=u_nom, weights=w, margin_m=0.002)
+        A, b = zmp_constraints(zmp_map, sole, margin_m=0.002, min_normal_force_N=1.0)
+        prog = MathematicalProgram()
+        x = prog.NewContinuousVariables(3)
+        prog.AddQuadraticCost(2 * np.diag(1 / w**2), -2 * u_nom / w**2, x)
+        prog.AddLinearConstraint(A, np.full(len(b), -np.inf), b, x)
+        result = Solve(prog)
+        assert result.is_success() == feasible
+        if feasible:
+            np.testing.assert_allclose(u, result.GetSolution(x), atol=1e-5)
+            assert np.max(sole.h(zmp_map.zmp(u))) <= -0.002 + 1e-9
+
+
+def test_qp_equals_algorithm_2_when_one_edge_is_active(rng, sole):
+    agreed = 0
+    for _ in range(200):
+        zmp_map = random_map(rng, 2)
+        u_nom = rng.normal(size=2) * 10
+        d = decide(
+            zmp_map=zmp_map,
+            sole=sole,
+            u_nom=u_nom,
+            u_cur=u_nom,
+            algorithm="invariance",
+            solution="weighted",
+            weights=[1.0, 2.0],
+            tolerance_m=1e-9,
+        )
+        u, edges, feasible = qp_filter(zmp_map, sole, u_nom=u_nom, weights=[1.0, 2.0])
+        if d.mode == 1 and feasible and len(edges) == 1 and edges[0] == d.active_edges[0]:
+            np.testing.assert_allclose(u, d.u, atol=1e-9)
+            agreed += 1
+    assert agreed > 10
+
+
+def test_margin_is_respected_in_closed_loop():
+    from drake_ivc.scenario import load_scenario
+    from drake_ivc.simulation import simulate
+
+    margin = 0.005
+    result = simulate(
+        load_scenario("two_dof_sine", ["controller.mode=qp", f"controller.margin_m={margin}"])
+    )
+    logs = result.logs
+    assert not logs["qp_infeasible"].any()
+    assert logs["max_h_applied"].max() <= -margin + 1e-9
+    # Negative control: the nominal ZMP does come closer than the margin.
+    assert logs["max_h_nominal"].max() > -margin + 1e-3
+    assert result.summary["outcome"] == "balanced"
+
+
+def test_qp_smooths_the_corner_where_algorithm_2_jumps():
+    from drake_ivc.scenario import load_scenario
+    from drake_ivc.simulation import simulate
+
+    start = "initial_q_deg=[5.0, -8.0]"
+    alg2 = simulate(load_scenario("two_dof_upright", [start])).summary
+    qp = simulate(load_scenario("two_dof_upright", [start, "controller.mode=qp"])).summary
+    assert qp["max_zmp_violation_m"] <= 1e-9
+    assert qp["max_torque_jump_Nm"] < 0.2 * alg2["max_torque_jump_Nm"]
