@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: venv graphviz demo test lint diagrams tapes clean
+.PHONY: venv graphviz chromium demo test lint diagrams tapes clean
 
 venv: $(STAMP)
 
@@ -14,6 +14,13 @@ graphviz:
 	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
 	    apt-get update -qq && apt-get install -y -qq graphviz >/dev/null; \
 	  else echo "Graphviz 'dot' is missing: install the graphviz package" >&2; exit 1; fi; }
+
+# Debian's Chromium for the browser tests of the report and the 3D replays.
+chromium:
+	@command -v chromium >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    apt-get update -qq && apt-get install -y -qq chromium >/dev/null; \
+	  else echo "Chromium is missing: install the chromium package" >&2; exit 1; fi; }
 
 # Re-installs only when the project's dependencies change (idempotent).
 $(STAMP): pyproject.toml
@@ -25,7 +32,7 @@ $(STAMP): pyproject.toml
 demo: venv graphviz
 	$(BIN)/drake-ivc reproduce --output report
 
-test: venv graphviz
+test: venv graphviz chromium
 	$(BIN)/python -m pytest -q
 
 lint: venv

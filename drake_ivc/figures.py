@@ -170,3 +170,119 @@ def two_dof_figures(folder, *, falling_start_deg=None) -> dict:
     plt.close(fig)
     write_json(folder / "numbers.json", numbers)
     return numbers
+
+
+# Section 4.2: the 7-DOF robot -------------------------------------------------
+
+
+def _stick_figure(ax, plant, sole, q, *, colour, label=None):
+    from drake_ivc.replay import robot_sketch
+
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q)
+    first = True
+    for body, masses, rods in robot_sketch(plant):
+        X_WB = plant.EvalBodyPoseInWorld(context, body)
+        for a, b in rods:
+            pa, pb = X_WB @ a, X_WB @ b
+            ax.plot(
+                *np.column_stack([pa, pb]), color=colour, lw=1.5, label=label if first else None
+            )
+            first = False
+        for p, _ in masses:
+            ax.scatter(*(X_WB @ p), color=colour, s=12)
+
+
+def _draw_ground_3d(ax, sole, half=0.5):
+    closed = np.vstack([sole.vertices, sole.vertices[:1]])
+    ax.plot(closed[:, 0], closed[:, 1], 0 * closed[:, 0], color="g", lw=1.5)
+    xx, yy = np.meshgrid([-half, half], [-half, half])
+    ax.plot_surface(xx, yy, 0 * xx, color="0.85", alpha=0.3)
+
+
+def seven_dof_figures(folder, *, results=None) -> dict:
+    """Thesis figs 4.19-4.25 for the reconstructed 7-DOF robot."""
+    folder = Path(folder)
+    if results is None:
+        results = {
+            name: simulate(load_scenario(name))
+            for name in ("seven_dof_dance", "seven_dof_two_pushes", "seven_dof_strong_push")
+        }
+    dance, pushes, strong = (
+        results["seven_dof_dance"],
+        results["seven_dof_two_pushes"],
+        results["seven_dof_strong_push"],
+    )
+    numbers = {name: r.summary for name, r in results.items()}
+    numbers["dance_min_margin_m"] = float(-np.max(dance.logs["max_h_nominal"]))
+
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    draw_sole(ax, dance.balance.sole)
+    ax.plot(*dance.logs["zmp_nominal"].T, lw=1.0, label="nominal ZMP (dance)")
+    ax.set_title(
+        f"Dance: ZMP on the sole (min margin {1000 * numbers['dance_min_margin_m']:.1f} mm)"
+    )
+    ax.legend(fontsize=7)
+    save_figure(fig, folder / "fig_4_19_dance_zmp.png")
+    plt.close(fig)
+
+    for tag, r in (("two_pushes", pushes), ("strong_push", strong)):
+        logs = r.logs
+        fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+        plot_zmp_path(axes[0], r, title=f"{tag}: ZMP path")
+        axes[1].plot(logs["t"], 1000 * logs["max_h_applied"], lw=1.0, label="applied")
+        axes[1].plot(
+            logs["t"], 1000 * logs["max_h_nominal"], lw=0.8, ls="--", color="0.5", label="nominal"
+        )
+        axes[1].axhline(0.0, color="k", lw=0.8)
+        for push in r.scenario.pushes:
+            axes[1].axvline(push.time_s, color="tab:orange", lw=0.8)
+        axes[1].set_ylim(-60, 30)
+        axes[1].set_xlabel("t (s)")
+        axes[1].set_ylabel("max_i h_i (mm; 0 = on the edge)")
+        axes[1].legend(fontsize=7)
+        save_figure(fig, folder / f"fig_4_2x_{tag}_zmp.png")
+        plt.close(fig)
+
+        fig, ax = plt.subplots(figsize=(8, 3.5))
+        error = np.degrees(logs["q_des"] - logs["q"])
+        for k in range(error.shape[1]):
+            ax.plot(logs["t"], error[:, k], lw=0.9, label=f"q{k + 1}")
+        for push in r.scenario.pushes:
+            ax.axvline(push.time_s, color="tab:orange", lw=0.8)
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("q_des − q (deg)")
+        ax.legend(fontsize=7, ncol=7)
+        ax.set_title(f"{tag}: tracking errors")
+        save_figure(fig, folder / f"fig_4_2x_{tag}_errors.png")
+        plt.close(fig)
+
+    fig = plt.figure(figsize=(7, 6))
+    ax = fig.add_subplot(projection="3d")
+    _draw_ground_3d(ax, strong.balance.sole)
+    t = strong.logs["t"]
+    end = t[-1]
+    instants = np.linspace(0.9, end, 5) if end > 0.9 else [end]
+    colours = plt.cm.viridis(np.linspace(0, 1, len(instants)))
+    for time_s, colour in zip(instants, colours, strict=True):
+        k = min(int(np.searchsorted(t, time_s)), len(t) - 1)
+        _stick_figure(
+            ax,
+            strong.balance.plant,
+            strong.balance.sole,
+            strong.logs["q"][k],
+            colour=colour,
+            label=f"t = {t[k]:.2f} s",
+        )
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    ax.set_zlim(-0.1, 1.5)
+    ax.set_xlim(-0.6, 0.8)
+    ax.set_ylim(-0.7, 0.7)
+    ax.legend(fontsize=7)
+    ax.set_title("strong push: the collapse")
+    save_figure(fig, folder / "fig_4_2x_collapse_3d.png")
+    plt.close(fig)
+    write_json(folder / "numbers_seven_dof.json", numbers)
+    return numbers

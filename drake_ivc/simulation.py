@@ -264,6 +264,7 @@ class SimulationResult:
     logs: dict
     summary: dict
     balance: BalanceDiagram
+    scenario: Scenario
     # Facts beyond the fixed summary keys (e.g. when a joint first passed 90°
     # under a fall rule that does not stop on it).
     details: dict
@@ -380,7 +381,9 @@ def simulate(scenario: Scenario) -> SimulationResult:
         outcome=outcome,
     )
     details = {"joint_beyond_90deg_s": outcome["joint_beyond_90deg_s"], "message": message}
-    return SimulationResult(logs=logs, summary=summary, balance=balance, details=details)
+    return SimulationResult(
+        logs=logs, summary=summary, balance=balance, scenario=scenario, details=details
+    )
 
 
 def summarize(*, scenario, logs, simulated_s, wall_s, outcome) -> dict:

@@ -1,0 +1,139 @@
+"""A self-contained 3D replay of a run: Drake's Meshcat, recorded as an
+animation and saved with StaticHtml() (no server needed to view it).
+
+The robot is drawn as simple shapes built from the plant's kinematics: a
+sphere per point mass, a rod from each joint to the next joint and to the
+link's mass; the sole on the ground; the applied ZMP as a red marker (the
+nominal one grey); a push as an arrow while it acts.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.geometry import Cylinder, Meshcat, MeshcatAnimation, MeshcatParams, Rgba, Sphere
+from pydrake.math import RigidTransform, RotationMatrix
+
+from drake_ivc.io import write_text
+from drake_ivc.zmp import point_masses
+
+LINK_COLOUR = Rgba(0.3, 0.45, 0.7, 1.0)
+MASS_COLOUR = Rgba(0.15, 0.2, 0.35, 1.0)
+
+
+def _segment_pose(p_a, p_b) -> tuple[RigidTransform, float]:
+    """Pose of a z-aligned cylinder from p_a to p_b, and its length."""
+    d = np.asarray(p_b) - np.asarray(p_a)
+    length = float(np.linalg.norm(d))
+    if length < 1e-9:
+        return RigidTransform(p_a), 0.0
+    z = d / length
+    return RigidTransform(RotationMatrix.MakeFromOneVector(z, 2), (p_a + p_b) / 2), length
+
+
+def robot_sketch(plant):
+    """The robot as simple shapes fixed on its moving bodies:
+    [(body, masses [(p_B, mass)], rods [(a_B, b_B)])]. Rods run from a body's
+    inboard joint to its outboard joints and to its point mass."""
+    context = plant.CreateDefaultContext()
+    masses = {pm.body_index: pm for pm in point_masses(plant)}
+    joints = [plant.get_joint(j) for j in plant.GetJointIndices()]
+    sketch = []
+    for i in range(plant.num_bodies()):
+        body = plant.get_body(type(plant.world_body().index())(i))
+        if plant.IsAnchored(body):
+            continue
+        frame = body.body_frame()
+        inboard = [j for j in joints if j.child_body().index() == body.index()]
+        origin = (
+            inboard[0].frame_on_child().CalcPose(context, frame).translation()
+            if inboard
+            else np.zeros(3)
+        )
+        targets = [
+            j.frame_on_parent().CalcPose(context, frame).translation()
+            for j in joints
+            if j.parent_body().index() == body.index()
+        ]
+        body_masses = []
+        if body.index() in masses:
+            pm = masses[body.index()]
+            body_masses.append((pm.p_BoBcm_B, pm.mass))
+            targets.append(pm.p_BoBcm_B)
+        rods = [(origin, t) for t in targets if np.linalg.norm(t - origin) > 1e-6]
+        if body_masses or rods:
+            sketch.append((body, body_masses, rods))
+    return sketch
+
+
+def _rigid_parts(plant):
+    """(body, [(name, X_BS, shape, rgba)]) for every moving body."""
+    parts = []
+    for body, masses, rods in robot_sketch(plant):
+        shapes = [
+            (f"mass{k}", RigidTransform(p), Sphere(0.02 + 0.008 * m), MASS_COLOUR)
+            for k, (p, m) in enumerate(masses)
+        ]
+        for k, (a, b) in enumerate(rods):
+            X_BS, length = _segment_pose(a, b)
+            shapes.append((f"rod{k}", X_BS, Cylinder(0.008, length), LINK_COLOUR))
+        parts.append((body, shapes))
+    return parts
+
+
+def write_replay(result, path, *, frames_per_second: int = 30) -> str:
+    """Writes the replay HTML of a SimulationResult; returns the object paths."""
+    plant = result.balance.plant
+    sole = result.balance.sole
+    logs = result.logs
+    meshcat = Meshcat(MeshcatParams(host="localhost", show_stats_plot=False))
+    meshcat.Delete()
+    names = []
+
+    # Ground and sole (static).
+    meshcat.SetObject("ground", Cylinder(0.6, 0.002), Rgba(0.85, 0.85, 0.85, 1.0))
+    meshcat.SetTransform("ground", RigidTransform([0.07, 0.0, -0.0015]))
+    closed = np.vstack([sole.vertices, sole.vertices[:1]])
+    outline = np.vstack([closed.T, np.full(len(closed), 0.0005)])
+    meshcat.SetLine("sole", outline, 3.0, Rgba(0.1, 0.5, 0.1, 1.0))
+    names += ["ground", "sole"]
+
+    parts = _rigid_parts(plant)
+    for body, shapes in parts:
+        for name, _, shape, rgba in shapes:
+            meshcat.SetObject(f"robot/{body.name()}/{name}", shape, rgba)
+    names += [f"robot/{body.name()}" for body, _ in parts]
+    meshcat.SetObject("zmp", Sphere(0.008), Rgba(0.85, 0.1, 0.1, 1.0))
+    meshcat.SetObject("zmp_nominal", Sphere(0.006), Rgba(0.5, 0.5, 0.5, 0.8))
+    meshcat.SetObject("push", Cylinder(0.006, 0.15), Rgba(0.95, 0.55, 0.0, 1.0))
+    names += ["zmp", "zmp_nominal", "push"]
+
+    animation = MeshcatAnimation(frames_per_second)
+    context = plant.CreateDefaultContext()
+    t = logs["t"]
+    push_bodies = {p.body: p for p in result.scenario.pushes} if result.scenario else {}
+    frame_times = np.arange(0.0, t[-1] if len(t) else 0.0, 1.0 / frames_per_second)
+    for frame, time_s in enumerate(frame_times):
+        k = min(int(np.searchsorted(t, time_s)), len(t) - 1)
+        plant.SetPositions(context, logs["q"][k])
+        for body, shapes in parts:
+            X_WB = plant.EvalBodyPoseInWorld(context, body)
+            for name, X_BS, _, _ in shapes:
+                animation.SetTransform(frame, f"robot/{body.name()}/{name}", X_WB @ X_BS)
+        animation.SetTransform(frame, "zmp", RigidTransform([*logs["zmp_applied"][k], 0.001]))
+        animation.SetTransform(
+            frame, "zmp_nominal", RigidTransform([*logs["zmp_nominal"][k], 0.001])
+        )
+        force = logs["push_force"][k]
+        acting = bool(np.linalg.norm(force) > 0)
+        if acting:
+            push = next(iter(push_bodies.values()))
+            body = plant.GetBodyByName(push.body)
+            p_W = plant.EvalBodyPoseInWorld(context, body) @ np.asarray(push.p_BoBq_B)
+            direction = force / np.linalg.norm(force)
+            X, _ = _segment_pose(p_W - 0.15 * direction, p_W)
+            animation.SetTransform(frame, "push", X)
+        animation.SetProperty(frame, "push", "visible", acting)
+    meshcat.SetAnimation(animation)
+    meshcat.SetCameraPose(camera_in_world=[1.3, -1.6, 0.9], target_in_world=[0.05, 0.0, 0.35])
+    write_text(path, meshcat.StaticHtml())
+    return names
