@@ -131,6 +131,10 @@ class Scenario:
     pushes: list[PushConfig] = field(default_factory=list)
     # Simulated time, s.
     duration_s: float = 5.0
+    # Stop early (outcome balanced) once |q − q_des| and |q̇| are below this,
+    # deg and deg/s, with u_nom in charge, the reference constant and every
+    # push over; 0 = never. Sweeps use it: the classification cannot change.
+    stop_when_settled_deg: float = 0.0
     # Gravity in the ground frame, m/s² (tilt it for an inclined ground).
     gravity: list[float] = field(default_factory=lambda: [0.0, 0.0, -9.80665])
     # Drake's integrator settings. Steps never straddle a control update.

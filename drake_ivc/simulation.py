@@ -33,6 +33,8 @@ from drake_ivc.zmp import ZMP_METHODS, ZmpEstimator, ZmpModel, point_masses
 
 # The ZMP of the applied command counts as "left the sole" beyond this, m.
 ZMP_EXIT_TOLERANCE_M = 1e-6
+# "Settled" (stop_when_settled_deg) also needs the ZMP this far inside, m.
+SETTLED_ZMP_MARGIN_M = 0.01
 
 
 @dataclass
@@ -46,6 +48,8 @@ class BalanceDiagram:
     loggers: dict
     q0: np.ndarray
     v0: np.ndarray
+    # q_des when the reference is constant (all amplitudes zero), else None.
+    q_target: np.ndarray | None = None
 
 
 def _vector(values, n, name) -> np.ndarray:
@@ -219,6 +223,7 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
         loggers=loggers,
         q0=params["q0"],
         v0=params["v0"],
+        q_target=params["offset"] if not np.any(params["amplitude"]) else None,
     )
 
 
@@ -313,6 +318,10 @@ def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, outcome: dict):
     # The 90° rule, noted (not stopping) when the fall rule is another one;
     # joints that start beyond 90° (arms hanging at −90°) do not count.
     q0_beyond = np.abs(balance.q0) > limit
+    # Early stop once settled at a constant target with u_nom in charge.
+    settle_tol = math.radians(scenario.stop_when_settled_deg)
+    settle_after = max((p.time_s + p.duration_s for p in scenario.pushes), default=0.0)
+    can_settle = settle_tol > 0 and balance.q_target is not None
 
     def monitor(root_context):
         plant_context = plant.GetMyContextFromRoot(root_context)
@@ -342,6 +351,19 @@ def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, outcome: dict):
             outcome["fall_reason"] = reason
             outcome["fall_time_s"] = root_context.get_time()
             return EventStatus.ReachedTermination(balance.diagram, reason)
+        if (
+            can_settle
+            and root_context.get_time() > settle_after
+            and diagnostics.GetAtIndex(sw.DIAG_MAX_H) < -SETTLED_ZMP_MARGIN_M
+            and np.abs(x[:nq] - balance.q_target).max() < settle_tol
+            and np.abs(x[nq:]).max() < settle_tol
+            and switch.GetMyContextFromRoot(root_context)
+            .get_discrete_state(switch.mode_state_index)
+            .GetAtIndex(0)
+            == sw.MODE_NOMINAL
+        ):
+            outcome["settled_s"] = root_context.get_time()
+            return EventStatus.ReachedTermination(balance.diagram, "settled")
         return EventStatus.DidNothing()
 
     return monitor
@@ -358,7 +380,12 @@ def simulate(scenario: Scenario) -> SimulationResult:
     plant_context = balance.plant.GetMyMutableContextFromRoot(context)
     balance.plant.SetPositions(plant_context, balance.q0)
     balance.plant.SetVelocities(plant_context, balance.v0)
-    outcome = {"fall_reason": None, "fall_time_s": None, "joint_beyond_90deg_s": None}
+    outcome = {
+        "fall_reason": None,
+        "fall_time_s": None,
+        "joint_beyond_90deg_s": None,
+        "settled_s": None,
+    }
     simulator.set_monitor(_fall_monitor(balance, scenario, outcome))
     start = time.perf_counter()
     message = None
@@ -380,7 +407,11 @@ def simulate(scenario: Scenario) -> SimulationResult:
         wall_s=wall_s,
         outcome=outcome,
     )
-    details = {"joint_beyond_90deg_s": outcome["joint_beyond_90deg_s"], "message": message}
+    details = {
+        "joint_beyond_90deg_s": outcome["joint_beyond_90deg_s"],
+        "settled_s": outcome["settled_s"],
+        "message": message,
+    }
     return SimulationResult(
         logs=logs, summary=summary, balance=balance, scenario=scenario, details=details
     )

@@ -55,6 +55,9 @@ def nominal_first_exit() -> dict:
 BASIN_CLASSES = ("nominal_ok", "corrected_ok", "fell")
 BASIN_COLOURS = {"nominal_ok": "tab:blue", "corrected_ok": "tab:green", "fell": "tab:red"}
 BASIN_SCENARIOS = {"two_dof": "two_dof_upright"}
+# Basin runs stop once settled this close (deg, deg/s) with the ZMP 10 mm
+# inside: the class is decided by then (tests/test_sweeps.py checks it).
+BASIN_SETTLED_DEG = 0.5
 
 
 def classify(summary: dict) -> str:
@@ -74,6 +77,7 @@ def basin_tasks(*, robot="two_dof", grid=21, range_deg=20.0, controller="invaria
             BASIN_SCENARIOS[robot],
             (
                 *overrides,
+                f"stop_when_settled_deg={BASIN_SETTLED_DEG}",
                 f"controller.mode={controller}",
                 f"initial_q_deg=[{float(q1)!r}, {float(q2)!r}]",
             ),

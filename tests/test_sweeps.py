@@ -106,3 +106,32 @@ def test_dask_local_cluster_gives_the_local_pools_results(tmp_path):
             k: v for k, v in b.items() if k not in drop
         }
     assert Path(tmp_path / "dask").is_dir()
+
+
+@pytest.mark.parametrize(
+    "start",
+    [
+        [3, 3],
+        [8, 8],
+        [8.68, 8.68],
+        [-8.68, 8.68],
+        [8.7, 8.7],
+        [0, -9],
+        [0, -10],
+        [9, 0],
+        [-7, -3],
+        [6, 12],
+        [-9, -9],
+        [5, -8],
+    ],
+)
+def test_early_stop_when_settled_never_changes_the_class(start):
+    q = f"initial_q_deg=[{start[0]}, {start[1]}]"
+    full = simulate(load_scenario("two_dof_upright", [q]))
+    early = simulate(load_scenario("two_dof_upright", [q, "stop_when_settled_deg=0.5"]))
+    assert classify(early.summary) == classify(full.summary)
+    if early.details["settled_s"] is not None:
+        assert early.summary["simulated_s"] < full.summary["simulated_s"]
+        # Settled means nominal from there on in the full run too.
+        k = int(round(early.details["settled_s"] / 1e-3))
+        assert not full.logs["mode"][k:].any()
