@@ -48,6 +48,11 @@ def _parser() -> argparse.ArgumentParser:
         "--workers", type=int, default=None, help="processes (default: all cores)"
     )
 
+    bench = sub.add_parser("bench", help="speed and memory ratios against Drake's C++ floor")
+    bench.add_argument("--json", action="store_true", help="print the results as one JSON object")
+    bench.add_argument("--repeats", type=int, default=3)
+    bench.add_argument("--skip-basin", action="store_true", help="skip the 41x41 basin timing")
+
     sweep = sub.add_parser("sweep", help="map where balance holds")
     sweep_sub = sweep.add_subparsers(dest="sweep", required=True)
     basin = sweep_sub.add_parser("basin", help="basin map over upright starts (fig. 4.17)")
@@ -71,6 +76,22 @@ def _cmd_reproduce(args) -> int:
     claims = reproduce(output=args.output, full=args.full, workers=args.workers)
     for c in claims:
         print(f"  {c.verdict:10s} §{c.section} {c.claim}")
+    return 0
+
+
+def _cmd_bench(args) -> int:
+    from drake_ivc.bench import run_benchmark
+
+    result = run_benchmark(
+        repeats=args.repeats,
+        basin=not args.skip_basin,
+        log=(lambda m: print(m, file=sys.stderr)) if args.json else print,
+    )
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for key, value in result.items():
+            print(f"{key:36s} {value:.4g}" if isinstance(value, float) else f"{key:36s} {value}")
     return 0
 
 
@@ -168,6 +189,7 @@ def main(argv: list[str] | None = None) -> int:
         "figures": _cmd_figures,
         "reproduce": _cmd_reproduce,
         "sweep": _cmd_sweep,
+        "bench": _cmd_bench,
     }
     try:
         return commands[args.command](args)

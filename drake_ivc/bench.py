@@ -1,0 +1,129 @@
+"""``drake-ivc bench``: speed and memory as ratios, on one machine state.
+
+The floor is the same model, step, duration and reference tracked by Drake's
+C++ InverseDynamicsController through a 1 kHz zero-order hold, with no ZMP
+logic; "ours" is the full invariance-controlled diagram.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import resource
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.controllers import InverseDynamicsController
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import (
+    Adder,
+    ConstantVectorSource,
+    LogVectorOutput,
+    Multiplexer,
+    Sine,
+    ZeroOrderHold,
+)
+
+from drake_ivc.models import add_robot
+from drake_ivc.scenario import load_scenario
+from drake_ivc.simulation import simulate, validate
+
+
+def floor_wall_s(scenario) -> float:
+    """Wall time of the C++-only diagram for the scenario."""
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
+    add_robot(
+        plant,
+        model_file=scenario.robot.model_file,
+        stance_foot_body=scenario.robot.stance_foot_body,
+    )
+    plant.mutable_gravity_field().set_gravity_vector(scenario.gravity)
+    plant.Finalize()
+    nv = plant.num_velocities()
+    p = validate(scenario, nv)
+    c = scenario.controller
+    idc = builder.AddSystem(
+        InverseDynamicsController(plant, np.full(nv, c.kp), np.zeros(nv), np.full(nv, c.kd), True)
+    )
+    sine = builder.AddSystem(Sine(p["amplitude"], 2 * math.pi * p["frequency_hz"], np.zeros(nv)))
+    offset = builder.AddSystem(ConstantVectorSource(p["offset"]))
+    q_des = builder.AddSystem(Adder(2, nv))
+    mux = builder.AddSystem(Multiplexer([nv, nv]))
+    builder.Connect(sine.get_output_port(0), q_des.get_input_port(0))
+    builder.Connect(offset.get_output_port(), q_des.get_input_port(1))
+    builder.Connect(q_des.get_output_port(), mux.get_input_port(0))
+    builder.Connect(sine.get_output_port(1), mux.get_input_port(1))
+    builder.Connect(mux.get_output_port(), idc.get_input_port_desired_state())
+    builder.Connect(sine.get_output_port(2), idc.get_input_port_desired_acceleration())
+    builder.Connect(plant.get_state_output_port(), idc.get_input_port_estimated_state())
+    hold = builder.AddSystem(ZeroOrderHold(c.period_s, nv))
+    builder.Connect(idc.get_output_port_control(), hold.get_input_port())
+    builder.Connect(hold.get_output_port(), plant.get_actuation_input_port())
+    for port in (plant.get_state_output_port(), hold.get_output_port()):
+        LogVectorOutput(port, builder, publish_period=c.period_s)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    plant_context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    plant.SetPositions(plant_context, p["q0"])
+    plant.SetVelocities(plant_context, p["v0"])
+    start = time.perf_counter()
+    simulator.AdvanceTo(scenario.duration_s)
+    return time.perf_counter() - start
+
+
+def _ours(name):
+    result = simulate(load_scenario(name))
+    log_bytes = sum(v.nbytes for v in result.logs.values())
+    return result, log_bytes
+
+
+def run_benchmark(*, repeats: int = 3, basin: bool = True, log=print) -> dict:
+    from drake_ivc.tapes import TAPES, load_tape
+
+    out: dict = {}
+    for robot, name in (("two_dof", "two_dof_sine"), ("seven_dof", "seven_dof_two_pushes")):
+        scenario = load_scenario(name)
+        ours, floors, steps, log_bytes, simulated = [], [], 0, 0, 0.0
+        for _ in range(repeats):
+            floors.append(floor_wall_s(scenario))
+            result, log_bytes = _ours(name)
+            ours.append(result.summary["wall_s"])
+            simulated = result.summary["simulated_s"]
+            steps = len(result.logs["t"])
+        ours_s, floor_s = statistics.median(ours), statistics.median(floors)
+        out[f"{robot}_realtime_factor"] = simulated / ours_s
+        out[f"{robot}_floor_realtime_factor"] = scenario.duration_s / floor_s
+        out[f"{robot}_ratio_to_cpp_floor"] = ours_s / floor_s
+        out[f"{robot}_control_step_us"] = 1e6 * ours_s / max(steps, 1)
+        out[f"{robot}_log_bytes_per_simulated_s"] = log_bytes / max(simulated, 1e-9)
+        log(f"{robot}: ours {ours_s:.3f} s, floor {floor_s:.3f} s for {simulated:.1f} s simulated")
+    out["ratio_to_cpp_floor"] = out["seven_dof_ratio_to_cpp_floor"]
+    out["control_step_us"] = out["seven_dof_control_step_us"]
+    # The fast path must not change results: compare with the committed tapes.
+    data = Path(__file__).resolve().parent.parent / "tests" / "data"
+    matches = True
+    for tape_name, (scenario_name, overrides) in TAPES.items():
+        tape = load_tape(data / f"{tape_name}.npz")
+        logs = simulate(load_scenario(scenario_name, overrides)).logs
+        matches &= bool(
+            np.array_equal(logs["mode"], tape["mode"])
+            and np.allclose(logs["q"], tape["q"], rtol=0, atol=1e-8)
+        )
+    out["matches_reference_tapes"] = matches
+    if basin:
+        from drake_ivc.sweeps import basin_map
+
+        with tempfile.TemporaryDirectory() as folder:
+            start = time.perf_counter()
+            basin_map(grid=41, range_deg=20.0, store=folder, progress=False)
+            out["basin_41x41_wall_s"] = time.perf_counter() - start
+        out["basin_workers"] = os.cpu_count()
+    out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return out
