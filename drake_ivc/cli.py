@@ -62,8 +62,12 @@ def _parser() -> argparse.ArgumentParser:
     basin.add_argument(
         "--controller", default="invariance", choices=["invariance", "basic", "nominal"]
     )
-    for p in (basin,):
-        p.add_argument("--output", type=Path, default=Path("out/basin"))
+    push = sweep_sub.add_parser("push", help="push envelope: impulse survived per direction")
+    push.add_argument("--robot", default="seven_dof", choices=["seven_dof"])
+    push.add_argument("--directions", type=int, default=16)
+    push.add_argument("--tolerance", type=float, default=0.05, help="bisection tolerance, N·s")
+    for p in (basin, push):
+        p.add_argument("--output", type=Path, default=Path(f"out/{p.prog.split()[-1]}"))
         p.add_argument("--json", action="store_true", help="print the result as one JSON object")
         p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
         p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT")
@@ -97,8 +101,27 @@ def _cmd_bench(args) -> int:
 
 def _cmd_sweep(args) -> int:
     from drake_ivc.io import write_json
-    from drake_ivc.sweeps import basin_figure, basin_map
+    from drake_ivc.sweeps import basin_figure, basin_map, push_envelope, push_envelope_figure
 
+    if args.sweep == "push":
+        if args.directions < 1 or not args.tolerance > 0:
+            raise DrakeIvcError("--directions must be >= 1 and --tolerance > 0")
+        envelope = push_envelope(
+            robot=args.robot,
+            directions=args.directions,
+            tol=args.tolerance,
+            store=args.output / "runs",
+            workers=args.workers,
+            scheduler=args.scheduler,
+            progress=not args.json,
+        )
+        write_json(args.output / "push_envelope.json", envelope)
+        push_envelope_figure(envelope, args.output / "push_envelope.png")
+        if args.json:
+            print(json.dumps(envelope))
+        else:
+            print(f"push envelope over {args.directions} directions; wrote {args.output}")
+        return 0
     if args.grid < 2 or not args.range_deg > 0:
         raise DrakeIvcError("--grid must be >= 2 and --range-deg > 0")
     basin = basin_map(

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from drake_ivc.scenario import load_scenario
@@ -223,3 +225,154 @@ def bisect_push(
         "survived": s_lo,
         "failed": s_hi,
     }
+
+
+# Push envelope (beyond the thesis) --------------------------------------------
+
+PUSH_SCENARIOS = {"seven_dof": "seven_dof_strong_push"}
+
+
+def lip_bound(sole, p_WCom, mass_kg: float, g: float, theta: float) -> float:
+    """Linear-inverted-pendulum ankle bound J_max = m ω d(θ), ω = √(g/z_CoM),
+    d(θ) = distance from the CoM projection to the sole edge along θ (the
+    capture point c + v/ω must stay on the sole)."""
+    c = np.asarray(p_WCom[:2])
+    u = np.array([np.cos(theta), np.sin(theta)])
+    slack = sole.offsets - sole.normals @ c  # > 0 inside
+    rate = sole.normals @ u
+    d = float(np.min(slack[rate > 1e-12] / rate[rate > 1e-12]))
+    return mass_kg * math.sqrt(g / p_WCom[2]) * d
+
+
+def push_envelope(
+    *,
+    robot="seven_dof",
+    directions=16,
+    store,
+    workers=None,
+    scheduler=None,
+    progress=True,
+    hi=6.0,
+    tol=0.05,
+    duration_s=4.0,
+    overrides=(),
+) -> dict:
+    """Per ground-plane direction θ, bisected largest impulse survived under
+    invariance control and largest with the nominal controller's ZMP inside.
+
+    The bisections of all directions advance together, one round of parallel
+    runs at a time; each run is stored, so a rerun resumes.
+    """
+    import time
+
+    from drake_ivc.runner import Task, run_tasks
+
+    scenario_name = PUSH_SCENARIOS[robot]
+    base = load_scenario(scenario_name)
+    push = base.pushes[0]
+    thetas = np.linspace(0.0, 2 * math.pi, directions, endpoint=False)
+    criteria = {"invariance": "balanced", "nominal": "zmp_inside"}
+    brackets = {(c, k): [0.0, hi] for c in criteria for k in range(directions)}
+    start = time.perf_counter()
+
+    def task(controller, k, J):
+        d = np.array([math.cos(thetas[k]), math.sin(thetas[k]), 0.0])
+        return Task(
+            scenario_name,
+            (
+                *overrides,
+                f"duration_s={duration_s}",
+                f"controller.mode={controller}",
+                push_overrides(
+                    np.round(J * d, 12),
+                    time_s=push.time_s,
+                    body=push.body,
+                    p_BoBq_B=push.p_BoBq_B,
+                ),
+            ),
+        )
+
+    def survived(controller, summary):
+        if criteria[controller] == "balanced":
+            return summary["outcome"] == "balanced"
+        return summary["outcome"] == "balanced" and not summary["zmp_left_sole"]
+
+    # Round 0: the bracket ends.
+    ends = [(c, k, J) for (c, k) in brackets for J in (0.0, hi)]
+    summaries = run_tasks(
+        [task(c, k, J) for c, k, J in ends],
+        store=store,
+        workers=workers,
+        scheduler=scheduler,
+        progress=progress,
+        description="push envelope (ends)",
+    )
+    status = {}
+    for (c, k, J), s in zip(ends, summaries, strict=True):
+        status[(c, k, J)] = survived(c, s)
+    open_brackets = {}
+    for key in brackets:
+        c, k = key
+        if not status[(c, k, 0.0)]:
+            brackets[key] = [None, 0.0]
+        elif status[(c, k, hi)]:
+            brackets[key] = [hi, None]
+        else:
+            open_brackets[key] = brackets[key]
+    rounds = 0
+    while any(b[1] - b[0] > tol for b in open_brackets.values()):
+        rounds += 1
+        todo = [(key, 0.5 * (b[0] + b[1])) for key, b in open_brackets.items() if b[1] - b[0] > tol]
+        summaries = run_tasks(
+            [task(key[0], key[1], J) for key, J in todo],
+            store=store,
+            workers=workers,
+            scheduler=scheduler,
+            progress=progress,
+            description=f"push envelope (round {rounds})",
+        )
+        for (key, J), s in zip(todo, summaries, strict=True):
+            if survived(key[0], s):
+                open_brackets[key][0] = J
+            else:
+                open_brackets[key][1] = J
+    # The LIP bound at the push instant's posture (the dance's start).
+    from drake_ivc.simulation import build_diagram
+
+    balance = build_diagram(base)
+    context = balance.plant.CreateDefaultContext()
+    balance.plant.SetPositions(context, balance.q0)
+    p_com = balance.plant.CalcCenterOfMassPositionInWorld(context)
+    mass = balance.plant.CalcTotalMass(context)
+    g = -float(balance.plant.gravity_field().gravity_vector()[2])
+    return {
+        "theta_deg": np.degrees(thetas).tolist(),
+        "invariance_Ns": [brackets[("invariance", k)][0] for k in range(directions)],
+        "nominal_zmp_inside_Ns": [brackets[("nominal", k)][0] for k in range(directions)],
+        "lip_bound_Ns": [lip_bound(balance.sole, p_com, mass, g, t) for t in thetas],
+        "tolerance_Ns": tol,
+        "upper_limit_Ns": hi,
+        "wall_s": time.perf_counter() - start,
+    }
+
+
+def push_envelope_figure(envelope: dict, path):
+    import matplotlib.pyplot as plt
+
+    from drake_ivc.io import save_figure
+
+    theta = np.radians(envelope["theta_deg"] + envelope["theta_deg"][:1])
+
+    def closed(key):
+        values = [np.nan if v is None else v for v in envelope[key]]
+        return values + values[:1]
+
+    fig = plt.figure(figsize=(5.5, 5.5))
+    ax = fig.add_subplot(projection="polar")
+    ax.plot(theta, closed("invariance_Ns"), "o-", label="survived, invariance control")
+    ax.plot(theta, closed("nominal_zmp_inside_Ns"), "s-", label="ZMP inside, nominal control")
+    ax.plot(theta, closed("lip_bound_Ns"), "k--", label="LIP ankle bound m·ω·d(θ)")
+    ax.set_title("Push envelope at the torso (N·s); θ = 0 is +x", fontsize=10)
+    ax.legend(loc="lower left", fontsize=7, bbox_to_anchor=(-0.1, -0.15))
+    save_figure(fig, path)
+    plt.close(fig)
