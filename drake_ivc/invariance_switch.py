@@ -14,6 +14,7 @@ the current state; u_cur is discrete state in the Context.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -91,7 +92,19 @@ def decide(
     if algorithm not in ALGORITHMS:
         raise ValueError(f"unknown algorithm {algorithm!r}; expected one of {ALGORITHMS}")
     p_nom, h_nom = zmp_distances(zmp_map, sole, u_nom)
-    max_h_nom = float(np.max(h_nom))
+    max_h_nom = float(h_nom.max())
+    if algorithm == "nominal" or (algorithm != "qp" and max_h_nom <= tolerance_m):
+        # The common case, kept short: it runs at every control step.
+        return Decision(
+            u=u_nom,
+            mode=MODE_NOMINAL,
+            active_edges=(-1, -1),
+            p_WZmp=p_nom,
+            max_h=max_h_nom,
+            p_WZmp_nominal=p_nom,
+            max_h_nominal=max_h_nom,
+            unloaded=not math.isfinite(max_h_nom),
+        )
 
     def _decision(u, mode, edges, p, h, **flags) -> Decision:
         max_h = float(np.max(h))
@@ -120,9 +133,6 @@ def decide(
         mode = (MODE_NOMINAL, MODE_LINE)[min(len(edges), 1)] if len(edges) < 2 else MODE_POINT
         padded = (*edges, -1, -1)[:2]
         return _decision(u, mode, padded, p, h, infeasible=not feasible)
-    if algorithm == "nominal" or max_h_nom <= tolerance_m:
-        return _decision(u_nom, MODE_NOMINAL, (-1, -1), p_nom, h_nom)
-
     def line(edge):
         A, b = line_constraint(zmp_map, sole.normals[edge], sole.offsets[edge])
         u = solve(A, b, u_nom=u_nom, solution=solution, weights=weights)
@@ -217,6 +227,8 @@ class InvarianceSwitch(LeafSystem):
         min_normal_force_N=1.0,
     ):
         super().__init__()
+        if algorithm not in ALGORITHMS:
+            raise ValueError(f"unknown algorithm {algorithm!r}; expected one of {ALGORITHMS}")
         self._margin_m = margin_m
         self._min_normal_force_N = min_normal_force_N
         self._sole = sole

@@ -13,6 +13,7 @@ map serves the estimator (evaluate it at u) and the corrective controllers
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,12 +43,10 @@ class ZmpAffineMap:
         return self.numerator(u) / self.denominator(u)
 
     def is_finite(self) -> bool:
-        return bool(
-            np.isfinite(self.D_0)
-            and np.all(np.isfinite(self.N_0))
-            and np.all(np.isfinite(self.N_u))
-            and np.all(np.isfinite(self.D_u))
-        )
+        # The u-coefficients come from the mass matrix, finite whenever the
+        # state is; ZmpModel.calc returns NaN (D_0 = NaN) for a bad state or an
+        # overflowing bias term, so the constant terms decide (and are cheap).
+        return math.isfinite(self.D_0 + self.N_0[0] + self.N_0[1])
 
     @staticmethod
     def nan(nv: int) -> ZmpAffineMap:
