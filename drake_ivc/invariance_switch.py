@@ -133,6 +133,7 @@ def decide(
         mode = (MODE_NOMINAL, MODE_LINE)[min(len(edges), 1)] if len(edges) < 2 else MODE_POINT
         padded = (*edges, -1, -1)[:2]
         return _decision(u, mode, padded, p, h, infeasible=not feasible)
+
     def line(edge):
         A, b = line_constraint(zmp_map, sole.normals[edge], sole.offsets[edge])
         u = solve(A, b, u_nom=u_nom, solution=solution, weights=weights)

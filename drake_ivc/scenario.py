@@ -54,6 +54,10 @@ class RobotConfig:
     sole_polygon: list[list[float]] = field(default_factory=lambda: THESIS_SOLE_POLYGON)
     # One of FALL_RULES.
     fall_rule: str = "joint_beyond_90deg"
+    # End the run as foot_unloaded when the applied u needs D(u) ≤ 0 (the
+    # ground would have to pull: a real foot lifts off). False: only note it
+    # and go on to the fall rule, as the thesis's welded-foot simulation did.
+    stop_on_foot_unloaded: bool = True
 
 
 @dataclass

@@ -340,7 +340,10 @@ def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, outcome: dict):
             reason = "link_below_ground"
         elif diagnostics.GetAtIndex(sw.DIAG_UNLOADED):
             # D(u) ≤ 0: the foot would have to pull on the ground; it lifts off.
-            reason = "foot_unloaded"
+            if outcome["foot_unloaded_s"] is None:
+                outcome["foot_unloaded_s"] = root_context.get_time()
+            if scenario.robot.stop_on_foot_unloaded:
+                reason = "foot_unloaded"
         if (
             any_beyond
             and outcome["joint_beyond_90deg_s"] is None
@@ -385,6 +388,7 @@ def simulate(scenario: Scenario) -> SimulationResult:
         "fall_time_s": None,
         "joint_beyond_90deg_s": None,
         "settled_s": None,
+        "foot_unloaded_s": None,
     }
     simulator.set_monitor(_fall_monitor(balance, scenario, outcome))
     start = time.perf_counter()
@@ -410,6 +414,7 @@ def simulate(scenario: Scenario) -> SimulationResult:
     details = {
         "joint_beyond_90deg_s": outcome["joint_beyond_90deg_s"],
         "settled_s": outcome["settled_s"],
+        "foot_unloaded_s": outcome["foot_unloaded_s"],
         "message": message,
     }
     return SimulationResult(

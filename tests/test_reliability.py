@@ -109,3 +109,18 @@ def test_bad_scenario_files_name_the_key(tmp_path, capsys, text, message):
     assert main(["run", str(path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0], err
+
+
+def test_unloading_precedes_the_thesis_fall_on_the_two_dof_robot():
+    """With stop_on_foot_unloaded=false the run goes on to the thesis's rule
+    (a joint beyond 90°): same class, later time."""
+    for start in ("[10, 10]", "[5, -8]"):
+        q = f"initial_q_deg={start}"
+        ours = simulate(load_scenario("two_dof_upright", [q])).summary
+        thesis = simulate(
+            load_scenario("two_dof_upright", [q, "robot.stop_on_foot_unloaded=false"])
+        )
+        assert ours["fall_reason"] == "foot_unloaded"
+        assert thesis.summary["fall_reason"] == "joint_beyond_90deg"
+        assert thesis.details["foot_unloaded_s"] == pytest.approx(ours["fall_time_s"])
+        assert thesis.summary["fall_time_s"] > ours["fall_time_s"]
