@@ -23,7 +23,7 @@ class Claim:
     claim: str  # the thesis's claim, one line
     numbers: dict  # ours
     figures: list  # paths relative to the report folder
-    verdict: str  # "reproduced" | "differs"
+    verdict: str  # "reproduced" | "differs" | "new" (beyond the thesis)
     how: str = ""  # how it differs, or what supports it
 
 
@@ -203,6 +203,8 @@ def _page(claims: list[Claim], meta: dict) -> str:
     for c in claims:
         figures = "".join(
             f'<a href="{html.escape(f)}"><img src="{html.escape(f)}" alt="{html.escape(f)}"></a>'
+            if f.endswith(".png")
+            else f'<p><a class="replay" href="{html.escape(f)}">3D replay: {html.escape(f)}</a></p>'
             for f in c.figures
         )
         numbers = "".join(
@@ -216,7 +218,7 @@ def _page(claims: list[Claim], meta: dict) -> str:
             + f"<table>{numbers}</table><div class='figs'>{figures}</div></section>"
         )
     summary = ", ".join(
-        f"{sum(c.verdict == v for c in claims)} {v}" for v in ("reproduced", "differs")
+        f"{sum(c.verdict == v for c in claims)} {v}" for v in ("reproduced", "differs", "new")
     )
     meta_rows = "".join(
         f"<li>{html.escape(k)}: {html.escape(str(v))}</li>" for k, v in meta.items()
@@ -228,6 +230,7 @@ def _page(claims: list[Claim], meta: dict) -> str:
 body {{ font-family: sans-serif; max-width: 1100px; margin: 2em auto; color: #222; }}
 section {{ border-left: 6px solid #999; padding: 0.2em 1em; margin: 1.5em 0; }}
 section.reproduced {{ border-color: #2a8a2a; }} section.differs {{ border-color: #c0392b; }}
+section.new {{ border-color: #2c6fbb; }} .new .verdict {{ color: #2c6fbb; }}
 .verdict {{ font-weight: bold; text-transform: uppercase; }}
 .reproduced .verdict {{ color: #2a8a2a; }} .differs .verdict {{ color: #c0392b; }}
 table {{ border-collapse: collapse; font-size: 0.9em; }}
@@ -253,23 +256,308 @@ def _fmt(value) -> str:
     return str(value)
 
 
+SEVEN_DOF_SCENARIOS = ("seven_dof_dance", "seven_dof_two_pushes", "seven_dof_strong_push")
+THESIS_RULE = "robot.stop_on_foot_unloaded=false"  # fall only by the thesis's rule
+
+
+def _seven_dof(folder: Path):
+    from drake_ivc.figures import seven_dof_figures
+    from drake_ivc.replay import write_replay
+    from drake_ivc.scenario import load_scenario
+    from drake_ivc.simulation import simulate
+
+    results = {name: simulate(load_scenario(name)) for name in SEVEN_DOF_SCENARIOS}
+    numbers = seven_dof_figures(folder / "fig", results=results)
+    for name, result in results.items():
+        write_replay(result, folder / f"replay_{name}.html")
+    extra = {}
+    for name in ("seven_dof_two_pushes", "seven_dof_strong_push"):
+        nominal = simulate(load_scenario(name, ["controller.mode=nominal"]))
+        thesis = simulate(load_scenario(name, [THESIS_RULE]))
+        extra[name] = {
+            "nominal": nominal.summary,
+            "thesis_rule": {**thesis.summary, "foot_unloaded_s": thesis.details["foot_unloaded_s"]},
+            "invariance_foot_unloaded_s": results[name].details["foot_unloaded_s"],
+            "corrective_episode_starts_s": _episode_starts(results[name].logs),
+        }
+    numbers["extra"] = extra
+    return numbers
+
+
+def _episode_starts(logs) -> list:
+    import numpy as np
+
+    corrective = logs["mode"] != 0
+    starts = np.flatnonzero(corrective & ~np.concatenate([[False], corrective[:-1]]))
+    return [float(logs["t"][k]) for k in starts]
+
+
+def _claims_seven_dof(n: dict) -> list[Claim]:
+    dance = n["seven_dof_dance"]
+    two, strong = n["seven_dof_two_pushes"], n["seven_dof_strong_push"]
+    e2, es = n["extra"]["seven_dof_two_pushes"], n["extra"]["seven_dof_strong_push"]
+    margin = n["dance_min_margin_m"]
+    claims = [
+        Claim(
+            "4.2",
+            "Dance on one foot: the nominal ZMP stays inside the sole, along an arc.",
+            {"smallest margin (mm)": 1000 * margin, "corrective_steps": dance["corrective_steps"]},
+            ["fig/fig_4_19_dance_zmp.png", "replay_seven_dof_dance.html"],
+            "reproduced" if margin > 0 else "differs",
+            "the reconstructed model was chosen for this (sdf/README.md): not independent",
+        )
+    ]
+    survived = (
+        two["outcome"] == "balanced"
+        and len(e2["corrective_episode_starts_s"]) >= 2
+        and two["final_tracking_error_deg"] < 1.0
+    )
+    claims.append(
+        Claim(
+            "4.2",
+            "Two pushes (2.6 N·s along x at 1 s, 2.3 N·s along y at 3 s) under invariance "
+            "control: the ZMP reaches the boundary twice, is held there, and the tracking "
+            "errors die out.",
+            {
+                "outcome": two["outcome"],
+                "fall_reason": two["fall_reason"],
+                "fall_time_s": two["fall_time_s"],
+                "corrective episodes start at (s)": e2["corrective_episode_starts_s"],
+                "final_tracking_error_deg": two["final_tracking_error_deg"],
+                "max_zmp_violation_m": two["max_zmp_violation_m"],
+                "thesis fall rule only: outcome": e2["thesis_rule"]["outcome"],
+                "thesis fall rule only: fall_reason": e2["thesis_rule"]["fall_reason"],
+                "thesis fall rule only: fall_time_s": e2["thesis_rule"]["fall_time_s"],
+                "foot would unload at (s)": e2["thesis_rule"]["foot_unloaded_s"],
+            },
+            [
+                "fig/fig_4_2x_two_pushes_zmp.png",
+                "fig/fig_4_2x_two_pushes_errors.png",
+                "replay_seven_dof_two_pushes.html",
+            ],
+            "reproduced" if survived else "differs",
+            "outcomes were a secondary criterion of the model choice (sdf/README.md)",
+        )
+    )
+    claims.append(
+        Claim(
+            "4.2",
+            "Under the same pushes the nominal controller alone lets the ZMP leave the sole.",
+            {
+                "nominal zmp_left_sole": e2["nominal"]["zmp_left_sole"],
+                "nominal first_zmp_exit_s": e2["nominal"]["first_zmp_exit_s"],
+                "nominal max_zmp_violation_m": e2["nominal"]["max_zmp_violation_m"],
+            },
+            [],
+            "reproduced" if e2["nominal"]["zmp_left_sole"] else "differs",
+        )
+    )
+    thesis_strong = es["thesis_rule"]
+    collapse = (
+        strong["outcome"] == "fell"
+        and not strong["zmp_left_sole"]
+        and thesis_strong["fall_reason"] == "link_below_ground"
+    )
+    claims.append(
+        Claim(
+            "4.2",
+            "One 3.0 N·s push along x at 1 s: the robot collapses (a link reaches the ground, "
+            "about 1.7 s after the push) although the ZMP never leaves the sole.",
+            {
+                "outcome": strong["outcome"],
+                "fall_reason": strong["fall_reason"],
+                "fall_time_s": strong["fall_time_s"],
+                "zmp_left_sole": strong["zmp_left_sole"],
+                "thesis fall rule only: fall_reason": thesis_strong["fall_reason"],
+                "thesis fall rule only: fall_time_s": thesis_strong["fall_time_s"],
+                "foot would unload at (s)": thesis_strong["foot_unloaded_s"],
+            },
+            [
+                "fig/fig_4_2x_collapse_3d.png",
+                "fig/fig_4_2x_strong_push_zmp.png",
+                "fig/fig_4_2x_strong_push_errors.png",
+                "replay_seven_dof_strong_push.html",
+            ],
+            "reproduced" if collapse else "differs",
+        )
+    )
+    return claims
+
+
+def _envelope(folder: Path, directions: int, workers):
+    from drake_ivc.sweeps import push_envelope, push_envelope_figure
+
+    env = push_envelope(directions=directions, store=folder / "runs" / "push", workers=workers)
+    push_envelope_figure(env, folder / "fig" / "fig_push_envelope.png")
+    return env
+
+
+def _claims_envelope(env: dict) -> list[Claim]:
+    theta = env["theta_deg"]
+
+    def along(key, angle):
+        return env[key][theta.index(angle)] if angle in theta else None
+
+    jx = along("invariance_Ns", 0.0)
+    consistent = jx is not None and 2.6 <= jx < 3.0
+    return [
+        Claim(
+            "4.2",
+            "Implied by the thesis: the largest x-push survived with invariance control lies "
+            "in [2.6, 3.0) N·s (2.6 survived, 3.0 collapses).",
+            {
+                "x: survived, invariance (N·s)": jx,
+                "x: ZMP inside, nominal (N·s)": along("nominal_zmp_inside_Ns", 0.0),
+                "y: survived, invariance (N·s)": along("invariance_Ns", 90.0),
+                "y: ZMP inside, nominal (N·s)": along("nominal_zmp_inside_Ns", 90.0),
+                "-x: survived, invariance (N·s)": along("invariance_Ns", 180.0),
+                "bisection tolerance (N·s)": env["tolerance_Ns"],
+            },
+            ["fig/fig_push_envelope.png"],
+            "reproduced" if consistent else "differs",
+            "push at the torso point at t = 1 s, 10 ms pulse; bisection over [0, "
+            f"{env['upper_limit_Ns']}] N·s per direction",
+        ),
+        Claim(
+            "beyond",
+            "Push envelope: impulse survived per direction against the linear-inverted-"
+            "pendulum ankle bound m·ω·d(θ).",
+            {
+                "directions": len(theta),
+                "invariance / LIP bound, median": _median_ratio(env),
+                "sweep wall time (s)": env["wall_s"],
+            },
+            ["fig/fig_push_envelope.png"],
+            "new",
+        ),
+    ]
+
+
+def _median_ratio(env) -> float | None:
+    import statistics
+
+    ratios = [
+        a / b
+        for a, b in zip(env["invariance_Ns"], env["lip_bound_Ns"], strict=True)
+        if a is not None and b
+    ]
+    return statistics.median(ratios) if ratios else None
+
+
+def _comparison(folder: Path, grid: int, workers):
+    from drake_ivc.comparison import compare_controllers
+
+    cases = [
+        ("two_dof_sine", "two_dof_sine", []),
+        ("upright (8, 8)", "two_dof_upright", ["initial_q_deg=[8, 8]"]),
+        ("upright (-7, -3)", "two_dof_upright", ["initial_q_deg=[-7, -3]"]),
+        ("upright (5, -8), corner", "two_dof_upright", ["initial_q_deg=[5, -8]"]),
+        ("seven_dof_two_pushes", "seven_dof_two_pushes", []),
+    ]
+    result = compare_controllers(
+        cases=cases,
+        basin_grid=grid,
+        basin_range_deg=20.0,
+        store=folder / "runs" / "comparison_basin",
+        workers=workers,
+    )
+    _comparison_figure(result, folder / "fig" / "fig_controllers.png")
+    return result
+
+
+def _comparison_figure(result, path):
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from drake_ivc.comparison import CONTROLLERS
+    from drake_ivc.io import save_figure
+
+    labels = list(result["runs"])
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    x = np.arange(len(labels))
+    for k, controller in enumerate(CONTROLLERS):
+        rows = [result["runs"][label][controller] for label in labels]
+        axes[0].bar(
+            x + 0.27 * (k - 1),
+            [max(r["max_torque_jump_Nm"], 1e-4) for r in rows],
+            0.27,
+            label=controller,
+        )
+        axes[1].bar(
+            x + 0.27 * (k - 1),
+            [max(r["switches_per_s"], 1e-2) for r in rows],
+            0.27,
+            label=controller,
+        )
+    for ax, title in zip(axes, ("max torque jump (N·m)", "mode/edge switches per s"), strict=True):
+        ax.set_yscale("log")
+        ax.set_xticks(x, labels, rotation=20, fontsize=7)
+        ax.set_title(title, fontsize=9)
+    axes[0].legend(fontsize=7)
+    save_figure(fig, path)
+    plt.close(fig)
+
+
+def _claims_comparison(c: dict) -> list[Claim]:
+    numbers = {}
+    for label, rows in c["runs"].items():
+        for controller, r in rows.items():
+            numbers[f"{label} / {controller}"] = (
+                f"{r['outcome']}, violation {r['max_zmp_violation_m']:.2g} m, "
+                f"jump {r['max_torque_jump_Nm']:.3g} N·m, {r['switches_per_s']:.3g} switches/s, "
+                f"corrective {r['corrective_time_s']:.3g} s"
+            )
+    for controller, counts in c["basin_counts"].items():
+        numbers[f"2-DOF basin {c['basin_grid']}x{c['basin_grid']} / {controller}"] = counts
+    return [
+        Claim(
+            "beyond",
+            "Algorithm 1, Algorithm 2 and the QP filter over all edges: where the QP helps "
+            "(corners: no chattering, smooth torques) and where it cannot (the ZMP inside is "
+            "not sufficient to stay upright).",
+            numbers,
+            ["fig/fig_controllers.png"],
+            "new",
+        )
+    ]
+
+
 def reproduce(*, output, full: bool = False, workers=None, log=print) -> list[Claim]:
     """Runs (or resumes) every experiment and writes output/index.html."""
     folder = Path(output)
     (folder / "fig").mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    grid, range_deg = (41, 20.0) if full else (21, 20.0)
+    grid, compare_grid, directions = (41, 21, 16) if full else (21, 11, 8)
 
     limit = _cached(folder, "upright_limit", _upright_limit, log=log)
     falling = round(limit["smallest_falling_a_deg"] + 0.5, 2)
     options = _cached(folder, "two_dof_figures", lambda: _two_dof_options(folder, falling), log=log)
-    basin = _cached(
-        folder, f"basin_{grid}", lambda: _basin(folder, grid, range_deg, workers), log=log
+    basin = _cached(folder, f"basin_{grid}", lambda: _basin(folder, grid, 20.0, workers), log=log)
+    seven = _cached(folder, "seven_dof", lambda: _seven_dof(folder), log=log)
+    envelope = _cached(
+        folder,
+        f"push_envelope_{directions}",
+        lambda: _envelope(folder, directions, workers),
+        log=log,
     )
-    claims = _claims_4_1_1(options) + _claims_4_1_2(limit, options) + _claims_basin(basin)
+    comparison = _cached(
+        folder,
+        f"controllers_{compare_grid}",
+        lambda: _comparison(folder, compare_grid, workers),
+        log=log,
+    )
+    claims = (
+        _claims_4_1_1(options)
+        + _claims_4_1_2(limit, options)
+        + _claims_basin(basin)
+        + _claims_seven_dof(seven)
+        + _claims_envelope(envelope)
+        + _claims_comparison(comparison)
+    )
     meta = {
         "mode": "full" if full else "default (make demo)",
         "report wall time this call (s)": f"{time.perf_counter() - start:.1f}",
+        "largest recovering upright start a (deg)": limit["largest_recovering_a_deg"],
     }
     write_text(folder / "index.html", _page(claims, meta))
     write_json(folder / "claims.json", [c.__dict__ for c in claims])
