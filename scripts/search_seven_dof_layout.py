@@ -4,42 +4,52 @@ The thesis's figures that fix the 7-DOF robot's joint axes and where each
 length and point mass sits are missing; ``sdf/README.md`` reconstructs them.
 This script re-derives the choices that README leaves to numbers:
 
-- the sign of every joint axis (which way each joint turns for a positive
-  dance angle) and the shoulder joints' axes,
+- the sign of the ankle-yaw, ankle-pitch and hip-pitch axes (which way each
+  joint turns for a positive dance angle) and the two shoulder axes,
 - a constant zero-posture offset per joint (built into the model as a fixed
-  rotation, so the dance values q_des stay exactly the thesis's),
-- where each point mass sits along its link (35 %–65 % of the link).
+  rotation about the joint's axis, so the dance values stay the thesis's),
+- where each point mass sits along its link (35 %-65 % of the link).
 
 Criterion 1 (the thesis's dance): under perfect tracking (started on the
 trajectory, q̈ = u_nom = q̈_des) the nominal ZMP at time t is the ZMP map at
 (q_des(t), q̇_des(t)) evaluated at u = q̈_des(t). The dance margin is the
 smallest distance of that ZMP inside the sole over the run (negative =
-outside). Criterion 2 (second, among dance-feasible layouts): the largest
-x-push at the middle of the torso at t = 1 s that the invariance controller
-survives, bisected with full simulations.
+outside). Criterion 2 (second, among dance-feasible layouts): the thesis's
+push outcomes under invariance control (survives 2.6 N·s along x at 1 s and
+then 2.3 N·s along y at 3 s; falls under 3.0 N·s along x at 1 s), and the
+largest x-push at 1 s survived, bisected; full simulations.
 
 Stages, all deterministic (seeded):
-  1. every discrete structure (axis signs x shoulder axes): ``--samples``
-     random continuous parameter sets, dance margin of each;
-  2. the best ``--refine`` structures: Nelder–Mead from their best samples;
-  3. the best candidates rebuilt from their SDF text and re-checked at the
-     control period over the whole run;
-  4. the best ``--push-candidates`` distinct structures: x-push threshold
-     (bisection), then the thesis's two pushes and its strong push.
+  1. every discrete structure (72: axis signs x shoulder axes): ``--samples``
+     random sets of the 11 continuous parameters (plus the box centre: no
+     offsets, CoMs mid-link), dance margin of each at ``--grid`` points of one
+     period (the dance is 1 Hz periodic);
+  2. the best ``--refine`` structures: Nelder-Mead from each one's best
+     ``--starts`` samples;
+  3. every optimum rebuilt from its SDF text and checked at 1 kHz over
+     ``--run-s`` seconds;
+  4. the best ``--screen`` dance-feasible optima: the thesis's two push
+     experiments;
+  5. x-push threshold by bisection for the best ``--bisect``, the thesis-like
+     ones and those that outlived the 2.6 N·s x push.
+The choice: among the screened dance-feasible layouts, the one matching the
+most of the thesis's three push outcomes (outlives the 2.6 N·s x push,
+outlives the 2.3 N·s y push, falls under 3.0 N·s), ties broken by the dance
+margin (said so in the output).
 
-Usage:
-  .venv/bin/python scripts/search_seven_dof_layout.py              # full search
+Usage (from the repository root; about 4 minutes on one core):
   .venv/bin/python scripts/search_seven_dof_layout.py --write sdf/seven_dof_humanoid.sdf
-      (writes the chosen layout's SDF; --choose RANK picks another row of stage 4)
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import itertools
 import json
 import math
 import tempfile
+import textwrap
 import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -140,9 +150,18 @@ class Layout:
         )
 
 
+# Whether the knee must bend like a human's (README step 4); --any-knee drops
+# the rule to show what it costs.
+KNEE_RULE = True
+
+
 def all_structures() -> list[Layout]:
+    """Every sign of q1, q2, q5 and every allowed pair of shoulder axes. The
+    knee is about +y only: about -y the dance's q3 in [-30, -10] deg would bend
+    it the wrong way unless its offset were >= 30 deg (README step 4)."""
     out = []
-    for yaw, ankle, knee, hip in itertools.product((1, -1), repeat=4):
+    knee_signs = (1,) if KNEE_RULE else (1, -1)
+    for yaw, ankle, knee, hip in itertools.product((1, -1), (1, -1), knee_signs, (1, -1)):
         for left, right in itertools.product(LEFT_ARM_AXES, RIGHT_ARM_AXES):
             out.append(Layout(yaw, ankle, knee, hip, left, right))
     return out
@@ -151,8 +170,7 @@ def all_structures() -> list[Layout]:
 # The model as SDF text ---------------------------------------------------------
 
 _ZERO_INERTIA = (
-    "<inertia><ixx>0</ixx><ixy>0</ixy><ixz>0</ixz>"
-    "<iyy>0</iyy><iyz>0</iyz><izz>0</izz></inertia>"
+    "<inertia><ixx>0</ixx><ixy>0</ixy><ixz>0</ixz><iyy>0</iyy><iyz>0</iyz><izz>0</izz></inertia>"
 )
 
 
@@ -173,6 +191,16 @@ def _axis_text(axis) -> str:
     return " ".join(str(int(a)) for a in axis)
 
 
+def _comment(text: str, indent: int) -> str:
+    """An XML comment wrapped to the file's width, at the given indent."""
+    pad = " " * indent
+    lines = textwrap.wrap(text, width=88 - indent, break_on_hyphens=False)
+    if len(lines) == 1:
+        return f"{pad}<!-- {lines[0]} -->"
+    body = "\n".join(f"{pad}     {line}" for line in lines[1:])
+    return f"{pad}<!-- {lines[0]}\n{body} -->"
+
+
 def sdf_text(layout: Layout) -> str:
     """The layout as an SDFormat 1.9 model, every number commented."""
     o = layout.offsets_deg
@@ -180,29 +208,35 @@ def sdf_text(layout: Layout) -> str:
     ax = layout.axes()
     half_width = H2_SHOULDER_WIDTH_M / 2
 
-    def point_mass(xyz: str, comment: str) -> str:
+    def point_mass(name: str, xyz: str, where: str) -> str:
         return f"""      <inertial>
-        <!-- {comment} -->
+{_comment(f"{name} = 1 kg (table A.3) {where}", 8)}
         <pose>{xyz} 0 0 0</pose>
         <mass>{LINK_MASS_KG:g}</mass>
         {_ZERO_INERTIA}
       </inertial>"""
 
-    def segment(name: str, length: float, down: bool, radius: float = 0.012) -> str:
+    def along(fraction: float, segment: str) -> str:
+        return (
+            f"at {_num(100 * fraction)} % of the {segment} from its proximal joint "
+            "(reconstruction choice, see README step 5)."
+        )
+
+    def segment(length: float, *, down: bool, radius: float = 0.012) -> str:
         z = -length / 2 if down else length / 2
-        return f"""      <visual name="{name}">
+        return f"""      <visual name="segment">
         <pose>0 0 {_num(z)} 0 0 0</pose>
         <geometry><cylinder><radius>{radius}</radius><length>{_num(length)}</length></cylinder></geometry>
       </visual>"""
 
     def mass_sphere(xyz: str) -> str:
-        return f"""      <visual name="mass">
+        return f"""      <visual name="point_mass">
         <pose>{xyz} 0 0 0</pose>
         <geometry><sphere><radius>0.03</radius></sphere></geometry>
       </visual>"""
 
     def joint(name, parent, child, axis, comment) -> str:
-        return f"""    <!-- {comment} -->
+        return f"""{_comment(comment, 4)}
     <joint name="{name}" type="revolute">
       <parent>{parent}</parent>
       <child>{child}</child>
@@ -212,29 +246,52 @@ def sdf_text(layout: Layout) -> str:
       </axis>
     </joint>"""
 
-    def pose(parent, xyz, axis, offset_deg, what) -> str:
-        return f"""      <!-- {what}; rotated by the zero-posture offset
-           {_num(offset_deg)} deg about the joint axis (reconstruction choice,
-           see README step 6), so the joint angle is the dance's q_des. -->
-      <pose relative_to="{parent}" degrees="true">{xyz} {_rotation_about(axis, offset_deg)}</pose>"""
+    def pose(parent, xyz, axis, offset_deg, where) -> str:
+        text = (
+            f"{where} Rotated by the zero-posture offset {_num(offset_deg)} deg about the "
+            "joint axis (reconstruction choice, see README step 6), so that the joint angle "
+            "is the dance's q_des itself."
+        )
+        rpy = _rotation_about(axis, offset_deg)
+        return f"""{_comment(text, 6)}
+      <pose relative_to="{parent}" degrees="true">{xyz} {rpy}</pose>"""
 
-    zs, zt, ztor, za = (
+    def arm(side: str, y: float, axis, offset_deg, mass_name: str) -> str:
+        za = _num(-f_arm * H4_ARM_M)
+        return f"""    <link name="{side}_arm">
+{
+            pose(
+                "torso",
+                f"0 {_num(y)} {H5_TORSO_M}",
+                axis,
+                offset_deg,
+                f"The {side} shoulder: at the torso's top (h5 = 0.3 m) and half the shoulder "
+                f"width (h2/2 = 0.1 m) to the {side} (table A.3, README step 3). At zero "
+                "posture the arm hangs along -z (README step 4).",
+            )
+        }
+{point_mass(mass_name, f"0 0 {za}", along(f_arm, "arm h4 = 0.2 m"))}
+{segment(H4_ARM_M, down=True)}
+{mass_sphere(f"0 0 {za}")}
+    </link>"""
+
+    zs, zt, ztor = (
         _num(f_shank * H1_SHANK_M),
         _num(f_thigh * H3_THIGH_M),
         _num(f_torso * H5_TORSO_M),
-        _num(-f_arm * H4_ARM_M),
     )
+    sign_note = "sign: README step 6"
     return f"""<?xml version="1.0"?>
 <!--
   The 7-DOF humanoid-like robot of the thesis, section 4.2 (tables A.3/A.4),
   RECONSTRUCTED: the thesis's figures that fix its joint axes and where each
   length and mass sits are not available. sdf/README.md derives every choice
-  in numbered steps; scripts/search_seven_dof_layout.py re-derives the numeric
-  ones (generated by it: {layout.label()}).
+  in numbered steps. Generated by scripts/search_seven_dof_layout.py --write
+  (layout: {layout.label()}).
 
-  Tree (README step 2): foot =q1 ankle yaw= ankle_yaw_link =q2 ankle pitch=
-  shank =q3 knee= thigh =q4 hip roll= pelvis =q5 hip pitch= torso, and on the
-  torso =q6= left_arm, =q7= right_arm. Joints q1..q7 in the dance's order.
+  Tree (README step 2): foot -q1 ankle yaw- ankle_yaw_link -q2 ankle pitch-
+  shank -q3 knee- thigh -q4 hip roll- pelvis -q5 hip pitch- torso; on the
+  torso -q6- left_arm and -q7- right_arm. Joints q1..q7 in the dance's order.
 
   Ground frame = world: origin on the ground, z up, x forward (towards the
   toe), y to the left. The stance foot is welded to the world (the thesis
@@ -243,7 +300,9 @@ def sdf_text(layout: Layout) -> str:
   Point masses: each <inertial> writes its rotational inertia out as zero,
   because SDFormat defaults a missing inertia to 1 kg·m² (the thesis treats
   every link as a point mass). Link poses are relative to the parent link;
-  angles in poses are in degrees (degrees="true").
+  pose angles are in degrees (degrees="true"). Visuals are drawing only:
+  cylinders of radius 0.012 m (torso 0.02 m) along the segments, spheres of
+  radius 0.03 m at the point masses.
 -->
 <sdf version="1.9">
   <model name="seven_dof_humanoid">
@@ -252,7 +311,7 @@ def sdf_text(layout: Layout) -> str:
         <!-- m0 = 1 kg (table A.3). The thesis does not say where the foot's
              mass sits; as for the 2-DOF model, at the sole polygon's area
              centroid (x = 0.069696 m, y = 0; table A.1, shoelace formula) at
-             half the ankle height (0.025 / 2 m). See README step 1. -->
+             half the ankle height (0.025 / 2 m). README step 1. -->
         <pose>{FOOT_COM[0]} {_num(FOOT_COM[1])} {FOOT_COM[2]} 0 0 0</pose>
         <mass>{LINK_MASS_KG:g}</mass>
         {_ZERO_INERTIA}
@@ -271,73 +330,168 @@ def sdf_text(layout: Layout) -> str:
     </joint>
 
     <link name="ankle_yaw_link">
-      <!-- The ankle, h_ankle = 0.025 m above the ground origin (table A.3);
-           no offset (README step 6). -->
-      <pose relative_to="foot" degrees="true">0 0 {H_ANKLE_M} {_rotation_about(ax[0], o[0])}</pose>
-{point_mass("0 0 0", "m1 = 1 kg (table A.3). This link has no length (q1 and q2 meet at the ankle, README step 3): its point mass sits at the ankle (README step 5).")}
+{
+        pose(
+            "foot",
+            f"0 0 {H_ANKLE_M}",
+            ax[0],
+            o[0],
+            "The ankle, h_ankle = 0.025 m above the ground origin (table A.3, README step 1).",
+        )
+    }
+{
+        point_mass(
+            "m1",
+            "0 0 0",
+            "at the ankle: this link has no length, q1 and q2 meet at the ankle "
+            "(README steps 3 and 5).",
+        )
+    }
 {mass_sphere("0 0 0")}
     </link>
 
-{joint("q1", "foot", "ankle_yaw_link", ax[0], "q1: ankle yaw, about the vertical axis (reconstruction choice, see README step 2; sign: step 6).")}
+{
+        joint(
+            "q1",
+            "foot",
+            "ankle_yaw_link",
+            ax[0],
+            f"q1: ankle yaw, about the vertical (reconstruction choice, README step 2; "
+            f"{sign_note}).",
+        )
+    }
 
     <link name="shank">
-{pose("ankle_yaw_link", "0 0 0", ax[1], o[1], "At the ankle")}
-{point_mass(f"0 0 {zs}", f"m2 = 1 kg (table A.3) at {_num(100 * f_shank)} % of the shank h1 = 0.4 m (reconstruction choice, see README step 5).")}
-{segment("shank", H1_SHANK_M, down=False)}
+{pose("ankle_yaw_link", "0 0 0", ax[1], o[1], "At the ankle.")}
+{point_mass("m2", f"0 0 {zs}", along(f_shank, "shank h1 = 0.4 m"))}
+{segment(H1_SHANK_M, down=False)}
 {mass_sphere(f"0 0 {zs}")}
     </link>
 
-{joint("q2", "ankle_yaw_link", "shank", ax[1], "q2: ankle pitch (reconstruction choice, see README step 2; sign: step 6).")}
+{
+        joint(
+            "q2",
+            "ankle_yaw_link",
+            "shank",
+            ax[1],
+            f"q2: ankle pitch (reconstruction choice, README step 2; {sign_note}).",
+        )
+    }
 
     <link name="thigh">
-{pose("shank", f"0 0 {H1_SHANK_M}", ax[2], o[2], "The knee, at the shank's end h1 = 0.4 m (table A.3, README step 3)")}
-{point_mass(f"0 0 {zt}", f"m3 = 1 kg (table A.3) at {_num(100 * f_thigh)} % of the thigh h3 = 0.4 m (reconstruction choice, see README step 5).")}
-{segment("thigh", H3_THIGH_M, down=False)}
+{
+        pose(
+            "shank",
+            f"0 0 {H1_SHANK_M}",
+            ax[2],
+            o[2],
+            "The knee, at the shank's end h1 = 0.4 m (table A.3, README step 3).",
+        )
+    }
+{point_mass("m3", f"0 0 {zt}", along(f_thigh, "thigh h3 = 0.4 m"))}
+{segment(H3_THIGH_M, down=False)}
 {mass_sphere(f"0 0 {zt}")}
     </link>
 
-{joint("q3", "shank", "thigh", ax[2], "q3: knee pitch (reconstruction choice, see README step 2; sign: step 6).")}
+{
+        joint(
+            "q3",
+            "shank",
+            "thigh",
+            ax[2],
+            "q3: knee pitch (reconstruction choice, README step 2; sign: README step 4).",
+        )
+    }
 
     <link name="pelvis">
-{pose("thigh", f"0 0 {H3_THIGH_M}", ax[3], o[3], "The hip, at the thigh's end h3 = 0.4 m (table A.3, README step 3)")}
-{point_mass("0 0 0", "m4 = 1 kg (table A.3). This link has no length (q4 and q5 meet at the hip, README step 3): its point mass sits at the hip (README step 5).")}
+{
+        pose(
+            "thigh",
+            f"0 0 {H3_THIGH_M}",
+            ax[3],
+            o[3],
+            "The hip, at the thigh's end h3 = 0.4 m (table A.3, README step 3).",
+        )
+    }
+{
+        point_mass(
+            "m4",
+            "0 0 0",
+            "at the hip: this link has no length, q4 and q5 meet at the hip "
+            "(README steps 3 and 5).",
+        )
+    }
 {mass_sphere("0 0 0")}
     </link>
 
-{joint("q4", "thigh", "pelvis", ax[3], "q4: hip roll, about the pelvis's x axis (reconstruction choice, see README step 2).")}
+{
+        joint(
+            "q4",
+            "thigh",
+            "pelvis",
+            ax[3],
+            "q4: hip roll, about the pelvis's x axis (reconstruction choice, README step 2).",
+        )
+    }
 
     <link name="torso">
-{pose("pelvis", "0 0 0", ax[4], o[4], "The torso frame's origin is the hip; the torso runs along its +z for h5 = 0.3 m, so its middle is (0, 0, 0.15) in this frame, where the scenarios push (README step 8)")}
-{point_mass(f"0 0 {ztor}", f"m5 = 1 kg (table A.3) at {_num(100 * f_torso)} % of the torso h5 = 0.3 m (reconstruction choice, see README step 5).")}
-{segment("torso", H5_TORSO_M, down=False, radius=0.02)}
+{
+        pose(
+            "pelvis",
+            "0 0 0",
+            ax[4],
+            o[4],
+            "The torso frame's origin is the hip and the torso runs along its +z for "
+            "h5 = 0.3 m (table A.3), so its middle is (0, 0, 0.15) in this frame: the "
+            "scenarios' push point (README step 8).",
+        )
+    }
+{point_mass("m5", f"0 0 {ztor}", along(f_torso, "torso h5 = 0.3 m"))}
+{segment(H5_TORSO_M, down=False, radius=0.02)}
       <visual name="shoulders">
         <!-- Drawing only: the shoulder bar, width h2 = 0.2 m (table A.3),
-             at the torso's top h5 = 0.3 m, along y (rolled 90 deg). -->
+             at the torso's top (h5 = 0.3 m), along y (rolled 90 deg). -->
         <pose degrees="true">0 0 {H5_TORSO_M} 90 0 0</pose>
-        <geometry><cylinder><radius>0.012</radius><length>{H2_SHOULDER_WIDTH_M}</length></cylinder></geometry>
+        <geometry><cylinder><radius>0.012</radius><length>{
+        H2_SHOULDER_WIDTH_M
+    }</length></cylinder></geometry>
       </visual>
 {mass_sphere(f"0 0 {ztor}")}
     </link>
 
-{joint("q5", "pelvis", "torso", ax[4], "q5: hip pitch (reconstruction choice, see README step 2; sign: step 6).")}
+{
+        joint(
+            "q5",
+            "pelvis",
+            "torso",
+            ax[4],
+            f"q5: hip pitch (reconstruction choice, README step 2; {sign_note}).",
+        )
+    }
 
-    <link name="left_arm">
-{pose("torso", f"0 {_num(half_width)} {H5_TORSO_M}", ax[5], o[5], "The left shoulder, at the torso's top h5 = 0.3 m and half the shoulder width h2 / 2 = 0.1 m to the left (table A.3, README step 3); at zero posture the arm hangs along -z (README step 4)")}
-{point_mass(f"0 0 {za}", f"m6 = 1 kg (table A.3) at {_num(100 * f_arm)} % of the arm h4 = 0.2 m (reconstruction choice, see README step 5).")}
-{segment("arm", H4_ARM_M, down=True)}
-{mass_sphere(f"0 0 {za}")}
-    </link>
+{arm("left", half_width, ax[5], o[5], "m6")}
 
-{joint("q6", "torso", "left_arm", ax[5], "q6: left shoulder (reconstruction choice, see README step 4).")}
+{
+        joint(
+            "q6",
+            "torso",
+            "left_arm",
+            ax[5],
+            "q6: left shoulder (reconstruction choice, README steps 4 and 6).",
+        )
+    }
 
-    <link name="right_arm">
-{pose("torso", f"0 {_num(-half_width)} {H5_TORSO_M}", ax[6], o[6], "The right shoulder, at the torso's top h5 = 0.3 m and h2 / 2 = 0.1 m to the right (table A.3, README step 3); at zero posture the arm hangs along -z (README step 4)")}
-{point_mass(f"0 0 {za}", f"m7 = 1 kg (table A.3) at {_num(100 * f_arm)} % of the arm h4 = 0.2 m (reconstruction choice, see README step 5).")}
-{segment("arm", H4_ARM_M, down=True)}
-{mass_sphere(f"0 0 {za}")}
-    </link>
+{arm("right", -half_width, ax[6], o[6], "m7")}
 
-{joint("q7", "torso", "right_arm", ax[6], "q7: right shoulder (reconstruction choice, see README step 4).")}
+{
+        joint(
+            "q7",
+            "torso",
+            "right_arm",
+            ax[6],
+            "q7: right shoulder (reconstruction choice, README steps 4 and 6).",
+        )
+    }
   </model>
 </sdf>
 """
@@ -395,7 +549,7 @@ class StructureEvaluator:
         out = []
         for name, pm in self._bodies.items():
             p = np.array(place.get(name, pm.p_BoBcm_B), dtype=float)
-            out.append(PointMass(pm.body_index, pm.mass, p))
+            out.append(dataclasses.replace(pm, p_BoBcm_B=p))
         return out
 
     def zmp_path(self, offsets_deg, fractions) -> np.ndarray:
@@ -408,8 +562,28 @@ class StructureEvaluator:
             path[k] = CalcZmpAffineMap(self.plant, self.context, masses).zmp(self.a[k])
         return path
 
+    def knee_hyperextension_rad(self, offsets_deg) -> float:
+        """How far the knee bends the wrong way (> 0) at worst over the dance."""
+        return knee_hyperextension_rad(self.structure, offsets_deg, self.q[:, 2])
+
+    evaluations = 0  # margins computed, all evaluators (the search's size)
+
     def margin(self, offsets_deg, fractions) -> float:
+        """The dance margin, m; a layout whose knee bends the wrong way scores
+        below -1 m (infeasible, README step 4), the more the worse."""
+        StructureEvaluator.evaluations += 1
+        wrong_way = self.knee_hyperextension_rad(offsets_deg)
+        if KNEE_RULE and wrong_way > 0.0:
+            return -1.0 - wrong_way
         return dance_margin(self.zmp_path(offsets_deg, fractions))
+
+
+def knee_hyperextension_rad(layout: Layout, offsets_deg, q3) -> float:
+    """A human knee only flexes: the thigh turns backwards relative to the
+    shank, a negative rotation about the ground-fixed +y axis at zero yaw.
+    Returns the largest rotation the other way over the samples q3 (rad)."""
+    about_plus_y = layout.knee_sign * (np.asarray(q3) + math.radians(offsets_deg[2]))
+    return float(max(0.0, np.max(about_plus_y)))
 
 
 def sdf_zmp_path(sdf: str, times) -> np.ndarray:
@@ -485,11 +659,21 @@ def nelder_mead(fun, x0, *, step=0.15, iterations=150):
 
 # Pushes (full simulations) -------------------------------------------------------
 
+# The thesis's push point, the middle of the torso (README step 8).
+P_TORSO_MIDDLE = "[0, 0, 0.15]"
+
+
+SIMULATIONS = 0  # full simulations run (the search's size)
+
 
 def push_outcome(model_file: str, pushes: str, duration_s: float) -> dict:
+    """Summary of the dance with the given pushes (scenario seven_dof_strong_push
+    with its pushes and duration replaced)."""
     from drake_ivc.scenario import load_scenario
     from drake_ivc.simulation import simulate
 
+    global SIMULATIONS
+    SIMULATIONS += 1
     scenario = load_scenario(
         "seven_dof_strong_push",
         [f"robot.model_file={model_file}", f"pushes={pushes}", f"duration_s={duration_s}"],
@@ -500,31 +684,58 @@ def push_outcome(model_file: str, pushes: str, duration_s: float) -> dict:
 def x_push(impulse: float) -> str:
     return (
         f"[{{time_s: 1.0, impulse_Ns: [{impulse}, 0, 0], duration_s: 0.01, "
-        "body: torso, p_BoBq_B: [0, 0, 0.15]}]"
+        f"body: torso, p_BoBq_B: {P_TORSO_MIDDLE}}}]"
     )
 
 
+# Thesis section 4.2 (as in drake_ivc/scenarios/seven_dof_two_pushes.yaml).
 THESIS_TWO_PUSHES = (
-    "[{time_s: 1.0, impulse_Ns: [2.6, 0, 0], duration_s: 0.01, body: torso, "
-    "p_BoBq_B: [0, 0, 0.15]}, {time_s: 3.0, impulse_Ns: [0, 2.3, 0], duration_s: 0.01, "
-    "body: torso, p_BoBq_B: [0, 0, 0.15]}]"
+    f"[{{time_s: 1.0, impulse_Ns: [2.6, 0, 0], duration_s: 0.01, body: torso, "
+    f"p_BoBq_B: {P_TORSO_MIDDLE}}}, {{time_s: 3.0, impulse_Ns: [0, 2.3, 0], "
+    f"duration_s: 0.01, body: torso, p_BoBq_B: {P_TORSO_MIDDLE}}}]"
+)
+THESIS_TWO_PUSHES_S = 8.0  # the scenario's duration_s
+THESIS_STRONG_PUSH_S = 5.0
+SUMMARY_KEYS = (
+    "outcome",
+    "fall_time_s",
+    "fall_reason",
+    "zmp_left_sole",
+    "final_tracking_error_deg",
 )
 
 
+def thesis_push_outcomes(model_file: str) -> dict:
+    two = push_outcome(model_file, THESIS_TWO_PUSHES, THESIS_TWO_PUSHES_S)
+    strong = push_outcome(model_file, x_push(3.0), THESIS_STRONG_PUSH_S)
+    # The thesis's three outcomes, each matched or not: the 2.6 N·s x push is
+    # outlived (the run is up past the y push at 3 s), the y push too, and the
+    # 3.0 N·s push makes it fall.
+    outlived_x = two["outcome"] == "balanced" or two["fall_time_s"] > 3.0
+    matched = [outlived_x, two["outcome"] == "balanced", strong["outcome"] == "fell"]
+    return {
+        "two_pushes": {k: two[k] for k in SUMMARY_KEYS},
+        "strong_push": {k: strong[k] for k in SUMMARY_KEYS},
+        "thesis_outcomes_matched": int(sum(matched)),
+        "thesis_like": all(matched),
+    }
+
+
 def bisect_x_push(model_file: str, *, lo: float, hi: float, tol: float) -> dict:
-    """Largest x-impulse survived (to tol), assuming one transition in [lo, hi]."""
+    """Largest x-impulse at t = 1 s survived over 4 s (to tol), assuming one
+    transition in [lo, hi]."""
     runs = []
 
     def survives(J):
         s = push_outcome(model_file, x_push(J), 4.0)
-        runs.append((J, s["outcome"], s["fall_time_s"]))
+        runs.append((J, s["outcome"], s["fall_reason"], s["fall_time_s"]))
         return s["outcome"] == "balanced"
 
     if not survives(lo):
         return {"threshold_Ns": None, "note": f"falls already at {lo}", "runs": runs}
     if survives(hi):
         return {"threshold_Ns": None, "note": f"survives even {hi}", "runs": runs}
-    while hi - lo > tol + 1e-12:
+    while hi - lo > tol:
         mid = round(0.5 * (lo + hi), 6)
         if survives(mid):
             lo = mid
@@ -540,8 +751,15 @@ def bisect_x_push(model_file: str, *, lo: float, hi: float, tol: float) -> dict:
 class Candidate:
     layout: Layout
     margin_m: float
-    stage: str
     extra: dict = field(default_factory=dict)
+
+    def record(self) -> dict:
+        return {
+            "label": self.layout.label(),
+            "layout": asdict(self.layout),
+            "margin_m": self.margin_m,
+            **self.extra,
+        }
 
 
 def with_params(structure: Layout, x) -> Layout:
@@ -552,156 +770,217 @@ def with_params(structure: Layout, x) -> Layout:
     return replace(structure, offsets_deg=offsets, com_fractions=fractions)
 
 
+def layout_from_record(record: dict) -> Layout:
+    d = dict(record["layout"])
+    d["offsets_deg"] = tuple(d["offsets_deg"])
+    d["com_fractions"] = tuple(d["com_fractions"])
+    return Layout(**d)
+
+
+def describe(c: Candidate) -> str:
+    lay = c.layout
+    return (
+        f"{lay.label():44s} dance margin {1e3 * c.margin_m:7.2f} mm  "
+        f"offsets {[round(v, 1) for v in lay.offsets_deg]} "
+        f"com {[round(v, 3) for v in lay.com_fractions]}"
+    )
+
+
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawTextHelpFormatter
+    )
     parser.add_argument("--seed", type=int, default=20261212)
-    parser.add_argument("--samples", type=int, default=48, help="random sets per structure (stage 1)")
-    parser.add_argument("--grid", type=int, default=50, help="dance samples per period (stages 1-2)")
-    parser.add_argument("--refine", type=int, default=24, help="structures refined (stage 2)")
-    parser.add_argument("--starts", type=int, default=2, help="Nelder-Mead starts per structure")
+    parser.add_argument("--samples", type=int, default=48, help="random sets per structure (1)")
+    parser.add_argument("--grid", type=int, default=50, help="dance samples per period (1-2)")
+    parser.add_argument("--refine", type=int, default=16, help="structures refined (2)")
+    parser.add_argument("--starts", type=int, default=4, help="Nelder-Mead starts each (2)")
     parser.add_argument("--iterations", type=int, default=200, help="Nelder-Mead iterations")
-    parser.add_argument("--push-candidates", type=int, default=4, help="stage 4 size (0 = skip)")
+    parser.add_argument("--run-s", type=float, default=8.0, help="run checked in stage 3, s")
+    parser.add_argument("--screen", type=int, default=64, help="candidates pushed (4)")
+    parser.add_argument("--bisect", type=int, default=3, help="best-margin ones bisected (5)")
     parser.add_argument("--push-lo", type=float, default=0.5)
     parser.add_argument("--push-hi", type=float, default=4.0)
     parser.add_argument("--push-tol", type=float, default=0.05)
-    parser.add_argument("--run-s", type=float, default=8.0, help="run checked in stage 3, s")
-    parser.add_argument("--json-out", type=Path, help="write all results here")
+    parser.add_argument("--json-out", type=Path, help="write all results here (JSON)")
     parser.add_argument("--write", type=Path, help="write the chosen layout's SDF here")
-    parser.add_argument("--choose", type=int, default=None, help="stage-4 rank to write")
+    parser.add_argument(
+        "--any-knee", action="store_true", help="allow a knee that bends backwards (not chosen)"
+    )
     args = parser.parse_args(argv)
+    global KNEE_RULE
+    KNEE_RULE = not args.any_knee
     start = time.perf_counter()
+
+    def clock() -> str:
+        return f"{time.perf_counter() - start:.1f} s"
+
     rng = np.random.default_rng(args.seed)
     times = np.arange(args.grid) / (args.grid * DANCE_FREQUENCY_HZ)  # one period
     structures = all_structures()
 
     # Stage 1: random samples in every structure. ---------------------------------
-    print(f"stage 1: {len(structures)} structures x {args.samples} samples", flush=True)
+    print(
+        f"stage 1: {len(structures)} structures x {args.samples} samples "
+        f"(dance margin at {args.grid} points of one period)",
+        flush=True,
+    )
     unit_samples = rng.random((args.samples, N_PARAMS))
     unit_samples[0] = 0.5  # the box centre: no offsets, CoMs mid-link
     stage1 = []
+    structure_rows = []
     evaluators = {}
     for structure in structures:
         ev = StructureEvaluator(structure, times)
         evaluators[structure.structure()] = ev
-        margins = [ev.margin(*to_params(x)) for x in unit_samples]
-        order = np.argsort(margins)[::-1]
+        margins = np.array([ev.margin(*to_params(x)) for x in unit_samples])
+        order = np.argsort(-margins, kind="stable")
         stage1.append((structure, [(margins[i], unit_samples[i]) for i in order]))
-        best = margins[order[0]]
+        structure_rows.append(
+            {
+                "label": structure.label(),
+                "centre_margin_m": None,
+                "best_sample_margin_m": float(margins[order[0]]),
+                "samples_inside": int(np.sum(margins > 0)),
+            }
+        )
+        centre = ev.margin(*to_params(np.full(N_PARAMS, 0.5)))
+        structure_rows[-1]["centre_margin_m"] = centre
         print(
-            f"  {structure.label():44s} no-offset {1e3 * margins[0]:8.2f} mm"
-            f"  best sample {1e3 * best:8.2f} mm",
+            f"  {structure.label():44s} no offsets, CoMs mid-link {1e3 * centre:8.2f} mm;"
+            f" best sample {1e3 * margins[order[0]]:8.2f} mm;"
+            f" {int(np.sum(margins > 0))} samples inside",
             flush=True,
         )
     stage1.sort(key=lambda item: -item[1][0][0])
-    print(f"stage 1 done at {time.perf_counter() - start:.1f} s", flush=True)
+    print(f"stage 1 done at {clock()}: {StructureEvaluator.evaluations} layouts", flush=True)
 
-    # Stage 2: refine the best structures. -----------------------------------------
+    # Stage 2: Nelder-Mead from the best samples of the best structures. ------------
+    print(
+        f"stage 2: Nelder-Mead from the best {args.starts} samples of the best "
+        f"{args.refine} structures",
+        flush=True,
+    )
     refined: list[Candidate] = []
-    print(f"stage 2: Nelder-Mead on the best {args.refine} structures", flush=True)
     for structure, ranked in stage1[: args.refine]:
         ev = evaluators[structure.structure()]
-        best_here = None
-        for margin0, x0 in ranked[: args.starts]:
+        for _, x0 in ranked[: args.starts]:
             x, value = nelder_mead(
                 lambda x, ev=ev: -ev.margin(*to_params(x)), x0, iterations=args.iterations
             )
-            if best_here is None or -value > best_here.margin_m:
-                best_here = Candidate(with_params(structure, x), -value, "refined")
-        refined.append(best_here)
-        lay = best_here.layout
-        print(
-            f"  {structure.label():44s} margin {1e3 * best_here.margin_m:7.2f} mm  "
-            f"offsets {np.round(lay.offsets_deg, 1).tolist()} "
-            f"com {np.round(lay.com_fractions, 3).tolist()}",
-            flush=True,
-        )
-    refined.sort(key=lambda c: -c.margin_m)
-    print(f"stage 2 done at {time.perf_counter() - start:.1f} s", flush=True)
+            cand = Candidate(with_params(structure, x), -value)
+            refined.append(cand)
+            print(f"  {describe(cand)}", flush=True)
+    print(
+        f"stage 2 done at {clock()}: {StructureEvaluator.evaluations} layouts in stages 1-2",
+        flush=True,
+    )
 
-    # Stage 3: rebuild from the SDF text (rounded as written), check at 1 kHz. -----
+    # Stage 3: each optimum rebuilt from its SDF text, checked at 1 kHz. -----------
     fine_times = np.arange(0.0, args.run_s, 0.001)
-    print(f"stage 3: SDF rebuilt, dance margin at 1 kHz over {args.run_s} s", flush=True)
+    print(f"stage 3: SDF text rebuilt, dance margin at 1 kHz over {args.run_s} s", flush=True)
     verified: list[Candidate] = []
     for cand in refined:
         path = sdf_zmp_path(sdf_text(cand.layout), fine_times)
-        margin = dance_margin(path)
-        cand = Candidate(
-            cand.layout,
-            margin,
-            "verified",
-            {
-                "zmp_x_range_m": [float(path[:, 0].min()), float(path[:, 0].max())],
-                "zmp_y_range_m": [float(path[:, 1].min()), float(path[:, 1].max())],
-            },
-        )
-        verified.append(cand)
-        print(f"  {cand.layout.label():44s} dance margin {1e3 * margin:7.2f} mm", flush=True)
+        extra = {
+            "zmp_x_range_m": [float(path[:, 0].min()), float(path[:, 0].max())],
+            "zmp_y_range_m": [float(path[:, 1].min()), float(path[:, 1].max())],
+        }
+        verified.append(Candidate(cand.layout, dance_margin(path), extra))
     verified.sort(key=lambda c: -c.margin_m)
-    print(f"stage 3 done at {time.perf_counter() - start:.1f} s", flush=True)
-
-    # Stage 4: pushes for the best few dance-feasible candidates. -------------------
-    pushed: list[Candidate] = []
+    for rank, cand in enumerate(verified):
+        print(f"  [{rank:2d}] {describe(cand)}", flush=True)
     feasible = [c for c in verified if c.margin_m > 0]
-    if args.push_candidates > 0:
-        print(f"stage 4: x-push threshold for the best {args.push_candidates}", flush=True)
+    print(f"stage 3 done at {clock()}: {len(feasible)} of {len(verified)} inside", flush=True)
+
     with tempfile.TemporaryDirectory() as folder:
-        for rank, cand in enumerate(feasible[: args.push_candidates]):
-            model = Path(folder) / f"cand{rank}.sdf"
-            model.write_text(sdf_text(cand.layout))
-            t0 = time.perf_counter()
-            threshold = bisect_x_push(
-                str(model), lo=args.push_lo, hi=args.push_hi, tol=args.push_tol
-            )
-            two = push_outcome(str(model), THESIS_TWO_PUSHES, 8.0)
-            strong = push_outcome(str(model), x_push(3.0), 5.0)
-            cand.extra.update(
-                {
-                    "x_push": threshold,
-                    "two_pushes": {k: two[k] for k in ("outcome", "fall_time_s", "zmp_left_sole")},
-                    "strong_push": {
-                        k: strong[k] for k in ("outcome", "fall_time_s", "zmp_left_sole")
-                    },
-                    "push_wall_s": time.perf_counter() - t0,
-                }
-            )
-            pushed.append(cand)
+
+        def model_file(rank: int) -> str:
+            path = Path(folder) / f"candidate_{rank}.sdf"
+            if not path.exists():
+                path.write_text(sdf_text(feasible[rank].layout))
+            return str(path)
+
+        # Stage 4: the thesis's two push experiments on the best candidates. --------
+        screened = feasible[: args.screen]
+        print(
+            f"stage 4: thesis pushes (2.6 N·s x at 1 s + 2.3 N·s y at 3 s; 3.0 N·s x "
+            f"at 1 s) on the best {len(screened)}",
+            flush=True,
+        )
+        for rank, cand in enumerate(screened):
+            cand.extra.update(thesis_push_outcomes(model_file(rank)))
+            two, strong = cand.extra["two_pushes"], cand.extra["strong_push"]
             print(
-                f"  [{rank}] {cand.layout.label():44s} dance margin {1e3 * cand.margin_m:6.2f} mm"
-                f"  x-push threshold {threshold.get('threshold_Ns')} N·s"
-                f"  two pushes: {two['outcome']}  3.0 N·s: {strong['outcome']}"
-                f" (fall {strong['fall_time_s']})",
+                f"  [{rank:2d}] {cand.layout.label():44s} {1e3 * cand.margin_m:6.2f} mm"
+                f"  two pushes: {two['outcome']:8s} ({two['fall_reason']} at "
+                f"{two['fall_time_s']} s)  3.0 N·s: {strong['outcome']:8s} "
+                f"({strong['fall_reason']} at {strong['fall_time_s']} s)"
+                + ("  THESIS-LIKE" if cand.extra["thesis_like"] else ""),
                 flush=True,
             )
+        print(f"stage 4 done at {clock()}", flush=True)
 
-    # Choice: survives the two pushes and falls under 3.0 N·s, best margin;
-    # otherwise the best dance margin. ------------------------------------------------
-    thesis_like = [
-        c
-        for c in pushed
-        if c.extra["two_pushes"]["outcome"] == "balanced"
-        and c.extra["strong_push"]["outcome"] == "fell"
-    ]
-    if args.choose is not None:
-        chosen, why = pushed[args.choose], f"stage-4 rank {args.choose} (--choose)"
-    elif thesis_like:
-        chosen, why = thesis_like[0], "survives both thesis pushes, falls under 3.0 N·s"
+        # Stage 5: x-push thresholds. -----------------------------------------------
+        # The best few by dance margin, the thesis-like ones, and those whose
+        # two-push run outlived the 2.6 N·s x push (fell only after the y push).
+        outlived_x = {
+            r
+            for r, c in enumerate(screened)
+            if c.extra["two_pushes"]["outcome"] == "balanced"
+            or c.extra["two_pushes"]["fall_time_s"] > 3.0
+        }
+        to_bisect = sorted(
+            set(range(min(args.bisect, len(screened))))
+            | {r for r, c in enumerate(screened) if c.extra["thesis_like"]}
+            | outlived_x
+        )
+        print(
+            f"stage 5: x-push threshold (bisection in [{args.push_lo}, {args.push_hi}] "
+            f"to {args.push_tol} N·s) for ranks {to_bisect}",
+            flush=True,
+        )
+        for rank in to_bisect:
+            cand = screened[rank]
+            cand.extra["x_push"] = bisect_x_push(
+                model_file(rank), lo=args.push_lo, hi=args.push_hi, tol=args.push_tol
+            )
+            xp = cand.extra["x_push"]
+            print(
+                f"  [{rank:2d}] {cand.layout.label():44s} {1e3 * cand.margin_m:6.2f} mm"
+                f"  largest x-push survived {xp.get('threshold_Ns')} N·s, first fall "
+                f"{xp.get('first_fall_Ns')} N·s {xp.get('note', '')}",
+                flush=True,
+            )
+        print(f"stage 5 done at {clock()}", flush=True)
+
+    # The choice: most of the thesis's push outcomes matched, then the best
+    # dance margin (criterion 2 among the dance-feasible; criterion 1 breaks ties).
+    if screened:
+        chosen = max(screened, key=lambda c: (c.extra["thesis_outcomes_matched"], c.margin_m))
+        matched = chosen.extra["thesis_outcomes_matched"]
+        why = (
+            f"{matched} of the thesis's 3 push outcomes matched (the most of any screened), "
+            "then the best dance margin"
+        )
     else:
-        chosen, why = (feasible or verified)[0], "best dance margin (no thesis-like push outcome)"
-    elapsed = time.perf_counter() - start
-    print(f"chosen ({why}): {chosen.layout.label()}")
-    print(json.dumps({"layout": asdict(chosen.layout), "margin_m": chosen.margin_m, **chosen.extra}))
-    print(f"total {elapsed:.1f} s")
+        chosen = verified[0]
+        why = "best dance margin (none keeps the dance inside)"
+    print(f"chosen: {why}:\n  {describe(chosen)}")
+    print(json.dumps(chosen.record()))
+    print(
+        f"total {clock()}: {StructureEvaluator.evaluations} layouts' dance margins, "
+        f"{len(verified)} optima rebuilt, {SIMULATIONS} full simulations"
+    )
     if args.json_out:
         args.json_out.write_text(
             json.dumps(
                 {
                     "args": {k: str(v) for k, v in vars(args).items()},
-                    "wall_s": elapsed,
-                    "verified": [
-                        {"layout": asdict(c.layout), "margin_m": c.margin_m, **c.extra}
-                        for c in verified
-                    ],
-                    "chosen": {"why": why, "layout": asdict(chosen.layout)},
+                    "wall_s": time.perf_counter() - start,
+                    "structures": structure_rows,
+                    "candidates": [c.record() for c in verified],
+                    "chosen": {"why": why, **chosen.record()},
                 },
                 indent=1,
             )

@@ -1,0 +1,89 @@
+"""The reconstructed 7-DOF humanoid (sdf/seven_dof_humanoid.sdf, sdf/README.md)."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.multibody.plant import MultibodyPlant
+
+from drake_ivc.models import add_robot
+from drake_ivc.scenario import load_scenario
+from drake_ivc.simulation import GroundClearance, simulate
+from drake_ivc.sole import SolePolygon
+from drake_ivc.zmp import CalcZmpAffineMap, point_masses
+
+MODEL = "package://drake_ivc/seven_dof_humanoid.sdf"
+# The chosen layout's dance margin under perfect tracking, as the search
+# reported it (scripts/search_seven_dof_layout.py, sdf/README.md step 7), m.
+DANCE_MARGIN_M = 0.04439245
+
+
+def test_model_loads_cleanly_with_the_thesis_masses(capfd):
+    plant = MultibodyPlant(0.0)
+    add_robot(plant, model_file=MODEL, stance_foot_body="foot")
+    plant.Finalize()
+    assert "warning" not in capfd.readouterr().err.lower()
+    masses = point_masses(plant)
+    assert [pm.mass for pm in masses] == [1.0] * 8  # table A.3: eight 1 kg masses
+    for i in range(1, 8):  # the dance's joint order
+        assert plant.GetJointByName(f"q{i}").velocity_start() == i - 1
+    np.testing.assert_array_equal(plant.MakeActuationMatrix(), np.eye(7))
+    for pm in masses:  # point masses: zero inertia about the CoM
+        body = plant.get_body(pm.body_index)
+        M = body.default_spatial_inertia().Shift(pm.p_BoBcm_B)
+        np.testing.assert_allclose(M.CalcRotationalInertia().CopyToFullMatrix3(), 0, atol=1e-12)
+
+
+def test_one_second_of_the_dance_runs_without_warnings(capfd):
+    result = simulate(load_scenario("seven_dof_dance", ["duration_s=1.0"]))
+    assert "warning" not in capfd.readouterr().err.lower()
+    assert result.summary["outcome"] == "balanced"
+    assert result.summary["final_tracking_error_deg"] < 0.5
+
+
+def test_dance_margin_regression():
+    """Perfect tracking (our own evaluation, not the search's) and the closed
+    loop both keep the nominal ZMP inside by the recorded margin."""
+    plant = MultibodyPlant(0.0)
+    add_robot(plant, model_file=MODEL, stance_foot_body="foot")
+    plant.mutable_gravity_field().set_gravity_vector([0, 0, -9.80665])
+    plant.Finalize()
+    scenario = load_scenario("seven_dof_dance")
+    sole = SolePolygon(vertices=scenario.robot.sole_polygon)
+    A = np.radians(scenario.reference.amplitude_deg)
+    c = np.radians(scenario.reference.offset_deg)
+    w = 2 * math.pi * np.array(scenario.reference.frequency_hz)
+    context = plant.CreateDefaultContext()
+    masses = point_masses(plant)
+    worst = -np.inf
+    for t in np.arange(0.0, 1.0, 0.001):  # one period
+        plant.SetPositions(context, A * np.sin(w * t) + c)
+        plant.SetVelocities(context, A * w * np.cos(w * t))
+        zmp = CalcZmpAffineMap(plant, context, masses).zmp(-A * w**2 * np.sin(w * t))
+        worst = max(worst, float(sole.h(zmp).max()))
+    assert -worst == pytest.approx(DANCE_MARGIN_M, abs=2e-4)
+    run = simulate(load_scenario("seven_dof_dance")).summary
+    assert run["corrective_steps"] == 0
+    assert -run["max_zmp_violation_m"] == pytest.approx(DANCE_MARGIN_M, abs=1e-3)
+
+
+def test_fall_monitor_stops_at_the_first_frame_below_ground():
+    sets = ["robot.stop_on_foot_unloaded=false", "duration_s=4.0"]
+    result = simulate(load_scenario("seven_dof_strong_push", sets))
+    assert result.summary["fall_reason"] == "link_below_ground"
+    plant = result.balance.plant
+    clearance = GroundClearance(plant, "foot")
+    context = plant.CreateDefaultContext()
+    logs = result.logs
+    heights = []
+    for q in logs["q"][-50:]:
+        plant.SetPositions(context, q)
+        heights.append(clearance.lowest_z(context))
+    # Every logged step before the stop is above ground; the stop comes within
+    # one control period of the crossing.
+    assert min(heights) >= 0.0
+    assert heights[-1] < 0.05
+    assert result.summary["fall_time_s"] - logs["t"][-1] <= 1e-3 + 1e-9
+    # Negative control: the same run without the push does not fall.
+    calm = simulate(load_scenario("seven_dof_strong_push", [*sets, "pushes=[]"]))
+    assert calm.summary["outcome"] == "balanced"
