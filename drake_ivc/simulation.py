@@ -316,8 +316,8 @@ def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, outcome: dict):
         else None
     )
     # The 90° rule, noted (not stopping) when the fall rule is another one;
-    # joints that start beyond 90° (arms hanging at −90°) do not count.
-    q0_beyond = np.abs(balance.q0) > limit
+    # joints that start at or beyond 90° (the arms at −90°) do not count.
+    q0_beyond = np.abs(balance.q0) >= limit - 1e-9
     # Early stop once settled at a constant target with u_nom in charge.
     settle_tol = math.radians(scenario.stop_when_settled_deg)
     settle_after = max((p.time_s + p.duration_s for p in scenario.pushes), default=0.0)

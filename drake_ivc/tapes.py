@@ -13,6 +13,7 @@ from drake_ivc.simulation import simulate
 # Tape name -> (scenario, overrides).
 TAPES = {
     "two_dof_sine_weighted": ("two_dof_sine", ["controller.solution=weighted"]),
+    "seven_dof_two_pushes": ("seven_dof_two_pushes", []),
 }
 # Logged channels kept on a tape.
 CHANNELS = ("t", "q", "qdot", "u", "u_nom", "tau", "zmp_applied", "max_h_applied", "mode")
