@@ -34,8 +34,9 @@ from drake_ivc.scenario import load_scenario
 from drake_ivc.simulation import simulate, validate
 
 
-def floor_wall_s(scenario) -> float:
-    """Wall time of the C++-only diagram for the scenario."""
+def floor_wall_s(scenario, duration_s=None) -> float:
+    """Wall time of the C++-only diagram for the scenario, simulated for
+    ``duration_s`` (default: the scenario's)."""
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
     add_robot(
@@ -74,7 +75,7 @@ def floor_wall_s(scenario) -> float:
     plant.SetPositions(plant_context, p["q0"])
     plant.SetVelocities(plant_context, p["v0"])
     start = time.perf_counter()
-    simulator.AdvanceTo(scenario.duration_s)
+    simulator.AdvanceTo(scenario.duration_s if duration_s is None else duration_s)
     return time.perf_counter() - start
 
 
@@ -92,14 +93,15 @@ def run_benchmark(*, repeats: int = 3, basin: bool = True, log=print) -> dict:
         scenario = load_scenario(name)
         ours, floors, steps, log_bytes, simulated = [], [], 0, 0, 0.0
         for _ in range(repeats):
-            floors.append(floor_wall_s(scenario))
             result, log_bytes = _ours(name)
             ours.append(result.summary["wall_s"])
             simulated = result.summary["simulated_s"]
             steps = len(result.logs["t"])
+            # The same simulated time (ours may stop at a fall).
+            floors.append(floor_wall_s(scenario, simulated))
         ours_s, floor_s = statistics.median(ours), statistics.median(floors)
         out[f"{robot}_realtime_factor"] = simulated / ours_s
-        out[f"{robot}_floor_realtime_factor"] = scenario.duration_s / floor_s
+        out[f"{robot}_floor_realtime_factor"] = simulated / floor_s
         out[f"{robot}_ratio_to_cpp_floor"] = ours_s / floor_s
         out[f"{robot}_control_step_us"] = 1e6 * ours_s / max(steps, 1)
         out[f"{robot}_log_bytes_per_simulated_s"] = log_bytes / max(simulated, 1e-9)

@@ -277,7 +277,14 @@ class SimulationResult:
 
 class GroundClearance:
     """The lowest height of any moving link's point mass or joint origin
-    (the link_below_ground rule), one kinematics call per moving body."""
+    (the link_below_ground rule).
+
+    Checking every step costs a kinematics call per body, so ``due`` skips
+    checks that cannot find a crossing: no point moves faster than
+    Σ_j |q̇_j| · D, D bounding every point's distance from every joint axis
+    (the sum of all segment lengths), so a clearance z is safe for z / (that
+    speed) seconds; the next check comes at half that.
+    """
 
     def __init__(self, plant, stance_foot_body: str):
         self._plant = plant
@@ -292,9 +299,30 @@ class GroundClearance:
                 frame = joint.frame_on_child()
                 X_BJ = frame.GetFixedPoseInBodyFrame()
                 points.setdefault(joint.child_body().index(), []).append(X_BJ.translation())
-        self._frames = [
-            (plant.get_body(b).body_frame(), np.column_stack(p)) for b, p in points.items()
-        ]
+        frames = [(plant.get_body(b).body_frame(), np.column_stack(p)) for b, p in points.items()]
+        # Points that never move (on the ankle's axes) keep their height: drop
+        # them after checking it, so they do not pin the clearance near zero.
+        context = plant.CreateDefaultContext()
+        rng = np.random.default_rng(0)
+        samples = [rng.uniform(-3, 3, plant.num_positions()) for _ in range(3)]
+        world = plant.world_frame()
+        self._frames = []
+        for frame, p_BQ in frames:
+            seen = []
+            for q in samples:
+                plant.SetPositions(context, q)
+                seen.append(plant.CalcPointsPositions(context, frame, p_BQ, world))
+            moving = np.any(np.abs(np.array(seen) - seen[0]).max(axis=0) > 1e-12, axis=0)
+            if np.any(~moving & (seen[0][2] < 0.0)):
+                raise ValueError("a fixed point of the robot is below the ground")
+            if moving.any():
+                self._frames.append((frame, p_BQ[:, moving]))
+        from drake_ivc.replay import robot_sketch
+
+        self._reach = sum(
+            float(np.linalg.norm(b - a)) for _, _, rods in robot_sketch(plant) for a, b in rods
+        ) + sum(float(np.linalg.norm(p)) for _, p_BQ in frames for p in p_BQ.T)
+        self._next_check_s = -np.inf
 
     def lowest_z(self, plant_context) -> float:
         world = self._plant.world_frame()
@@ -302,6 +330,17 @@ class GroundClearance:
             float(self._plant.CalcPointsPositions(plant_context, frame, p_BQ, world)[2].min())
             for frame, p_BQ in self._frames
         )
+
+    def below_ground(self, plant_context, t: float, v) -> bool:
+        """True once a point is below z = 0; checks only when one could be."""
+        if t < self._next_check_s:
+            return False
+        z = self.lowest_z(plant_context)
+        if z < 0.0:
+            return True
+        speed = self._reach * float(np.abs(v).sum())
+        self._next_check_s = t + 0.5 * z / speed if speed > 0 else t
+        return False
 
 
 def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, outcome: dict):
@@ -336,7 +375,9 @@ def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, outcome: dict):
             reason = "numerical_failure"
         elif clearance is None and any_beyond:
             reason = "joint_beyond_90deg"
-        elif clearance is not None and clearance.lowest_z(plant_context) < 0.0:
+        elif clearance is not None and clearance.below_ground(
+            plant_context, root_context.get_time(), x[nq:]
+        ):
             reason = "link_below_ground"
         elif diagnostics.GetAtIndex(sw.DIAG_UNLOADED):
             # D(u) ≤ 0: the foot would have to pull on the ground; it lifts off.
