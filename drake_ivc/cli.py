@@ -39,7 +39,7 @@ def _parser() -> argparse.ArgumentParser:
     diagram.add_argument("--output", type=Path, required=True, help="the .svg file to write")
 
     figures = sub.add_parser("figures", help="the thesis's figures for one robot")
-    figures.add_argument("robot", choices=["two_dof"])
+    figures.add_argument("robot", choices=["two_dof", "seven_dof"])
     figures.add_argument("--output", type=Path, required=True, help="folder for the PNGs")
     reproduce = sub.add_parser("reproduce", help="every thesis experiment, as an HTML report")
     reproduce.add_argument("--output", type=Path, default=Path("report"))
@@ -196,9 +196,9 @@ def _cmd_diagram(args) -> int:
 
 
 def _cmd_figures(args) -> int:
-    from drake_ivc.figures import two_dof_figures
+    from drake_ivc.figures import seven_dof_figures, two_dof_figures
 
-    two_dof_figures(args.output)
+    (two_dof_figures if args.robot == "two_dof" else seven_dof_figures)(args.output)
     print(f"wrote figures to {args.output}")
     return 0
 

@@ -127,10 +127,10 @@ def _claims_4_1_1(n: dict) -> list[Claim]:
     return claims
 
 
-def _upright_limit():
+def _upright_limit(tol=0.01):
     from drake_ivc.sweeps import bisect_upright_limit, nominal_first_exit
 
-    result = bisect_upright_limit(lo=0.0, hi=30.0, tol=0.01)
+    result = bisect_upright_limit(lo=0.0, hi=30.0, tol=tol)
     result["nominal_sine_first_exit"] = nominal_first_exit()
     return result
 
@@ -384,10 +384,12 @@ def _claims_seven_dof(n: dict) -> list[Claim]:
     return claims
 
 
-def _envelope(folder: Path, directions: int, workers):
+def _envelope(folder: Path, directions: int, workers, tol=0.05):
     from drake_ivc.sweeps import push_envelope, push_envelope_figure
 
-    env = push_envelope(directions=directions, store=folder / "runs" / "push", workers=workers)
+    env = push_envelope(
+        directions=directions, tol=tol, store=folder / "runs" / "push", workers=workers
+    )
     push_envelope_figure(env, folder / "fig" / "fig_push_envelope.png")
     return env
 
@@ -522,22 +524,36 @@ def _claims_comparison(c: dict) -> list[Claim]:
     ]
 
 
-def reproduce(*, output, full: bool = False, workers=None, log=print) -> list[Claim]:
+# (basin grid, comparison basin grid, push directions, upright tol deg, push tol N·s)
+PRESETS = {
+    "full": (41, 21, 16, 0.01, 0.05),
+    "default": (21, 11, 8, 0.01, 0.05),
+    # For the browser test of the page: every experiment, coarsely.
+    "quick": (3, 3, 2, 1.0, 0.5),
+}
+
+
+def reproduce(
+    *, output, full: bool = False, preset: str | None = None, workers=None, log=print
+) -> list[Claim]:
     """Runs (or resumes) every experiment and writes output/index.html."""
     folder = Path(output)
     (folder / "fig").mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    grid, compare_grid, directions = (41, 21, 16) if full else (21, 11, 8)
+    preset = preset or ("full" if full else "default")
+    grid, compare_grid, directions, upright_tol, push_tol = PRESETS[preset]
 
-    limit = _cached(folder, "upright_limit", _upright_limit, log=log)
+    limit = _cached(
+        folder, f"upright_limit_{upright_tol}", lambda: _upright_limit(upright_tol), log=log
+    )
     falling = round(limit["smallest_falling_a_deg"] + 0.5, 2)
     options = _cached(folder, "two_dof_figures", lambda: _two_dof_options(folder, falling), log=log)
     basin = _cached(folder, f"basin_{grid}", lambda: _basin(folder, grid, 20.0, workers), log=log)
     seven = _cached(folder, "seven_dof", lambda: _seven_dof(folder), log=log)
     envelope = _cached(
         folder,
-        f"push_envelope_{directions}",
-        lambda: _envelope(folder, directions, workers),
+        f"push_envelope_{directions}_{push_tol}",
+        lambda: _envelope(folder, directions, workers, push_tol),
         log=log,
     )
     comparison = _cached(
@@ -555,7 +571,7 @@ def reproduce(*, output, full: bool = False, workers=None, log=print) -> list[Cl
         + _claims_comparison(comparison)
     )
     meta = {
-        "mode": "full" if full else "default (make demo)",
+        "preset": preset,
         "report wall time this call (s)": f"{time.perf_counter() - start:.1f}",
         "largest recovering upright start a (deg)": limit["largest_recovering_a_deg"],
     }
