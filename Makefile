@@ -41,6 +41,7 @@ lint: venv
 
 diagrams: venv graphviz
 	$(BIN)/drake-ivc diagram two_dof_sine --output diagrams/two_dof_sine.svg
+	$(BIN)/drake-ivc diagram seven_dof_two_pushes --output diagrams/seven_dof_two_pushes.svg
 
 # Regenerates the committed reference tapes (review the diff before committing).
 tapes: venv

@@ -166,6 +166,7 @@ def _cmd_run(args) -> int:
 
         write_npz(args.output / "logs.npz", result.logs)
         write_json(args.output / "summary.json", result.summary)
+        write_json(args.output / "details.json", result.details)
         write_text(args.output / "scenario.yaml", dump_scenario(scenario))
         run_figures(result, args.output)
     if args.json:

@@ -28,6 +28,7 @@ def test_fresh_render_names_the_systems(tmp_path, capsys):
 
 
 def test_committed_svgs_are_current_in_names():
-    svg = (COMMITTED / "two_dof_sine.svg").read_text()
-    for name in EXPECTED:
-        assert name in svg, f"{name} missing: run 'make diagrams'"
+    for path in ("two_dof_sine.svg", "seven_dof_two_pushes.svg"):
+        svg = (COMMITTED / path).read_text()
+        for name in EXPECTED:
+            assert name in svg, f"{name} missing from {path}: run 'make diagrams'"
