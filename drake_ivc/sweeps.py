@@ -1,4 +1,5 @@
-"""Searches over scenarios: the upright limit (thesis 4.1.2) by bisection."""
+"""Searches over scenarios: the upright limit (thesis 4.1.2) by bisection,
+the basin map (fig. 4.17) and the push envelope (per-direction thresholds)."""
 
 from __future__ import annotations
 
@@ -160,7 +161,7 @@ def basin_figure(basin: dict, path, *, title="Basin of balance (thesis fig. 4.17
     plt.close(fig)
 
 
-# Push thresholds (thesis 4.2) ------------------------------------------------
+# Pushes (thesis 4.2) ----------------------------------------------------------
 
 
 def push_overrides(impulse_Ns, *, time_s=1.0, body="torso", p_BoBq_B=(0.0, 0.0, 0.15)):
@@ -170,61 +171,6 @@ def push_overrides(impulse_Ns, *, time_s=1.0, body="torso", p_BoBq_B=(0.0, 0.0, 
         f"pushes=[{{time_s: {time_s}, impulse_Ns: {J}, duration_s: 0.01, body: {body}, "
         f"p_BoBq_B: {p}}}]"
     )
-
-
-def push_outcome(scenario: str, impulse_Ns, *, criterion: str, overrides=(), push_kwargs=None):
-    """True if the push is 'survived' under the criterion:
-    ``balanced`` (invariance control keeps the robot up) or ``zmp_inside``
-    (the applied ZMP never leaves the sole, e.g. under nominal control)."""
-    sets = [*overrides, push_overrides(impulse_Ns, **(push_kwargs or {}))]
-    s = simulate(load_scenario(scenario, sets)).summary
-    if criterion == "balanced":
-        return s["outcome"] == "balanced", s
-    if criterion == "zmp_inside":
-        return (not s["zmp_left_sole"]) and s["outcome"] == "balanced", s
-    raise ValueError(f"unknown criterion {criterion!r}")
-
-
-def bisect_push(
-    scenario: str,
-    direction,
-    *,
-    criterion: str,
-    hi: float = 6.0,
-    tol: float = 0.05,
-    overrides=(),
-    push_kwargs=None,
-) -> dict:
-    """Largest impulse (N·s, to ``tol``) along ``direction`` survived, assuming
-    a single threshold in [0, hi]. Returns the bracket and both summaries."""
-    d = np.asarray(direction, dtype=float)
-    d = d / np.linalg.norm(d)
-    lo = 0.0
-
-    def ok(J):
-        return push_outcome(
-            scenario, J * d, criterion=criterion, overrides=overrides, push_kwargs=push_kwargs
-        )
-
-    survived, s_lo = ok(lo)
-    if not survived:
-        return {"largest_survived_Ns": None, "smallest_failed_Ns": 0.0, "failed": s_lo}
-    survived_hi, s_hi = ok(hi)
-    if survived_hi:
-        return {"largest_survived_Ns": hi, "smallest_failed_Ns": None, "survived": s_hi}
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        good, s = ok(mid)
-        if good:
-            lo, s_lo = mid, s
-        else:
-            hi, s_hi = mid, s
-    return {
-        "largest_survived_Ns": lo,
-        "smallest_failed_Ns": hi,
-        "survived": s_lo,
-        "failed": s_hi,
-    }
 
 
 # Push envelope (beyond the thesis) --------------------------------------------

@@ -54,23 +54,6 @@ class ZmpAffineMap:
         row = np.full(nv, np.nan)
         return ZmpAffineMap(N_u=np.vstack([row, row]), N_0=row[:2].copy(), D_u=row, D_0=np.nan)
 
-    def to_vector(self) -> np.ndarray:
-        return np.concatenate([self.N_u.ravel(), self.N_0, self.D_u, [self.D_0]])
-
-    @staticmethod
-    def from_vector(vector, nv: int) -> ZmpAffineMap:
-        v = np.asarray(vector)
-        return ZmpAffineMap(
-            N_u=v[: 2 * nv].reshape(2, nv),
-            N_0=v[2 * nv : 2 * nv + 2],
-            D_u=v[2 * nv + 2 : 3 * nv + 2],
-            D_0=float(v[3 * nv + 2]),
-        )
-
-    @staticmethod
-    def size(nv: int) -> int:
-        return 3 * nv + 3
-
 
 @dataclass(frozen=True)
 class PointMass:
