@@ -220,6 +220,11 @@ def main(argv: list[str] | None = None) -> int:
     except DrakeIvcError as e:
         print(f"drake-ivc: error: {e}", file=sys.stderr)
         return 2
+    except OSError as e:
+        # An output path that cannot be written (a file where a folder goes,
+        # no permission, a full disk).
+        print(f"drake-ivc: error: cannot write: {e}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

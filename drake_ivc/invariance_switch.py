@@ -264,6 +264,10 @@ class InvarianceSwitch(LeafSystem):
     def mode_state_index(self):
         return self._mode_state
 
+    @property
+    def u_state_index(self):
+        return self._u_state
+
     def _Update(self, context, discrete_state):
         u_cur = context.get_discrete_state(self._u_state).get_value()
         u_nom = self._u_nom_port.Eval(context)

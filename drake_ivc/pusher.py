@@ -56,8 +56,18 @@ class Pusher(LeafSystem):
                 raise ScenarioError(f"pushes[{k}]: time_s must be >= 0")
             if not plant.HasBodyNamed(push.body):
                 raise ScenarioError(f"pushes[{k}]: the model has no body named {push.body!r}")
-            body_index = plant.GetBodyByName(push.body).index()
-            self._pushes.append((push.time_s, push.duration_s, J / push.duration_s, body_index, p))
+            body = plant.GetBodyByName(push.body)
+            if plant.IsAnchored(body):
+                raise ScenarioError(
+                    f"pushes[{k}]: body {push.body!r} is welded to the world; a push there "
+                    "would do nothing"
+                )
+            body_index = body.index()
+            with np.errstate(over="ignore"):
+                F_W = J / push.duration_s
+            if not np.all(np.isfinite(F_W)):
+                raise ScenarioError(f"pushes[{k}]: impulse_Ns / duration_s overflows")
+            self._pushes.append((push.time_s, push.duration_s, F_W, body_index, p))
         # Which pushes act now (1/0 each); changed only at the pulse edges.
         self._active_state = self.DeclareDiscreteState(max(len(self._pushes), 1))
         for start, duration, *_ in self._pushes:

@@ -4,6 +4,7 @@ the same command resumes without repeating finished runs."""
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -21,10 +22,30 @@ class Task:
     scenario: str
     overrides: tuple[str, ...] = field(default_factory=tuple)
 
-    @property
+    @functools.cached_property
     def key(self) -> str:
-        text = json.dumps([self.scenario, list(self.overrides)])
+        """A digest of what decides the result: the resolved scenario, the
+        model file's bytes and the package version (so an edited scenario,
+        model or release never reuses a stale stored run)."""
+        from drake_ivc import __version__
+        from drake_ivc.scenario import dump_scenario, load_scenario
+
+        scenario = load_scenario(self.scenario, list(self.overrides))
+        text = json.dumps(
+            [dump_scenario(scenario), _file_digest(scenario.robot.model_file), __version__]
+        )
         return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+@functools.lru_cache(maxsize=64)
+def _file_digest(model_file: str) -> str:
+    from drake_ivc.models import SDF_DIR
+
+    prefix = "package://drake_ivc/"
+    path = (
+        SDF_DIR / model_file[len(prefix) :] if model_file.startswith(prefix) else Path(model_file)
+    )
+    return hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else "missing"
 
 
 def run_task(task: Task) -> dict:
@@ -56,13 +77,14 @@ def run_tasks(
     store = Path(store)
     store.mkdir(parents=True, exist_ok=True)
     results: dict[str, dict] = {}
-    todo = []
+    todo, queued = [], set()
     for task in tasks:
         done = _stored(store, task)
         if done is not None:
             results[task.key] = done
-        elif task.key not in {t.key for t in todo}:
+        elif task.key not in queued:
             todo.append(task)
+            queued.add(task.key)
     bar = None
     if progress and todo:
         from tqdm import tqdm

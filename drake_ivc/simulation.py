@@ -76,6 +76,10 @@ def validate(scenario: Scenario, nv: int) -> dict:
     ):
         if not value > 0:
             raise ScenarioError(f"{name} must be > 0, got {value}")
+    if c.period_s < 1e-6:
+        raise ScenarioError(f"controller.period_s must be >= 1e-6 s, got {c.period_s}")
+    if scenario.duration_s / c.period_s > 1e8:
+        raise ScenarioError("duration_s / controller.period_s exceeds 1e8 control steps")
     if not c.tolerance_m >= 0:
         raise ScenarioError(f"controller.tolerance_m must be >= 0, got {c.tolerance_m}")
     if not c.margin_m >= 0:
@@ -244,9 +248,13 @@ def _aligned_logs(balance: BalanceDiagram, context) -> dict[str, np.ndarray]:
     x = raw["x"].data()
     logs["q"] = x[:nv, :K].T
     logs["qdot"] = x[nv:, :K].T
-    for name in ("q_des", "u_nom", "push_force"):
+    for name in ("q_des", "u_nom"):
         logs[name] = raw[name].data()[:, :K].T
-    shifted = {name: raw[name].data()[:, 1 : K + 1].T for name in (*_DECISION_LOGS, "tau")}
+    shifted = {
+        name: raw[name].data()[:, 1 : K + 1].T for name in (*_DECISION_LOGS, "tau", "push_force")
+    }
+    # The pusher's force is discrete state too (changed at the pulse edges).
+    logs["push_force"] = shifted["push_force"]
     logs["u"] = shifted["u"]
     logs["tau"] = shifted["tau"]
     logs["mode"] = shifted["mode"][:, 0].astype(int)
@@ -279,12 +287,16 @@ class GroundClearance:
     """The lowest height of any moving link's point mass or joint origin
     (the link_below_ground rule).
 
-    Checking every step costs a kinematics call per body, so ``due`` skips
-    checks that cannot find a crossing: no point moves faster than
-    Σ_j |q̇_j| · D, D bounding every point's distance from every joint axis
-    (the sum of all segment lengths), so a clearance z is safe for z / (that
-    speed) seconds; the next check comes at half that.
+    Checking every step costs a kinematics call per body, so ``below_ground``
+    skips checks that cannot find a crossing: a point's height changes no
+    faster than D·(Σ|q̇| + Σ|q̈|·s) over s seconds, D bounding every point's
+    distance from every joint axis (the sum of all segment lengths), and
+    q̈ = u while u is held; the next check comes at half the time that bound
+    needs to use up the clearance, and at most MAX_SKIP_S later. The caller
+    checks every step while the robot is corrected or pushed.
     """
+
+    MAX_SKIP_S = 0.01
 
     def __init__(self, plant, stance_foot_body: str):
         self._plant = plant
@@ -331,15 +343,18 @@ class GroundClearance:
             for frame, p_BQ in self._frames
         )
 
-    def below_ground(self, plant_context, t: float, v) -> bool:
+    def below_ground(self, plant_context, t: float, v, u, *, every_step: bool) -> bool:
         """True once a point is below z = 0; checks only when one could be."""
-        if t < self._next_check_s:
+        if not every_step and t < self._next_check_s:
             return False
         z = self.lowest_z(plant_context)
         if z < 0.0:
             return True
-        speed = self._reach * float(np.abs(v).sum())
-        self._next_check_s = t + 0.5 * z / speed if speed > 0 else t
+        # Smallest s with D (V s + A s² / 2) = z.
+        V = self._reach * float(np.abs(v).sum())
+        A = self._reach * float(np.abs(u).sum())
+        s = 2 * z / (V + math.sqrt(V * V + 2 * A * z)) if V > 0 or A > 0 else math.inf
+        self._next_check_s = t + min(0.5 * s, self.MAX_SKIP_S)
         return False
 
 
@@ -362,21 +377,31 @@ def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, outcome: dict):
     settle_after = max((p.time_s + p.duration_s for p in scenario.pushes), default=0.0)
     can_settle = settle_tol > 0 and balance.q_target is not None
 
+    u_index, mode_index = switch.u_state_index, switch.mode_state_index
+    push_windows = [(p.time_s, p.time_s + p.duration_s) for p in scenario.pushes]
+
     def monitor(root_context):
+        t = root_context.get_time()
         plant_context = plant.GetMyContextFromRoot(root_context)
+        switch_context = switch.GetMyContextFromRoot(root_context)
         x = plant_context.get_continuous_state_vector().CopyToVector()
-        diagnostics = switch.GetMyContextFromRoot(root_context).get_discrete_state(
-            diagnostics_index
-        )
+        diagnostics = switch_context.get_discrete_state(diagnostics_index)
         reason = None
         abs_q = np.abs(x[:nq])
-        any_beyond = abs_q.max() > limit
+        any_beyond = abs_q.max() > limit and bool(((abs_q > limit) & ~q0_beyond).any())
         if not np.isfinite(x.sum()) or diagnostics.GetAtIndex(sw.DIAG_NONFINITE):
             reason = "numerical_failure"
         elif clearance is None and any_beyond:
             reason = "joint_beyond_90deg"
         elif clearance is not None and clearance.below_ground(
-            plant_context, root_context.get_time(), x[nq:]
+            plant_context,
+            t,
+            x[nq:],
+            switch_context.get_discrete_state(u_index).get_value(),
+            every_step=(
+                switch_context.get_discrete_state(mode_index).GetAtIndex(0) != sw.MODE_NOMINAL
+                or any(start <= t < end for start, end in push_windows)
+            ),
         ):
             reason = "link_below_ground"
         elif diagnostics.GetAtIndex(sw.DIAG_UNLOADED):
@@ -385,11 +410,7 @@ def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, outcome: dict):
                 outcome["foot_unloaded_s"] = root_context.get_time()
             if scenario.robot.stop_on_foot_unloaded:
                 reason = "foot_unloaded"
-        if (
-            any_beyond
-            and outcome["joint_beyond_90deg_s"] is None
-            and ((abs_q > limit) & ~q0_beyond).any()
-        ):
+        if any_beyond and outcome["joint_beyond_90deg_s"] is None:
             outcome["joint_beyond_90deg_s"] = root_context.get_time()
         if reason is not None:
             outcome["fall_reason"] = reason
@@ -417,7 +438,10 @@ def simulate(scenario: Scenario) -> SimulationResult:
     """Runs the scenario to its duration or to the first fall."""
     balance = build_diagram(scenario)
     simulator = Simulator(balance.diagram)
-    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    try:
+        ApplySimulatorConfig(scenario.simulator_config, simulator)
+    except RuntimeError as e:
+        raise ScenarioError(f"simulator_config: {' '.join(str(e).split())}") from None
     # Steps never straddle a control update (events bound them), so the held u
     # is piecewise constant on every step.
     context = simulator.get_mutable_context()

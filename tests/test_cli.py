@@ -111,6 +111,15 @@ def test_bad_input_gives_one_line_and_exit_2(capsys, args, message):
     assert "Traceback" not in captured.err
 
 
+def test_output_path_that_is_a_file(tmp_path, capsys):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    args = ["run", "two_dof_sine", "--set", "duration_s=0.01", "--output", str(blocker)]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot write" in err[0]
+
+
 def test_malformed_model_file(tmp_path, capsys):
     bad = tmp_path / "bad.sdf"
     bad.write_text("<sdf version='1.9'><model name='x'><link name='foot'>")

@@ -87,3 +87,39 @@ def test_fall_monitor_stops_at_the_first_frame_below_ground():
     # Negative control: the same run without the push does not fall.
     calm = simulate(load_scenario("seven_dof_strong_push", [*sets, "pushes=[]"]))
     assert calm.summary["outcome"] == "balanced"
+
+
+def test_a_fall_from_near_rest_is_caught_at_once():
+    """Starting still, the skip bound must account for acceleration (q̈ = u):
+    the nominal controller drives the knee to 100° and a link into the floor."""
+    sets = [
+        "controller.mode=nominal",
+        "robot.stop_on_foot_unloaded=false",
+        "start_on_reference=false",
+        "reference.amplitude_deg=[0, 0, 0, 0, 0, 0, 0]",
+        "reference.offset_deg=[5, 100, -20, 0, 20, -90, -90]",
+        "duration_s=3",
+    ]
+    result = simulate(load_scenario("seven_dof_dance", sets))
+    assert result.summary["fall_reason"] == "link_below_ground"
+    plant = result.balance.plant
+    clearance = GroundClearance(plant, "foot")
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, result.logs["q"][-1])
+    assert 0.0 <= clearance.lowest_z(context) < 0.05  # stopped at the crossing
+
+
+def test_joints_starting_at_90_degrees_do_not_trip_the_90_degree_rule():
+    s = simulate(
+        load_scenario("seven_dof_dance", ["robot.fall_rule=joint_beyond_90deg", "duration_s=1"])
+    ).summary
+    assert s["outcome"] == "balanced"  # the arms start at −90°
+
+
+def test_logged_push_force_is_on_the_pulse_steps():
+    result = simulate(load_scenario("seven_dof_strong_push", ["duration_s=1.1"]))
+    t, f = result.logs["t"], result.logs["push_force"]
+    acting = np.linalg.norm(f, axis=1) > 0
+    expected = (t >= 1.0 - 1e-12) & (t < 1.01 - 1e-12)
+    np.testing.assert_array_equal(acting, expected)
+    np.testing.assert_allclose(f[acting].sum(axis=0) * 1e-3, [3.0, 0.0, 0.0], atol=1e-9)
