@@ -9,6 +9,8 @@ nominal one grey); a push as an arrow while it acts.
 
 from __future__ import annotations
 
+import logging
+
 import numpy as np
 from pydrake.geometry import Cylinder, Meshcat, MeshcatAnimation, MeshcatParams, Rgba, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
@@ -85,7 +87,13 @@ def write_replay(result, path, *, frames_per_second: int = 30) -> str:
     plant = result.balance.plant
     sole = result.balance.sole
     logs = result.logs
-    meshcat = Meshcat(MeshcatParams(host="localhost", show_stats_plot=False))
+    drake_log = logging.getLogger("drake")
+    level = drake_log.level
+    drake_log.setLevel(logging.WARNING)  # not "Meshcat listening ..." per replay
+    try:
+        meshcat = Meshcat(MeshcatParams(host="localhost", show_stats_plot=False))
+    finally:
+        drake_log.setLevel(level)
     meshcat.Delete()
     names = []
 

@@ -298,6 +298,9 @@ def push_envelope(
         "lip_bound_Ns": [lip_bound(balance.sole, p_com, mass, g, t) for t in thetas],
         "tolerance_Ns": tol,
         "upper_limit_Ns": hi,
+        # True where the impulse survived even the upper limit: "at least".
+        "invariance_capped": [brackets[("invariance", k)][1] is None for k in range(directions)],
+        "nominal_capped": [brackets[("nominal", k)][1] is None for k in range(directions)],
         "wall_s": time.perf_counter() - start,
     }
 

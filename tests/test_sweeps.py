@@ -135,3 +135,14 @@ def test_early_stop_when_settled_never_changes_the_class(start):
         # Settled means nominal from there on in the full run too.
         k = int(round(early.details["settled_s"] / 1e-3))
         assert not full.logs["mode"][k:].any()
+
+
+def test_push_envelope_marks_an_impulse_survived_at_the_upper_limit(tmp_path):
+    from drake_ivc.sweeps import push_envelope
+
+    # 0.5 N·s along +x is survived by both controllers (thresholds ~2.7 / ~2.0).
+    env = push_envelope(directions=1, hi=0.5, store=tmp_path, workers=1, progress=False)
+    assert env["invariance_Ns"] == [0.5] and env["invariance_capped"] == [True]
+    assert env["nominal_zmp_inside_Ns"] == [0.5] and env["nominal_capped"] == [True]
+    # The LIP bound along +x by hand: m ω (x_toe − x_CoM) with the toe at 0.197 m.
+    assert 3.0 < env["lip_bound_Ns"][0] < 5.0
