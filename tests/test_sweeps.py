@@ -146,3 +146,17 @@ def test_push_envelope_marks_an_impulse_survived_at_the_upper_limit(tmp_path):
     assert env["nominal_zmp_inside_Ns"] == [0.5] and env["nominal_capped"] == [True]
     # The LIP bound along +x by hand: m ω (x_toe − x_CoM) with the toe at 0.197 m.
     assert 3.0 < env["lip_bound_Ns"][0] < 5.0
+
+
+def test_lip_bound_by_hand():
+    from drake_ivc.sole import SolePolygon
+    from drake_ivc.sweeps import lip_bound
+
+    square = SolePolygon(vertices=[[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]])
+    omega = (9.81 / 0.5) ** 0.5
+    assert lip_bound(square, [0.0, 0.0, 0.5], 2.0, 9.81, 0.0) == pytest.approx(2 * omega * 0.1)
+    # Towards a corner the distance is the half-diagonal; off-centre it shrinks.
+    assert lip_bound(square, [0.0, 0.0, 0.5], 2.0, 9.81, 3.141592653589793 / 4) == pytest.approx(
+        2 * omega * 0.1 * 2**0.5
+    )
+    assert lip_bound(square, [0.05, 0.0, 0.5], 2.0, 9.81, 0.0) == pytest.approx(2 * omega * 0.05)
