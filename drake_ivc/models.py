@@ -9,8 +9,16 @@ from pydrake.multibody.parsing import Parser
 
 from drake_ivc.errors import ModelError
 
-# sdf/ beside the package in a checkout (editable install).
-SDF_DIR = Path(__file__).resolve().parent.parent / "sdf"
+
+def _sdf_dir() -> Path:
+    """sdf/ beside the package in a checkout; drake_ivc.sdf when installed."""
+    checkout = Path(__file__).resolve().parent.parent / "sdf"
+    if (checkout / "package.xml").is_file():
+        return checkout
+    return Path(__file__).resolve().parent / "sdf"  # pyproject maps sdf/ there
+
+
+SDF_DIR = _sdf_dir()
 
 
 def make_parser(plant) -> Parser:
