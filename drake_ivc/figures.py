@@ -35,6 +35,10 @@ def plot_zmp_path(ax, result, *, title="", show_nominal=True):
     ax.plot(*logs["zmp_applied"].T, color="tab:blue", lw=1.0, label="applied ZMP")
     corrective = logs["mode"] != 0
     ax.plot(*logs["zmp_applied"][corrective].T, ".", color="tab:red", ms=2, label="corrective")
+    # Frame the sole: a nominal ZMP far outside would shrink it to a dot.
+    v = result.balance.sole.vertices
+    ax.set_xlim(v[:, 0].min() - 0.05, v[:, 0].max() + 0.05)
+    ax.set_ylim(v[:, 1].min() - 0.04, v[:, 1].max() + 0.04)
     ax.set_title(title)
     ax.legend(loc="upper right", fontsize=7)
 
