@@ -200,23 +200,35 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
         pusher.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port()
     )
 
-    period = c.period_s
-    sources = {
-        "push_force": pusher.GetOutputPort("force_W"),
-        "x": plant.get_state_output_port(),
-        "q_des": q_des.get_output_port(),
-        "u_nom": nominal.GetOutputPort("u_nom"),
-        "tau": tau_port,
-        "u": switch.GetOutputPort("u"),
-        "mode": switch.GetOutputPort("mode"),
-        "active_edges": switch.GetOutputPort("active_edges"),
-        "diagnostics": switch.GetOutputPort("diagnostics"),
+    # Two loggers at the control period, each fed by one C++ Multiplexer:
+    # signals of the state at t_k, and the switch's (and pusher's) discrete
+    # state, which a sample at t_k shows as set at t_{k−1} (see _aligned_logs).
+    groups = {
+        "state_side": {
+            "x": plant.get_state_output_port(),
+            "q_des": q_des.get_output_port(),
+            "u_nom": nominal.GetOutputPort("u_nom"),
+        },
+        "decision_side": {
+            "u": switch.GetOutputPort("u"),
+            "mode": switch.GetOutputPort("mode"),
+            "active_edges": switch.GetOutputPort("active_edges"),
+            "diagnostics": switch.GetOutputPort("diagnostics"),
+            "tau": tau_port,
+            "push_force": pusher.GetOutputPort("force_W"),
+        },
     }
     loggers = {}
-    for name, port in sources.items():
-        logger = LogVectorOutput(port, builder, publish_period=period)
-        logger.set_name(f"log_{name}")
-        loggers[name] = logger
+    for group, ports in groups.items():
+        sizes = [port.size() for port in ports.values()]
+        mux = builder.AddNamedSystem(f"{group}_signals", Multiplexer(sizes))
+        for k, port in enumerate(ports.values()):
+            builder.Connect(port, mux.get_input_port(k))
+        logger = LogVectorOutput(mux.get_output_port(), builder, publish_period=c.period_s)
+        logger.set_name(f"log_{group}")
+        bounds = np.cumsum([0, *sizes])
+        slices = {name: slice(bounds[k], bounds[k + 1]) for k, name in enumerate(ports)}
+        loggers[group] = (logger, slices)
     diagram = builder.Build()
     diagram.set_name("invariance_controlled_balance")
     return BalanceDiagram(
@@ -231,35 +243,30 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
     )
 
 
-# Logs taken from the switch's state: the sample at t_k shows the decision of
-# t_{k−1} (Drake publishes before the discrete updates due at the same time).
-_DECISION_LOGS = ("u", "mode", "active_edges", "diagnostics")
-
-
 def _aligned_logs(balance: BalanceDiagram, context) -> dict[str, np.ndarray]:
     """Logs on the control-step times t_j: the state at t_j and the decision
-    taken at t_j. ``tau`` is the torque over the hold interval starting at t_j,
-    sampled at its end (the torque is continuous within the interval)."""
-    raw = {name: logger.FindLog(context) for name, logger in balance.loggers.items()}
-    times = raw["x"].sample_times()
+    taken at t_j. Drake publishes before the discrete updates due at the same
+    time, so a decision-side sample at t_k shows the decision of t_{k−1}: those
+    columns are shifted by one. ``tau`` is the torque over the hold interval
+    starting at t_j, sampled at its end (it is continuous within the interval)."""
+    state_logger, state_slices = balance.loggers["state_side"]
+    decision_logger, decision_slices = balance.loggers["decision_side"]
+    state_log = state_logger.FindLog(context)
+    times = state_log.sample_times()
     K = len(times) - 1  # the last sample has no decision logged after it
     nv = balance.plant.num_velocities()
+    a = state_log.data()[:, :K].T
+    b = decision_logger.FindLog(context).data()[:, 1 : K + 1].T
+    raw = {name: a[:, sl] for name, sl in state_slices.items()}
+    raw.update({name: b[:, sl] for name, sl in decision_slices.items()})
     logs = {"t": times[:K]}
-    x = raw["x"].data()
-    logs["q"] = x[:nv, :K].T
-    logs["qdot"] = x[nv:, :K].T
-    for name in ("q_des", "u_nom"):
-        logs[name] = raw[name].data()[:, :K].T
-    shifted = {
-        name: raw[name].data()[:, 1 : K + 1].T for name in (*_DECISION_LOGS, "tau", "push_force")
-    }
-    # The pusher's force is discrete state too (changed at the pulse edges).
-    logs["push_force"] = shifted["push_force"]
-    logs["u"] = shifted["u"]
-    logs["tau"] = shifted["tau"]
-    logs["mode"] = shifted["mode"][:, 0].astype(int)
-    logs["active_edges"] = shifted["active_edges"].astype(int)
-    d = shifted["diagnostics"]
+    logs["q"] = raw["x"][:, :nv]
+    logs["qdot"] = raw["x"][:, nv:]
+    for name in ("q_des", "u_nom", "u", "tau", "push_force"):
+        logs[name] = raw[name]
+    logs["mode"] = raw["mode"][:, 0].astype(int)
+    logs["active_edges"] = raw["active_edges"].astype(int)
+    d = raw["diagnostics"]
     logs["zmp_applied"] = d[:, [sw.DIAG_ZMP_X, sw.DIAG_ZMP_Y]]
     logs["max_h_applied"] = d[:, sw.DIAG_MAX_H]
     logs["zmp_nominal"] = d[:, [sw.DIAG_NOMINAL_ZMP_X, sw.DIAG_NOMINAL_ZMP_Y]]
@@ -380,16 +387,25 @@ def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, outcome: dict):
     u_index, mode_index = switch.u_state_index, switch.mode_state_index
     push_windows = [(p.time_s, p.time_s + p.duration_s) for p in scenario.pushes]
 
+    did_nothing = EventStatus.DidNothing()
+    contexts = {}  # the subsystem contexts, looked up once per root context
+
     def monitor(root_context):
         t = root_context.get_time()
-        plant_context = plant.GetMyContextFromRoot(root_context)
-        switch_context = switch.GetMyContextFromRoot(root_context)
+        key = id(root_context)
+        if key not in contexts:
+            contexts.clear()
+            contexts[key] = (
+                plant.GetMyContextFromRoot(root_context),
+                switch.GetMyContextFromRoot(root_context),
+            )
+        plant_context, switch_context = contexts[key]
         x = plant_context.get_continuous_state_vector().CopyToVector()
         diagnostics = switch_context.get_discrete_state(diagnostics_index)
         reason = None
         abs_q = np.abs(x[:nq])
         any_beyond = abs_q.max() > limit and bool(((abs_q > limit) & ~q0_beyond).any())
-        if not np.isfinite(x.sum()) or diagnostics.GetAtIndex(sw.DIAG_NONFINITE):
+        if not math.isfinite(x.sum()) or diagnostics.GetAtIndex(sw.DIAG_NONFINITE):
             reason = "numerical_failure"
         elif clearance is None and any_beyond:
             reason = "joint_beyond_90deg"
@@ -422,14 +438,11 @@ def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, outcome: dict):
             and diagnostics.GetAtIndex(sw.DIAG_MAX_H) < -SETTLED_ZMP_MARGIN_M
             and np.abs(x[:nq] - balance.q_target).max() < settle_tol
             and np.abs(x[nq:]).max() < settle_tol
-            and switch.GetMyContextFromRoot(root_context)
-            .get_discrete_state(switch.mode_state_index)
-            .GetAtIndex(0)
-            == sw.MODE_NOMINAL
+            and switch_context.get_discrete_state(mode_index).GetAtIndex(0) == sw.MODE_NOMINAL
         ):
             outcome["settled_s"] = root_context.get_time()
             return EventStatus.ReachedTermination(balance.diagram, "settled")
-        return EventStatus.DidNothing()
+        return did_nothing
 
     return monitor
 

@@ -12,7 +12,7 @@ EXPECTED = (
     "zmp_estimator",
     "invariance_switch",
     "computed_torque",
-    "log_diagnostics",
+    "log_decision_side",
     "(split)",  # plant/split: the plant's inputs and outputs drawn apart
 )
 COMMITTED = Path(__file__).resolve().parent.parent / "diagrams"
