@@ -12,6 +12,8 @@ solution options pick one u:
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from drake_ivc.zmp import ZmpAffineMap
@@ -61,9 +63,30 @@ def solve(A, b, *, u_nom, solution: str, weights=None) -> np.ndarray:
     else:
         raise ValueError(f"unknown solution option {solution!r}; expected one of {SOLUTIONS}")
     AS = A * s  # A W for diagonal W
-    sigma = np.linalg.svd(AS, compute_uv=False)
-    if sigma[-1] <= SINGULAR_RCOND * max(sigma[0], 1e-300):
-        raise SingularConstraint(f"constraint matrix rank-deficient (singular values {sigma})")
+    G = AS @ AS.T
     residual = b - A @ u0
-    y = np.linalg.solve(AS @ AS.T, residual)
+    rows = G.shape[0]
+    # The line (1 row) and point (2 rows) cases in closed form: numpy's
+    # general solvers cost more than the arithmetic here, every control step.
+    if rows == 1:
+        if not G[0, 0] > 1e-300:
+            raise SingularConstraint("constraint row is zero")
+        y = residual / G[0, 0]
+    elif rows == 2:
+        a, b01, c = G[0, 0], G[0, 1], G[1, 1]
+        half_gap = math.hypot(0.5 * (a - c), b01)
+        lam_max, lam_min = 0.5 * (a + c) + half_gap, 0.5 * (a + c) - half_gap
+        # σ_min ≤ rcond σ_max  ⇔  λ_min ≤ rcond² λ_max (λ = σ² of G = (AS)(AS)ᵀ).
+        if not lam_min > SINGULAR_RCOND**2 * max(lam_max, 1e-300):
+            raise SingularConstraint(
+                f"constraint rows dependent (eigenvalues {lam_min}, {lam_max})"
+            )
+        det = a * c - b01 * b01
+        y = np.array([c * residual[0] - b01 * residual[1], a * residual[1] - b01 * residual[0]])
+        y /= det
+    else:
+        sigma = np.linalg.svd(AS, compute_uv=False)
+        if sigma[-1] <= SINGULAR_RCOND * max(sigma[0], 1e-300):
+            raise SingularConstraint(f"constraint matrix rank-deficient (singular values {sigma})")
+        y = np.linalg.solve(G, residual)
     return u0 + s * (AS.T @ y)
