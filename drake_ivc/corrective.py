@@ -30,19 +30,19 @@ class SingularConstraint(Exception):
 
 
 def line_constraint(zmp_map: ZmpAffineMap, normal, offset: float):
-    """One row: A = n·N_u − d D_u, b = d D_0 − n·N_0."""
-    n = np.asarray(normal)
-    A = (n @ zmp_map.N_u - offset * zmp_map.D_u)[np.newaxis, :]
-    b = np.array([offset * zmp_map.D_0 - n @ zmp_map.N_0])
+    """One row: A = n·N_u − d D_u, b = d D_0 − n·N_0, i.e. c (N, D) with
+    c = (n_x, n_y, −d) applied to the stacked map."""
+    c = np.array((normal[0], normal[1], -offset), dtype=float)
+    A = (c @ zmp_map.ND_u)[np.newaxis, :]
+    b = -(c @ zmp_map.ND_0)[np.newaxis]
     return A, b
 
 
 def point_constraint(zmp_map: ZmpAffineMap, p_WCorner_xy):
-    """Two rows: A = N_u − c D_uᵀ, b = c D_0 − N_0."""
-    c = np.asarray(p_WCorner_xy)
-    A = zmp_map.N_u - np.outer(c, zmp_map.D_u)
-    b = c * zmp_map.D_0 - zmp_map.N_0
-    return A, b
+    """Two rows: A = N_u − c D_uᵀ, b = c D_0 − N_0, i.e. C (N, D) with
+    C = [I₂ | −c] applied to the stacked map."""
+    C = np.array(((1.0, 0.0, -p_WCorner_xy[0]), (0.0, 1.0, -p_WCorner_xy[1])), dtype=float)
+    return C @ zmp_map.ND_u, -(C @ zmp_map.ND_0)
 
 
 def solve(A, b, *, u_nom, solution: str, weights=None) -> np.ndarray:
@@ -69,24 +69,31 @@ def solve(A, b, *, u_nom, solution: str, weights=None) -> np.ndarray:
     # The line (1 row) and point (2 rows) cases in closed form: numpy's
     # general solvers cost more than the arithmetic here, every control step.
     if rows == 1:
-        if not G[0, 0] > 1e-300:
-            raise SingularConstraint("constraint row is zero")
-        y = residual / G[0, 0]
+        y = residual / line_gram(G[0, 0])
     elif rows == 2:
-        a, b01, c = G[0, 0], G[0, 1], G[1, 1]
-        half_gap = math.hypot(0.5 * (a - c), b01)
-        lam_max, lam_min = 0.5 * (a + c) + half_gap, 0.5 * (a + c) - half_gap
-        # σ_min ≤ rcond σ_max  ⇔  λ_min ≤ rcond² λ_max (λ = σ² of G = (AS)(AS)ᵀ).
-        if not lam_min > SINGULAR_RCOND**2 * max(lam_max, 1e-300):
-            raise SingularConstraint(
-                f"constraint rows dependent (eigenvalues {lam_min}, {lam_max})"
-            )
-        det = a * c - b01 * b01
-        y = np.array([c * residual[0] - b01 * residual[1], a * residual[1] - b01 * residual[0]])
-        y /= det
+        y = np.array(point_gram_solve(G[0, 0], G[0, 1], G[1, 1], residual[0], residual[1]))
     else:
         sigma = np.linalg.svd(AS, compute_uv=False)
         if sigma[-1] <= SINGULAR_RCOND * max(sigma[0], 1e-300):
             raise SingularConstraint(f"constraint matrix rank-deficient (singular values {sigma})")
         y = np.linalg.solve(G, residual)
     return u0 + s * (AS.T @ y)
+
+
+def line_gram(g: float) -> float:
+    """g = (AW)(AW)ᵀ of one row, checked: SingularConstraint if the row is 0."""
+    if not g > 1e-300:
+        raise SingularConstraint("constraint row is zero")
+    return g
+
+
+def point_gram_solve(a: float, b01: float, c: float, r0: float, r1: float):
+    """G⁻¹ r for the 2×2 G = [[a, b01], [b01, c]] = (AW)(AW)ᵀ of two rows;
+    SingularConstraint if the rows are numerically dependent."""
+    half_gap = math.hypot(0.5 * (a - c), b01)
+    lam_max, lam_min = 0.5 * (a + c) + half_gap, 0.5 * (a + c) - half_gap
+    # σ_min ≤ rcond σ_max  ⇔  λ_min ≤ rcond² λ_max (λ = σ² of G).
+    if not lam_min > SINGULAR_RCOND**2 * max(lam_max, 1e-300):
+        raise SingularConstraint(f"constraint rows dependent (eigenvalues {lam_min}, {lam_max})")
+    det = a * c - b01 * b01
+    return (c * r0 - b01 * r1) / det, (a * r1 - b01 * r0) / det

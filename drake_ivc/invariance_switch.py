@@ -22,10 +22,10 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from drake_ivc.corrective import (
+    SOLUTIONS,
     SingularConstraint,
-    line_constraint,
-    point_constraint,
-    solve,
+    line_gram,
+    point_gram_solve,
 )
 from drake_ivc.qp import qp_filter
 from drake_ivc.zmp import ZmpAffineMap
@@ -67,11 +67,12 @@ class Decision:
 
 def zmp_distances(zmp_map: ZmpAffineMap, sole, u) -> tuple[np.ndarray, np.ndarray]:
     """(p_WZmp, h) for command u; h = +inf on every edge if D(u) ≤ 0."""
-    D = zmp_map.denominator(u)
+    ND = zmp_map.ND_u @ u + zmp_map.ND_0  # (N_x, N_y, D)
+    D = ND[2]
     if not D > 0.0:
         return np.full(2, np.nan), np.full(sole.num_edges, np.inf)
-    p = zmp_map.numerator(u) / D
-    return p, sole.h(p)
+    p = ND[:2] / D
+    return p, p @ sole.normals.T - sole.offsets
 
 
 def decide(
@@ -116,7 +117,7 @@ def decide(
             max_h=max_h,
             p_WZmp_nominal=p_nom,
             max_h_nominal=max_h_nom,
-            unloaded=not np.isfinite(max_h),
+            unloaded=not math.isfinite(max_h),
             **flags,
         )
 
@@ -134,50 +135,74 @@ def decide(
         padded = (*edges, -1, -1)[:2]
         return _decision(u, mode, padded, p, h, infeasible=not feasible)
 
-    def line(edge):
-        A, b = line_constraint(zmp_map, sole.normals[edge], sole.offsets[edge])
-        u = solve(A, b, u_nom=u_nom, solution=solution, weights=weights)
-        p, h = zmp_distances(zmp_map, sole, u)
-        return u, p, h
+    # The corrective candidates, as rank-1 (line) and rank-2 (point) updates.
+    # Edge i's line constraint A u = b (corrective.line_constraint) is the row
+    # L_i = c_i·(N_u; D_u), c_i = (n_i, −d_i), with b_i = −c_i·(N_0; D_0); with
+    # E = (L; D_u) and e = E u + (c·(N_0; D_0); D_0) = D(u)·(h_1, …, h_k, 1),
+    # the option's minimiser of ‖W⁻¹(u − u0)‖ on edge i is
+    #     u_i = u0 − (e0_i / Q_ii) W² L_iᵀ,  e(u_i) = e0 − (e0_i / Q_ii) Q_:i,
+    # Q = E W² Lᵀ, e0 = e(u0): no candidate needs a new product with the map.
+    # The corner is the two edges through the vertex (the same point as
+    # point_constraint's, an invertible recombination of its rows).
+    k = sole.num_edges
+    E = sole.edge_rows @ zmp_map.ND_u
+    e_free = sole.edge_rows @ zmp_map.ND_0
+    if solution == "least_norm":
+        u0, s2 = np.zeros_like(u_nom), np.ones_like(u_nom)
+    elif solution == "least_deviation":
+        u0, s2 = u_nom, np.ones_like(u_nom)
+    elif solution == "weighted":
+        u0, s2 = u_nom, np.square(weights)
+    else:
+        raise ValueError(f"unknown solution option {solution!r}; expected one of {SOLUTIONS}")
+    W2L = E[:k] * s2
+    Q = E @ W2L.T
+    e0 = E @ u0 + e_free
 
-    _, h_cur = zmp_distances(zmp_map, sole, u_cur)
-    I1 = int(np.argmax(h_cur))
+    def distances(e):
+        return e[:k] / e[k] if e[k] > 0.0 else np.full(k, np.inf)
+
+    def candidate(u, e, mode, edges, **flags) -> Decision:
+        h = distances(e)
+        p = (zmp_map.ND_u[:2] @ u + zmp_map.N_0) / e[k] if e[k] > 0.0 else np.full(2, np.nan)
+        return _decision(u, mode, edges, p, h, **flags)
+
+    def line(i):
+        c = -e0[i] / line_gram(Q[i, i])
+        return u0 + c * W2L[i], e0 + c * Q[:, i]
+
+    I1 = int(np.argmax(distances(E @ u_cur + e_free)))
     try:
-        u1, p1, h1 = line(I1)
+        u1, e1 = line(I1)
     except SingularConstraint:
         return _decision(u_nom, MODE_NOMINAL, (-1, -1), p_nom, h_nom, singular=True)
-    if algorithm == "basic" or np.max(h1) <= tolerance_m or not np.all(np.isfinite(h1)):
+    h1 = distances(e1)
+    if algorithm == "basic" or h1.max() <= tolerance_m or not math.isfinite(h1.max()):
         # (Non-finite h: u1 would unload the foot; flagged, the run ends.)
-        return _decision(u1, MODE_LINE, (I1, -1), p1, h1)
+        return candidate(u1, e1, MODE_LINE, (I1, -1))
 
     # The largest violation among the other edges (h1[I1] = 0 up to rounding).
-    I2 = int(np.argmax(np.where(np.arange(sole.num_edges) == I1, -np.inf, h1)))
+    h1[I1] = -np.inf
+    I2 = int(np.argmax(h1))
     try:
-        u2, p2, h2 = line(I2)
+        u2, e2 = line(I2)
     except SingularConstraint:
-        return _decision(u1, MODE_LINE, (I1, -1), p1, h1, singular=True)
-    if np.max(h2) <= tolerance_m:
-        return _decision(u2, MODE_LINE, (I2, -1), p2, h2)
+        return candidate(u1, e1, MODE_LINE, (I1, -1), singular=True)
+    if distances(e2).max() <= tolerance_m:
+        return candidate(u2, e2, MODE_LINE, (I2, -1))
 
     vertex, adjacent = sole.corner(I1, I2)
-    A, b = point_constraint(zmp_map, sole.vertices[vertex])
+    a, b = sole.vertex_edges(vertex)
     try:
-        u3 = solve(A, b, u_nom=u_nom, solution=solution, weights=weights)
+        y_a, y_b = point_gram_solve(Q[a, a], Q[a, b], Q[b, b], -e0[a], -e0[b])
     except SingularConstraint:
         # Keep the better of the two line solutions.
-        if np.max(h1) <= np.max(h2):
-            return _decision(u1, MODE_LINE, (I1, -1), p1, h1, singular=True)
-        return _decision(u2, MODE_LINE, (I2, -1), p2, h2, singular=True)
-    p3, h3 = zmp_distances(zmp_map, sole, u3)
-    return _decision(
-        u3,
-        MODE_POINT,
-        sole.vertex_edges(vertex),
-        p3,
-        h3,
-        corner_vertex=vertex,
-        nonadjacent=not adjacent,
-    )
+        if distances(e1).max() <= distances(e2).max():
+            return candidate(u1, e1, MODE_LINE, (I1, -1), singular=True)
+        return candidate(u2, e2, MODE_LINE, (I2, -1), singular=True)
+    u3 = u0 + y_a * W2L[a] + y_b * W2L[b]
+    e3 = e0 + y_a * Q[:, a] + y_b * Q[:, b]
+    return candidate(u3, e3, MODE_POINT, (a, b), corner_vertex=vertex, nonadjacent=not adjacent)
 
 
 class InvarianceSwitch(LeafSystem):
@@ -272,11 +297,12 @@ class InvarianceSwitch(LeafSystem):
         u_cur = context.get_discrete_state(self._u_state).get_value()
         u_nom = self._u_nom_port.Eval(context)
         zmp_map = self._map_port.Eval(context)
-        if not (np.isfinite(u_nom.sum()) and zmp_map.is_finite()):
-            diagnostics = np.zeros(DIAG_SIZE)
+        # (The update buffers are written through numpy views.)
+        diagnostics = discrete_state.get_mutable_value(self._diagnostics_state)
+        if not (math.isfinite(u_nom.sum()) and zmp_map.is_finite()):
+            diagnostics[:] = 0.0
             diagnostics[DIAG_CORNER_VERTEX] = -1
             diagnostics[DIAG_NONFINITE] = 1
-            discrete_state.get_mutable_vector(self._diagnostics_state).SetFromVector(diagnostics)
             return
         d = decide(
             zmp_map=zmp_map,
@@ -290,22 +316,20 @@ class InvarianceSwitch(LeafSystem):
             margin_m=self._margin_m,
             min_normal_force_N=self._min_normal_force_N,
         )
-        discrete_state.get_mutable_vector(self._u_state).SetFromVector(d.u)
-        discrete_state.get_mutable_vector(self._mode_state).SetAtIndex(0, d.mode)
-        discrete_state.get_mutable_vector(self._edges_state).SetFromVector(d.active_edges)
-        discrete_state.get_mutable_vector(self._diagnostics_state).SetFromVector(
-            [
-                d.p_WZmp[0],
-                d.p_WZmp[1],
-                d.max_h,
-                d.p_WZmp_nominal[0],
-                d.p_WZmp_nominal[1],
-                d.max_h_nominal,
-                d.corner_vertex,
-                d.nonadjacent,
-                d.singular,
-                d.unloaded,
-                d.nonfinite,
-                d.infeasible,
-            ]
+        discrete_state.get_mutable_value(self._u_state)[:] = d.u
+        discrete_state.get_mutable_value(self._mode_state)[0] = d.mode
+        discrete_state.get_mutable_value(self._edges_state)[:] = d.active_edges
+        diagnostics[:] = (
+            d.p_WZmp[0],
+            d.p_WZmp[1],
+            d.max_h,
+            d.p_WZmp_nominal[0],
+            d.p_WZmp_nominal[1],
+            d.max_h_nominal,
+            d.corner_vertex,
+            d.nonadjacent,
+            d.singular,
+            d.unloaded,
+            d.nonfinite,
+            d.infeasible,
         )

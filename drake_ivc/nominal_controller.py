@@ -36,6 +36,7 @@ class NominalController(LeafSystem):
         self._kp = np.asarray(kp, dtype=float)
         self._kd = np.asarray(kd, dtype=float)
         n = len(self._kp)
+        self._k = np.concatenate([self._kp, self._kd])  # gains on (q, q̇) errors
         self._n = n
         self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * n)
         self._desired_state_port = self.DeclareVectorInputPort("desired_state", 2 * n)
@@ -47,6 +48,5 @@ class NominalController(LeafSystem):
         x_des = self._desired_state_port.Eval(context)
         qdd_des = self._desired_acceleration_port.Eval(context)
         n = self._n
-        output.SetFromVector(
-            qdd_des + self._kd * (x_des[n:] - x[n:]) + self._kp * (x_des[:n] - x[:n])
-        )
+        k_e = self._k * (x_des - x)  # (K_P (q_des − q), K_D (q̇_des − q̇))
+        output.SetFromVector(qdd_des + k_e[n:] + k_e[:n])

@@ -141,10 +141,14 @@ class Scenario:
     stop_when_settled_deg: float = 0.0
     # Gravity in the ground frame, m/s² (tilt it for an inclined ground).
     gravity: list[float] = field(default_factory=lambda: [0.0, 0.0, -9.80665])
-    # Drake's integrator settings. Steps never straddle a control update.
+    # Drake's integrator settings. Steps never straddle a control update or
+    # a push edge (events bound them), and τ = M u + n makes q̈ = u with u
+    # held: q(t) is quadratic on every step, which any Runge–Kutta method of
+    # order ≥ 2 integrates exactly, so a fixed step loses nothing there; only
+    # a push (q̈ = u + M⁻¹Jᵀf) has a truncation error (docs/performance.md).
     simulator_config: SimulatorConfig = field(
         default_factory=lambda: SimulatorConfig(
-            integration_scheme="runge_kutta3", max_step_size=0.001, accuracy=1e-8
+            integration_scheme="runge_kutta3", max_step_size=0.001, use_error_control=False
         )
     )
 

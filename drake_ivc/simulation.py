@@ -294,16 +294,16 @@ class GroundClearance:
     """The lowest height of any moving link's point mass or joint origin
     (the link_below_ground rule).
 
-    Checking every step costs a kinematics call per body, so ``below_ground``
-    skips checks that cannot find a crossing: a point's height changes no
-    faster than D·(Σ|q̇| + Σ|q̈|·s) over s seconds, D bounding every point's
-    distance from every joint axis (the sum of all segment lengths), and
-    q̈ = u while u is held; the next check comes at half the time that bound
-    needs to use up the clearance, and at most MAX_SKIP_S later. The caller
-    checks every step while the robot is corrected or pushed.
+    An exact check costs a kinematics call per body, so ``below_ground``
+    first asks whether any point can have reached the ground since the last
+    exact check at q_ref with clearance z_ref: a rotation Δq_j about joint j
+    moves a point by at most r_j |Δq_j|, r_j its distance from the axis, so
+    no point has sunk more than D Σ_j |q_j − q_ref,j|, D bounding every r_j
+    (the sum of all segment lengths). That bound holds whatever moved the
+    robot (pushes included), so skipping while it leaves clearance finds
+    every crossing at the same step an every-step check would. Models with a
+    prismatic joint are checked exactly at every step.
     """
-
-    MAX_SKIP_S = 0.01
 
     def __init__(self, plant, stance_foot_body: str):
         self._plant = plant
@@ -338,10 +338,19 @@ class GroundClearance:
                 self._frames.append((frame, p_BQ[:, moving]))
         from drake_ivc.replay import robot_sketch
 
-        self._reach = sum(
-            float(np.linalg.norm(b - a)) for _, _, rods in robot_sketch(plant) for a, b in rods
-        ) + sum(float(np.linalg.norm(p)) for _, p_BQ in frames for p in p_BQ.T)
-        self._next_check_s = -np.inf
+        all_revolute = all(
+            plant.get_joint(j).type_name() == "revolute"
+            for j in plant.GetJointIndices()
+            if plant.get_joint(j).num_velocities() > 0
+        )
+        self._reach = (
+            sum(float(np.linalg.norm(b - a)) for _, _, rods in robot_sketch(plant) for a, b in rods)
+            + sum(float(np.linalg.norm(p)) for _, p_BQ in frames for p in p_BQ.T)
+            if all_revolute
+            else math.inf
+        )
+        self._q_ref = None
+        self._z_ref = 0.0
 
     def lowest_z(self, plant_context) -> float:
         world = self._plant.world_frame()
@@ -350,19 +359,13 @@ class GroundClearance:
             for frame, p_BQ in self._frames
         )
 
-    def below_ground(self, plant_context, t: float, v, u, *, every_step: bool) -> bool:
-        """True once a point is below z = 0; checks only when one could be."""
-        if not every_step and t < self._next_check_s:
+    def below_ground(self, plant_context, q) -> bool:
+        """True once a point is below z = 0 at positions q (the context's)."""
+        if self._q_ref is not None and self._z_ref > self._reach * np.abs(q - self._q_ref).sum():
             return False
-        z = self.lowest_z(plant_context)
-        if z < 0.0:
-            return True
-        # Smallest s with D (V s + A s² / 2) = z.
-        V = self._reach * float(np.abs(v).sum())
-        A = self._reach * float(np.abs(u).sum())
-        s = 2 * z / (V + math.sqrt(V * V + 2 * A * z)) if V > 0 or A > 0 else math.inf
-        self._next_check_s = t + min(0.5 * s, self.MAX_SKIP_S)
-        return False
+        self._z_ref = self.lowest_z(plant_context)
+        self._q_ref = q.copy()
+        return self._z_ref < 0.0
 
 
 def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, outcome: dict):
@@ -384,14 +387,13 @@ def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, outcome: dict):
     settle_after = max((p.time_s + p.duration_s for p in scenario.pushes), default=0.0)
     can_settle = settle_tol > 0 and balance.q_target is not None
 
-    u_index, mode_index = switch.u_state_index, switch.mode_state_index
-    push_windows = [(p.time_s, p.time_s + p.duration_s) for p in scenario.pushes]
-
+    mode_index = switch.mode_state_index
+    stop_on_unloaded = scenario.robot.stop_on_foot_unloaded
     did_nothing = EventStatus.DidNothing()
     contexts = {}  # the subsystem contexts, looked up once per root context
 
     def monitor(root_context):
-        t = root_context.get_time()
+        # Runs after every integrator step: reads state vectors, no port Eval.
         key = id(root_context)
         if key not in contexts:
             contexts.clear()
@@ -401,30 +403,22 @@ def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, outcome: dict):
             )
         plant_context, switch_context = contexts[key]
         x = plant_context.get_continuous_state_vector().CopyToVector()
-        diagnostics = switch_context.get_discrete_state(diagnostics_index)
+        diagnostics = switch_context.get_discrete_state(diagnostics_index).get_value()
+        q = x[:nq]
         reason = None
-        abs_q = np.abs(x[:nq])
+        abs_q = np.abs(q)
         any_beyond = abs_q.max() > limit and bool(((abs_q > limit) & ~q0_beyond).any())
-        if not math.isfinite(x.sum()) or diagnostics.GetAtIndex(sw.DIAG_NONFINITE):
+        if not math.isfinite(x.sum()) or diagnostics[sw.DIAG_NONFINITE]:
             reason = "numerical_failure"
         elif clearance is None and any_beyond:
             reason = "joint_beyond_90deg"
-        elif clearance is not None and clearance.below_ground(
-            plant_context,
-            t,
-            x[nq:],
-            switch_context.get_discrete_state(u_index).get_value(),
-            every_step=(
-                switch_context.get_discrete_state(mode_index).GetAtIndex(0) != sw.MODE_NOMINAL
-                or any(start <= t < end for start, end in push_windows)
-            ),
-        ):
+        elif clearance is not None and clearance.below_ground(plant_context, q):
             reason = "link_below_ground"
-        elif diagnostics.GetAtIndex(sw.DIAG_UNLOADED):
+        elif diagnostics[sw.DIAG_UNLOADED]:
             # D(u) ≤ 0: the foot would have to pull on the ground; it lifts off.
             if outcome["foot_unloaded_s"] is None:
                 outcome["foot_unloaded_s"] = root_context.get_time()
-            if scenario.robot.stop_on_foot_unloaded:
+            if stop_on_unloaded:
                 reason = "foot_unloaded"
         if any_beyond and outcome["joint_beyond_90deg_s"] is None:
             outcome["joint_beyond_90deg_s"] = root_context.get_time()
@@ -434,9 +428,9 @@ def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, outcome: dict):
             return EventStatus.ReachedTermination(balance.diagram, reason)
         if (
             can_settle
+            and diagnostics[sw.DIAG_MAX_H] < -SETTLED_ZMP_MARGIN_M
             and root_context.get_time() > settle_after
-            and diagnostics.GetAtIndex(sw.DIAG_MAX_H) < -SETTLED_ZMP_MARGIN_M
-            and np.abs(x[:nq] - balance.q_target).max() < settle_tol
+            and np.abs(q - balance.q_target).max() < settle_tol
             and np.abs(x[nq:]).max() < settle_tol
             and switch_context.get_discrete_state(mode_index).GetAtIndex(0) == sw.MODE_NOMINAL
         ):

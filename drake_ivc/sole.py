@@ -97,6 +97,12 @@ class SolePolygon:
         self.normals = np.column_stack([edges[:, 1], -edges[:, 0]]) / lengths[:, None]
         #: (k,) offsets d_i with edge i = {r : n_i·r = d_i}.
         self.offsets = np.einsum("ij,ij->i", self.normals, self.vertices)
+        self._corners: dict[tuple[int, int], tuple[int, bool]] = {}
+        #: (k + 1, 3): rows (n_i, −d_i), then (0, 0, 1). Applied to the ZMP's
+        #: stacked (N, D) they give D·h_i and D (invariance_switch.decide).
+        self.edge_rows = np.vstack(
+            [np.column_stack([self.normals, -self.offsets]), [0.0, 0.0, 1.0]]
+        )
         if p_WAnkle_xy is not None:
             h = self.h(np.asarray(p_WAnkle_xy, dtype=float))
             if not np.max(h) < 0.0:
@@ -135,6 +141,12 @@ class SolePolygon:
         for parallel lines, the nearer end of edge i to edge j's line). Returns
         (vertex index, adjacent).
         """
+        key = (i, j)
+        if key not in self._corners:  # a pure function of the fixed polygon
+            self._corners[key] = self._corner(i, j)
+        return self._corners[key]
+
+    def _corner(self, i: int, j: int) -> tuple[int, bool]:
         k = self.num_edges
         if i == j:
             raise ValueError("corner(): the two edges must differ")

@@ -14,7 +14,7 @@ map serves the estimator (evaluate it at u) and the corrective controllers
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -31,6 +31,22 @@ class ZmpAffineMap:
     N_0: np.ndarray  # (2,), N·m
     D_u: np.ndarray  # (nv,), N / (rad/s²)
     D_0: float  # N
+    # (N, D) stacked, rows (N_x, N_y, D): one product per evaluation. Filled
+    # in from the four fields unless given (ZmpModel gives them, and the
+    # fields above are then views of them).
+    ND_u: np.ndarray | None = field(default=None, repr=False, compare=False)
+    ND_0: np.ndarray | None = field(default=None, repr=False, compare=False)
+
+    def __post_init__(self):
+        if self.ND_u is None:
+            object.__setattr__(self, "ND_u", np.vstack([self.N_u, self.D_u]))
+            object.__setattr__(self, "ND_0", np.append(self.N_0, self.D_0))
+
+    @staticmethod
+    def from_stacked(ND_u, ND_0) -> ZmpAffineMap:
+        return ZmpAffineMap(
+            N_u=ND_u[:2], N_0=ND_0[:2], D_u=ND_u[2], D_0=float(ND_0[2]), ND_u=ND_u, ND_0=ND_0
+        )
 
     def numerator(self, u) -> np.ndarray:
         return self.N_u @ u + self.N_0
@@ -209,41 +225,44 @@ class ZmpModel:
                 q_index[joint.position_start() + k] = twin.position_start() + k
             for k in range(joint.num_velocities()):
                 v_index[joint.velocity_start() + k] = twin.velocity_start() + k
-        self._q_index, self._v_index = q_index, v_index
         start = foot.floating_velocities_start_in_v()
         # QuaternionFloatingJoint velocities: ω_WF (in W), then v_WFo (in W).
-        self._base = np.arange(start, start + 6)
-        self._base_by_joints = np.ix_(self._base, v_index)
+        self._base = slice(start, start + 6)
+        # The joints' columns: a slice (a view, no copy) when contiguous.
+        contiguous = np.array_equal(v_index, np.arange(v_index[0], v_index[0] + self._nv))
+        self._joint_columns = slice(v_index[0], v_index[0] + self._nv) if contiguous else v_index
         # Moment about the world origin n_O = n_Fo + p_WFo × f; the CoP on z = 0
         # is x = −n_Oy / f_z, y = n_Ox / f_z: rows (N_x, N_y, D) of a 3×6 map.
         p = self._p_WFo
         skew = np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
         to_origin = np.hstack([np.eye(3), skew])  # n_O = to_origin @ (n_Fo, f)
         self._wrench_to_zmp = np.vstack([-to_origin[1], to_origin[0], np.eye(6)[5]])
-        self._q_full = copy.GetPositions(context).copy()
-        self._v_full = np.zeros(copy.num_velocities())
+        # x = (q, v) of the welded robot -> (q, v) of the copy.
+        self._qv_full = np.concatenate(
+            [copy.GetPositions(context), np.zeros(copy.num_velocities())]
+        )
+        self._qv_index = np.concatenate([q_index, copy.num_positions() + v_index])
 
     def calc(self, x) -> ZmpAffineMap:
         """The affine map at the welded robot's state x = (q, v); all NaN if x
         is not finite (Drake aborts the process on a non-finite state)."""
-        if not np.isfinite(x.sum()):
+        if not math.isfinite(x.sum()):
             return ZmpAffineMap.nan(self._nv)
-        nq = len(self._q_index)
-        self._q_full[self._q_index] = x[:nq]
-        self._v_full[self._v_index] = x[nq:]
+        # Runs every control step: one SetPositionsAndVelocities, three
+        # C++ dynamics calls, two small products.
+        self._qv_full[self._qv_index] = x
         copy, context = self._copy, self._context
-        copy.SetPositions(context, self._q_full)
-        copy.SetVelocities(context, self._v_full)
+        copy.SetPositionsAndVelocities(context, self._qv_full)
         M = copy.CalcMassMatrix(context)
         tau_0 = copy.CalcBiasTerm(context) - copy.CalcGravityGeneralizedForces(context)
-        if not np.isfinite(tau_0.sum()):
+        if not math.isfinite(tau_0.sum()):
             return ZmpAffineMap.nan(self._nv)  # velocities so large they overflow
-        W_u = M[self._base_by_joints]  # ∂(n_Fo, f)/∂u
-        W_0 = tau_0[self._base]
-        # (N_x, N_y, D) = S (n_Fo, f), precomputed in __init__.
+        # (N_x, N_y, D) = S (n_Fo, f), S precomputed in __init__; the base rows
+        # of M are ∂(n_Fo, f)/∂u.
         S = self._wrench_to_zmp
-        ND_u, ND_0 = S @ W_u, S @ W_0
-        return ZmpAffineMap(N_u=ND_u[:2], N_0=ND_0[:2], D_u=ND_u[2], D_0=float(ND_0[2]))
+        return ZmpAffineMap.from_stacked(
+            S @ M[self._base, self._joint_columns], S @ tau_0[self._base]
+        )
 
 
 class ZmpEstimator(LeafSystem):

@@ -8,7 +8,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from pydrake.multibody.plant import MultibodyPlant
 
-from drake_ivc.corrective import SingularConstraint, solve
+from drake_ivc.corrective import SingularConstraint, line_constraint, point_constraint, solve
 from drake_ivc.invariance_switch import decide
 from drake_ivc.models import add_robot
 from drake_ivc.qp import qp_filter
@@ -70,6 +70,36 @@ def test_algorithm_2_success_means_the_zmp_is_on_the_sole(case):
     if not (d.unloaded or d.singular):
         assert d.max_h <= 1e-9
         assert np.max(SOLE.h(zmp_map.zmp(d.u))) <= 1e-9
+
+
+@SETTINGS
+@given(robot_case(), st.sampled_from(["least_norm", "least_deviation", "weighted"]))
+def test_decide_equals_the_thesis_constraint_solved_directly(case, solution):
+    # decide() updates the edge distances by rank-1/rank-2 formulas; here the
+    # same command comes from A u = b (thesis-spec §2) and corrective.solve().
+    zmp_map, u_nom, weights = case
+    d = decide(
+        zmp_map=zmp_map,
+        sole=SOLE,
+        u_nom=u_nom,
+        u_cur=u_nom,
+        algorithm="invariance",
+        solution=solution,
+        weights=weights,
+        tolerance_m=1e-9,
+    )
+    assume(d.mode != 0 and not d.singular)
+    if d.mode == 1:
+        edge = d.active_edges[0]
+        A, b = line_constraint(zmp_map, SOLE.normals[edge], SOLE.offsets[edge])
+    else:
+        A, b = point_constraint(zmp_map, SOLE.vertices[d.corner_vertex])
+    expected = solve(A, b, u_nom=u_nom, solution=solution, weights=weights)
+    scale = 1.0 + np.abs(expected).max()
+    np.testing.assert_allclose(d.u, expected, rtol=0, atol=1e-9 * scale)
+    if not d.unloaded:
+        np.testing.assert_allclose(d.p_WZmp, zmp_map.zmp(d.u), rtol=0, atol=1e-12)
+        assert d.max_h == pytest.approx(np.max(SOLE.h(zmp_map.zmp(d.u))), abs=1e-12)
 
 
 @SETTINGS

@@ -89,6 +89,44 @@ def test_fall_monitor_stops_at_the_first_frame_below_ground():
     assert calm.summary["outcome"] == "balanced"
 
 
+def test_ground_clearance_bound_holds_for_any_motion():
+    """No point sinks more than D Σ|Δq| (the bound that lets the monitor skip
+    exact checks), for random pairs of postures near and far apart."""
+    plant = MultibodyPlant(0.0)
+    add_robot(plant, model_file=MODEL, stance_foot_body="foot")
+    plant.Finalize()
+    clearance = GroundClearance(plant, "foot")
+    assert 0.5 < clearance._reach < 20.0  # finite and not vacuous (metres)
+    context = plant.CreateDefaultContext()
+    rng = np.random.default_rng(7)
+    tight = []
+    for _ in range(400):
+        q = rng.uniform(-2.5, 2.5, plant.num_positions())
+        dq = rng.normal(0.0, 10 ** rng.uniform(-4, 0), q.shape)
+        plant.SetPositions(context, q)
+        z = clearance.lowest_z(context)
+        plant.SetPositions(context, q + dq)
+        z_new = clearance.lowest_z(context)
+        drop_bound = clearance._reach * np.abs(dq).sum()
+        assert z_new >= z - drop_bound - 1e-12
+        tight.append((z - z_new) / drop_bound)
+    assert max(tight) > 0.05  # the bound is not loose by orders of magnitude
+
+
+def test_skipping_exact_ground_checks_changes_no_fall(monkeypatch):
+    sets = ["robot.stop_on_foot_unloaded=false", "duration_s=4.0"]
+    skipping = simulate(load_scenario("seven_dof_strong_push", sets))
+
+    def every_step(self, plant_context, q):
+        return self.lowest_z(plant_context) < 0.0
+
+    monkeypatch.setattr(GroundClearance, "below_ground", every_step)
+    exact = simulate(load_scenario("seven_dof_strong_push", sets))
+    assert skipping.summary["fall_reason"] == exact.summary["fall_reason"] == "link_below_ground"
+    assert skipping.summary["fall_time_s"] == exact.summary["fall_time_s"]
+    np.testing.assert_array_equal(skipping.logs["q"], exact.logs["q"])
+
+
 def test_a_fall_from_near_rest_is_caught_at_once():
     """Starting still, the skip bound must account for acceleration (q̈ = u):
     the nominal controller drives the knee to 100° and a link into the floor."""
