@@ -79,17 +79,8 @@ def floor_wall_s(scenario, duration_s=None) -> float:
     return time.perf_counter() - start
 
 
-# The floor's torque is held over each control period, so an error-controlled
-# integrator substeps it (ours holds u; q̈ = u is smooth); "same step" also
-# compares both with fixed-step RK3 at the control period.
-FIXED_STEP = (
-    "simulator_config={integration_scheme: runge_kutta3, max_step_size: 0.001, "
-    "use_error_control: false}"
-)
-
-
-def _ours(name, overrides=()):
-    result = simulate(load_scenario(name, list(overrides)))
+def _ours(name):
+    result = simulate(load_scenario(name))
     log_bytes = sum(v.nbytes for v in result.logs.values())
     return result, log_bytes
 
@@ -98,29 +89,26 @@ def run_benchmark(*, repeats: int = 3, basin: bool = True, log=print) -> dict:
     from drake_ivc.tapes import TAPES, load_tape
 
     out: dict = {}
-    cases = (("two_dof", "two_dof_sine"), ("seven_dof", "seven_dof_two_pushes"))
-    for suffix, overrides in (("", ()), ("_fixed_step", (FIXED_STEP,))):
-        for robot, name in cases:
-            scenario = load_scenario(name, list(overrides))
-            ours, floors, steps, log_bytes, simulated = [], [], 0, 0, 0.0
-            for _ in range(repeats):
-                result, log_bytes = _ours(name, overrides)
-                ours.append(result.summary["wall_s"])
-                simulated = result.summary["simulated_s"]
-                steps = len(result.logs["t"])
-                # The same simulated time (ours may stop at a fall).
-                floors.append(floor_wall_s(scenario, simulated))
-            ours_s, floor_s = statistics.median(ours), statistics.median(floors)
-            key = f"{robot}{suffix}"
-            out[f"{key}_realtime_factor"] = simulated / ours_s
-            out[f"{key}_floor_realtime_factor"] = simulated / floor_s
-            out[f"{key}_ratio_to_cpp_floor"] = ours_s / floor_s
-            out[f"{key}_control_step_us"] = 1e6 * ours_s / max(steps, 1)
-            if not suffix:
-                out[f"{robot}_log_bytes_per_simulated_s"] = log_bytes / max(simulated, 1e-9)
-            log(
-                f"{key}: ours {ours_s:.3f} s, floor {floor_s:.3f} s for {simulated:.2f} s simulated"
-            )
+    # Both sides use the scenario's integrator (fixed-step RK3 at the 1 ms
+    # control period): the same step, the same duration.
+    for robot, name in (("two_dof", "two_dof_sine"), ("seven_dof", "seven_dof_two_pushes")):
+        scenario = load_scenario(name)
+        ours, floors, steps, log_bytes, simulated = [], [], 0, 0, 0.0
+        for _ in range(repeats):
+            result, log_bytes = _ours(name)
+            ours.append(result.summary["wall_s"])
+            simulated = result.summary["simulated_s"]
+            steps = len(result.logs["t"])
+            # The same simulated time (ours may stop at a fall).
+            floors.append(floor_wall_s(scenario, simulated))
+        ours_s, floor_s = statistics.median(ours), statistics.median(floors)
+        out[f"{robot}_realtime_factor"] = simulated / ours_s
+        out[f"{robot}_floor_realtime_factor"] = simulated / floor_s
+        out[f"{robot}_ratio_to_cpp_floor"] = ours_s / floor_s
+        out[f"{robot}_control_step_us"] = 1e6 * ours_s / max(steps, 1)
+        out[f"{robot}_floor_control_step_us"] = 1e6 * floor_s / max(steps, 1)
+        out[f"{robot}_log_bytes_per_simulated_s"] = log_bytes / max(simulated, 1e-9)
+        log(f"{robot}: ours {ours_s:.3f} s, floor {floor_s:.3f} s for {simulated:.2f} s simulated")
     out["ratio_to_cpp_floor"] = out["seven_dof_ratio_to_cpp_floor"]
     out["control_step_us"] = out["seven_dof_control_step_us"]
     # The fast path must not change results: compare with the committed tapes.

@@ -382,6 +382,7 @@ def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, outcome: dict):
     # The 90° rule, noted (not stopping) when the fall rule is another one;
     # joints that start at or beyond 90° (the arms at −90°) do not count.
     q0_beyond = np.abs(balance.q0) >= limit - 1e-9
+    limits = np.where(q0_beyond, np.inf, limit)  # |q| beyond these counts
     # Early stop once settled at a constant target with u_nom in charge.
     settle_tol = math.radians(scenario.stop_when_settled_deg)
     settle_after = max((p.time_s + p.duration_s for p in scenario.pushes), default=0.0)
@@ -406,8 +407,7 @@ def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, outcome: dict):
         diagnostics = switch_context.get_discrete_state(diagnostics_index).get_value()
         q = x[:nq]
         reason = None
-        abs_q = np.abs(q)
-        any_beyond = abs_q.max() > limit and bool(((abs_q > limit) & ~q0_beyond).any())
+        any_beyond = bool((np.abs(q) > limits).any())
         if not math.isfinite(x.sum()) or diagnostics[sw.DIAG_NONFINITE]:
             reason = "numerical_failure"
         elif clearance is None and any_beyond:
