@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.controllers import InverseDynamicsController
+from pydrake.systems.controllers import InverseDynamics, InverseDynamicsController
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (
     Adder,
@@ -34,9 +34,16 @@ from drake_ivc.scenario import load_scenario
 from drake_ivc.simulation import simulate, validate
 
 
-def floor_wall_s(scenario, duration_s=None) -> float:
-    """Wall time of the C++-only diagram for the scenario, simulated for
-    ``duration_s`` (default: the scenario's)."""
+def floor_wall_s(scenario, duration_s=None, *, controller="idc_zoh") -> float:
+    """Wall time of a C++-only diagram for the scenario, simulated for
+    ``duration_s`` (default: the scenario's).
+
+    ``controller``: ``"idc_zoh"`` is the floor (InverseDynamicsController
+    tracking the reference through a zero-order hold at the control period);
+    ``"computed_torque"`` is the physics of our own loop alone, the plant
+    driven by InverseDynamics (τ = M u + n at every stage) for a constant u
+    = 0, with no reference, ZMP logic or logging.
+    """
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
     add_robot(
@@ -49,25 +56,40 @@ def floor_wall_s(scenario, duration_s=None) -> float:
     nv = plant.num_velocities()
     p = validate(scenario, nv)
     c = scenario.controller
-    idc = builder.AddSystem(
-        InverseDynamicsController(plant, np.full(nv, c.kp), np.zeros(nv), np.full(nv, c.kd), True)
-    )
-    sine = builder.AddSystem(Sine(p["amplitude"], 2 * math.pi * p["frequency_hz"], np.zeros(nv)))
-    offset = builder.AddSystem(ConstantVectorSource(p["offset"]))
-    q_des = builder.AddSystem(Adder(2, nv))
-    mux = builder.AddSystem(Multiplexer([nv, nv]))
-    builder.Connect(sine.get_output_port(0), q_des.get_input_port(0))
-    builder.Connect(offset.get_output_port(), q_des.get_input_port(1))
-    builder.Connect(q_des.get_output_port(), mux.get_input_port(0))
-    builder.Connect(sine.get_output_port(1), mux.get_input_port(1))
-    builder.Connect(mux.get_output_port(), idc.get_input_port_desired_state())
-    builder.Connect(sine.get_output_port(2), idc.get_input_port_desired_acceleration())
-    builder.Connect(plant.get_state_output_port(), idc.get_input_port_estimated_state())
-    hold = builder.AddSystem(ZeroOrderHold(c.period_s, nv))
-    builder.Connect(idc.get_output_port_control(), hold.get_input_port())
-    builder.Connect(hold.get_output_port(), plant.get_actuation_input_port())
-    for port in (plant.get_state_output_port(), hold.get_output_port()):
-        LogVectorOutput(port, builder, publish_period=c.period_s)
+    if controller == "computed_torque":
+        u = builder.AddSystem(ConstantVectorSource(np.zeros(nv)))
+        torque = builder.AddSystem(InverseDynamics(plant))
+        builder.Connect(plant.get_state_output_port(), torque.get_input_port_estimated_state())
+        builder.Connect(u.get_output_port(), torque.get_input_port_desired_acceleration())
+        builder.Connect(
+            torque.get_output_port_generalized_force(), plant.get_actuation_input_port()
+        )
+    elif controller == "idc_zoh":
+        idc = builder.AddSystem(
+            InverseDynamicsController(
+                plant, np.full(nv, c.kp), np.zeros(nv), np.full(nv, c.kd), True
+            )
+        )
+        sine = builder.AddSystem(
+            Sine(p["amplitude"], 2 * math.pi * p["frequency_hz"], np.zeros(nv))
+        )
+        offset = builder.AddSystem(ConstantVectorSource(p["offset"]))
+        q_des = builder.AddSystem(Adder(2, nv))
+        mux = builder.AddSystem(Multiplexer([nv, nv]))
+        builder.Connect(sine.get_output_port(0), q_des.get_input_port(0))
+        builder.Connect(offset.get_output_port(), q_des.get_input_port(1))
+        builder.Connect(q_des.get_output_port(), mux.get_input_port(0))
+        builder.Connect(sine.get_output_port(1), mux.get_input_port(1))
+        builder.Connect(mux.get_output_port(), idc.get_input_port_desired_state())
+        builder.Connect(sine.get_output_port(2), idc.get_input_port_desired_acceleration())
+        builder.Connect(plant.get_state_output_port(), idc.get_input_port_estimated_state())
+        hold = builder.AddSystem(ZeroOrderHold(c.period_s, nv))
+        builder.Connect(idc.get_output_port_control(), hold.get_input_port())
+        builder.Connect(hold.get_output_port(), plant.get_actuation_input_port())
+        for port in (plant.get_state_output_port(), hold.get_output_port()):
+            LogVectorOutput(port, builder, publish_period=c.period_s)
+    else:
+        raise ValueError(f"unknown floor controller {controller!r}")
     diagram = builder.Build()
     simulator = Simulator(diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
@@ -79,6 +101,15 @@ def floor_wall_s(scenario, duration_s=None) -> float:
     return time.perf_counter() - start
 
 
+def _rss_bytes() -> int:
+    """Resident memory now (Linux), else the peak so far."""
+    try:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+    except OSError:
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+
+
 def _ours(name):
     result = simulate(load_scenario(name))
     log_bytes = sum(v.nbytes for v in result.logs.values())
@@ -86,14 +117,14 @@ def _ours(name):
 
 
 def run_benchmark(*, repeats: int = 3, basin: bool = True, log=print) -> dict:
-    from drake_ivc.tapes import TAPES, load_tape
+    from drake_ivc.tapes import TAPES, load_tape, tape_differences
 
     out: dict = {}
     # Both sides use the scenario's integrator (fixed-step RK3 at the 1 ms
     # control period): the same step, the same duration.
     for robot, name in (("two_dof", "two_dof_sine"), ("seven_dof", "seven_dof_two_pushes")):
         scenario = load_scenario(name)
-        ours, floors, steps, log_bytes, simulated = [], [], 0, 0, 0.0
+        ours, floors, physics, steps, log_bytes, simulated = [], [], [], 0, 0, 0.0
         for _ in range(repeats):
             result, log_bytes = _ours(name)
             ours.append(result.summary["wall_s"])
@@ -101,27 +132,34 @@ def run_benchmark(*, repeats: int = 3, basin: bool = True, log=print) -> dict:
             steps = len(result.logs["t"])
             # The same simulated time (ours may stop at a fall).
             floors.append(floor_wall_s(scenario, simulated))
+            physics.append(floor_wall_s(scenario, simulated, controller="computed_torque"))
         ours_s, floor_s = statistics.median(ours), statistics.median(floors)
         out[f"{robot}_realtime_factor"] = simulated / ours_s
         out[f"{robot}_floor_realtime_factor"] = simulated / floor_s
         out[f"{robot}_ratio_to_cpp_floor"] = ours_s / floor_s
         out[f"{robot}_control_step_us"] = 1e6 * ours_s / max(steps, 1)
         out[f"{robot}_floor_control_step_us"] = 1e6 * floor_s / max(steps, 1)
+        # Our loop's plant + computed torque alone: the part no Python change
+        # can remove (ours − this = our Python, logging and event dispatch).
+        out[f"{robot}_physics_control_step_us"] = 1e6 * statistics.median(physics) / max(steps, 1)
         out[f"{robot}_log_bytes_per_simulated_s"] = log_bytes / max(simulated, 1e-9)
         log(f"{robot}: ours {ours_s:.3f} s, floor {floor_s:.3f} s for {simulated:.2f} s simulated")
     out["ratio_to_cpp_floor"] = out["seven_dof_ratio_to_cpp_floor"]
     out["control_step_us"] = out["seven_dof_control_step_us"]
     # The fast path must not change results: compare with the committed tapes.
     data = Path(__file__).resolve().parent.parent / "tests" / "data"
-    matches = True
+    problems = []
     for tape_name, (scenario_name, overrides) in TAPES.items():
         tape = load_tape(data / f"{tape_name}.npz")
         logs = simulate(load_scenario(scenario_name, overrides)).logs
-        matches &= bool(
-            np.array_equal(logs["mode"], tape["mode"])
-            and np.allclose(logs["q"], tape["q"], rtol=0, atol=1e-8)
-        )
-    out["matches_reference_tapes"] = matches
+        problems += [f"{tape_name}: {p}" for p in tape_differences(logs, tape)]
+    out["matches_reference_tapes"] = not problems
+    out["tape_differences"] = problems
+    # Memory that a longer run's logs hold, per simulated second.
+    rss_before = _rss_bytes()
+    long_run = simulate(load_scenario("two_dof_sine", ["duration_s=40"]))
+    out["memory_per_simulated_s_kb"] = (_rss_bytes() - rss_before) / 40.0 / 1024
+    del long_run
     if basin:
         from drake_ivc.sweeps import basin_map
 

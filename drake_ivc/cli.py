@@ -96,6 +96,11 @@ def _cmd_bench(args) -> int:
     else:
         for key, value in result.items():
             print(f"{key:36s} {value:.4g}" if isinstance(value, float) else f"{key:36s} {value}")
+    if not result["matches_reference_tapes"]:
+        print("error: the results differ from the reference tapes:", file=sys.stderr)
+        for problem in result["tape_differences"]:
+            print(f"  {problem}", file=sys.stderr)
+        return 1
     return 0
 
 

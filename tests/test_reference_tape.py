@@ -11,22 +11,9 @@ import pytest
 
 from drake_ivc.scenario import load_scenario
 from drake_ivc.simulation import simulate
-from drake_ivc.tapes import CHANNELS, TAPES, load_tape
+from drake_ivc.tapes import CHANNELS, TAPES, load_tape, tape_differences
 
 DATA = Path(__file__).parent / "data"
-
-# Tolerances: the run is deterministic on one machine (bit-identical); these
-# allow for another CPU's floating-point rounding over 5 s of integration.
-TOLERANCES = {
-    "q": 1e-8,  # rad
-    "qdot": 1e-7,  # rad/s
-    "u": 1e-6,  # rad/s²
-    "u_nom": 1e-6,  # rad/s²
-    "tau": 1e-6,  # N·m
-    "zmp_applied": 1e-8,  # m
-    "max_h_applied": 1e-8,  # m
-}
-
 
 @pytest.mark.parametrize("name", list(TAPES))
 def test_matches_reference_tape(name):
@@ -34,10 +21,14 @@ def test_matches_reference_tape(name):
     logs = simulate(load_scenario(scenario, overrides)).logs
     tape = load_tape(DATA / f"{name}.npz")
     assert set(tape) == set(CHANNELS)
-    np.testing.assert_array_equal(logs["t"], tape["t"])
-    np.testing.assert_array_equal(logs["mode"], tape["mode"])
-    for channel, atol in TOLERANCES.items():
-        np.testing.assert_allclose(logs[channel], tape[channel], rtol=0, atol=atol, err_msg=channel)
+    assert tape_differences(logs, tape) == []
+
+
+def test_a_perturbed_run_is_caught():
+    scenario, overrides = TAPES["two_dof_sine_weighted"]
+    logs = simulate(load_scenario(scenario, [*overrides, "initial_q_deg=[0.0, 1e-5]"])).logs
+    tape = load_tape(DATA / "two_dof_sine_weighted.npz")
+    assert any(p.startswith("q ") for p in tape_differences(logs, tape))
 
 
 def test_same_scenario_twice_is_bit_identical():
