@@ -15,6 +15,7 @@ from drake_ivc.tapes import CHANNELS, TAPES, load_tape, tape_differences
 
 DATA = Path(__file__).parent / "data"
 
+
 @pytest.mark.parametrize("name", list(TAPES))
 def test_matches_reference_tape(name):
     scenario, overrides = TAPES[name]
