@@ -141,9 +141,10 @@ def decide(
     # E = (L; D_u) and e = E u + (c·(N_0; D_0); D_0) = D(u)·(h_1, …, h_k, 1),
     # the option's minimiser of ‖W⁻¹(u − u0)‖ on edge i is
     #     u_i = u0 − (e0_i / Q_ii) W² L_iᵀ,  e(u_i) = e0 − (e0_i / Q_ii) Q_:i,
-    # Q = E W² Lᵀ, e0 = e(u0): no candidate needs a new product with the map.
-    # The corner is the two edges through the vertex (the same point as
-    # point_constraint's, an invertible recombination of its rows).
+    # Q = E W² Lᵀ, e0 = e(u0): testing a candidate needs no new product with
+    # the map (the chosen one's ZMP is computed afresh). The corner is the two
+    # edges through the vertex: the same point as point_constraint's, its rows
+    # recombined by the invertible [n_a; n_b], so the same minimiser.
     k = sole.num_edges
     E = sole.edge_rows @ zmp_map.ND_u
     e_free = sole.edge_rows @ zmp_map.ND_0
@@ -162,9 +163,9 @@ def decide(
     def distances(e):
         return e[:k] / e[k] if e[k] > 0.0 else np.full(k, np.inf)
 
-    def candidate(u, e, mode, edges, **flags) -> Decision:
-        h = distances(e)
-        p = (zmp_map.ND_u[:2] @ u + zmp_map.N_0) / e[k] if e[k] > 0.0 else np.full(2, np.nan)
+    def candidate(u, mode, edges, **flags) -> Decision:
+        # The chosen u's ZMP and distances afresh (not from the updates).
+        p, h = zmp_distances(zmp_map, sole, u)
         return _decision(u, mode, edges, p, h, **flags)
 
     def line(i):
@@ -179,7 +180,7 @@ def decide(
     h1 = distances(e1)
     if algorithm == "basic" or h1.max() <= tolerance_m or not math.isfinite(h1.max()):
         # (Non-finite h: u1 would unload the foot; flagged, the run ends.)
-        return candidate(u1, e1, MODE_LINE, (I1, -1))
+        return candidate(u1, MODE_LINE, (I1, -1))
 
     # The largest violation among the other edges (h1[I1] = 0 up to rounding).
     h1[I1] = -np.inf
@@ -187,9 +188,9 @@ def decide(
     try:
         u2, e2 = line(I2)
     except SingularConstraint:
-        return candidate(u1, e1, MODE_LINE, (I1, -1), singular=True)
+        return candidate(u1, MODE_LINE, (I1, -1), singular=True)
     if distances(e2).max() <= tolerance_m:
-        return candidate(u2, e2, MODE_LINE, (I2, -1))
+        return candidate(u2, MODE_LINE, (I2, -1))
 
     vertex, adjacent = sole.corner(I1, I2)
     a, b = sole.vertex_edges(vertex)
@@ -198,11 +199,10 @@ def decide(
     except SingularConstraint:
         # Keep the better of the two line solutions.
         if distances(e1).max() <= distances(e2).max():
-            return candidate(u1, e1, MODE_LINE, (I1, -1), singular=True)
-        return candidate(u2, e2, MODE_LINE, (I2, -1), singular=True)
+            return candidate(u1, MODE_LINE, (I1, -1), singular=True)
+        return candidate(u2, MODE_LINE, (I2, -1), singular=True)
     u3 = u0 + y_a * W2L[a] + y_b * W2L[b]
-    e3 = e0 + y_a * Q[:, a] + y_b * Q[:, b]
-    return candidate(u3, e3, MODE_POINT, (a, b), corner_vertex=vertex, nonadjacent=not adjacent)
+    return candidate(u3, MODE_POINT, (a, b), corner_vertex=vertex, nonadjacent=not adjacent)
 
 
 class InvarianceSwitch(LeafSystem):

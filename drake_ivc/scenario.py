@@ -39,6 +39,9 @@ THESIS_SOLE_POLYGON = [
 ]
 
 FALL_RULES = ("joint_beyond_90deg", "link_below_ground")
+# simulator_config.accuracy when error control is turned on (the
+# error-controlled RK3 that was the default before fixed steps).
+DEFAULT_ACCURACY = 1e-8
 
 
 @dataclass
@@ -148,7 +151,10 @@ class Scenario:
     # a push (q̈ = u + M⁻¹Jᵀf) has a truncation error (docs/performance.md).
     simulator_config: SimulatorConfig = field(
         default_factory=lambda: SimulatorConfig(
-            integration_scheme="runge_kutta3", max_step_size=0.001, use_error_control=False
+            integration_scheme="runge_kutta3",
+            max_step_size=0.001,
+            use_error_control=False,
+            accuracy=DEFAULT_ACCURACY,  # used only if use_error_control is set
         )
     )
 
@@ -300,6 +306,13 @@ def _check_finite(scenario: Scenario) -> None:
         value = getattr(scenario.simulator_config, name)
         if not math.isfinite(value) or value <= 0:
             raise ScenarioError(f"scenario value simulator_config.{name} must be > 0")
+    config = scenario.simulator_config
+    if not config.use_error_control and config.accuracy != DEFAULT_ACCURACY:
+        raise ScenarioError(
+            f"simulator_config.accuracy={config.accuracy:g} has no effect with fixed steps "
+            "(use_error_control: false, the default); set simulator_config.use_error_control="
+            "true as well"
+        )
 
 
 def dump_scenario(scenario: Scenario) -> str:

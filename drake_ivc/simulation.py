@@ -299,10 +299,10 @@ class GroundClearance:
     exact check at q_ref with clearance z_ref: a rotation Δq_j about joint j
     moves a point by at most r_j |Δq_j|, r_j its distance from the axis, so
     no point has sunk more than D Σ_j |q_j − q_ref,j|, D bounding every r_j
-    (the sum of all segment lengths). That bound holds whatever moved the
-    robot (pushes included), so skipping while it leaves clearance finds
-    every crossing at the same step an every-step check would. Models with a
-    prismatic joint are checked exactly at every step.
+    (_reach_bound). That bound holds whatever moved the robot (pushes
+    included), so skipping while it leaves clearance finds every crossing at
+    the same step an every-step check would. Models with a prismatic joint
+    are checked exactly at every step.
     """
 
     def __init__(self, plant, stance_foot_body: str):
@@ -336,21 +336,43 @@ class GroundClearance:
                 raise ValueError("a fixed point of the robot is below the ground")
             if moving.any():
                 self._frames.append((frame, p_BQ[:, moving]))
-        from drake_ivc.replay import robot_sketch
-
-        all_revolute = all(
-            plant.get_joint(j).type_name() == "revolute"
-            for j in plant.GetJointIndices()
-            if plant.get_joint(j).num_velocities() > 0
-        )
-        self._reach = (
-            sum(float(np.linalg.norm(b - a)) for _, _, rods in robot_sketch(plant) for a, b in rods)
-            + sum(float(np.linalg.norm(p)) for _, p_BQ in frames for p in p_BQ.T)
-            if all_revolute
-            else math.inf
-        )
+        self._reach = self._reach_bound(plant)
         self._q_ref = None
         self._z_ref = 0.0
+
+    @staticmethod
+    def _reach_bound(plant) -> float:
+        """D: no point of interest is farther than D from any joint axis
+        that moves it. A path from a joint's axis to a point crosses bodies
+        (each at most its diameter over its origin, joint frames and mass
+        centres, all fixed in the body) and joints (no offset across a
+        revolute joint; a weld's own offset, where MJCF puts body offsets).
+        Infinite with a prismatic or other joint: every step is then checked
+        exactly."""
+        context = plant.CreateDefaultContext()
+        world = plant.world_frame()
+        points: dict = {}  # body index -> world positions of its key points
+        total = 0.0
+        for pm in point_masses(plant):
+            body = plant.get_body(pm.body_index)
+            p = plant.CalcPointsPositions(context, body.body_frame(), pm.p_BoBcm_B, world)
+            points.setdefault(pm.body_index, []).append(p[:, 0])
+        for joint_index in plant.GetJointIndices():
+            joint = plant.get_joint(joint_index)
+            if joint.num_velocities() > 0 and joint.type_name() != "revolute":
+                return math.inf
+            ends = []
+            for frame in (joint.frame_on_parent(), joint.frame_on_child()):
+                p = frame.CalcPoseInWorld(context).translation()
+                points.setdefault(frame.body().index(), []).append(p)
+                ends.append(p)
+            if joint.num_velocities() == 0:
+                total += float(np.linalg.norm(ends[1] - ends[0]))
+        for body_index, ps in points.items():
+            ps.append(plant.get_body(body_index).EvalPoseInWorld(context).translation())
+            P = np.array(ps)
+            total += float(np.linalg.norm(P[:, None, :] - P[None, :, :], axis=2).max())
+        return total
 
     def lowest_z(self, plant_context) -> float:
         world = self._plant.world_frame()

@@ -14,7 +14,7 @@ map serves the estimator (evaluate it at u) and the corrective controllers
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -22,30 +22,61 @@ from pydrake.multibody.tree import BodyIndex, JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 
-@dataclass(frozen=True)
 class ZmpAffineMap:
     """p_WZmp(u) = (N_u u + N_0) / (D_u·u + D_0); D is the total vertical
-    inertial-plus-gravity force divided by −1 (the foot's normal force)."""
+    inertial-plus-gravity force divided by −1 (the foot's normal force).
 
-    N_u: np.ndarray  # (2, nv), N·m / (rad/s²) per unit of u
-    N_0: np.ndarray  # (2,), N·m
-    D_u: np.ndarray  # (nv,), N / (rad/s²)
-    D_0: float  # N
-    # (N, D) stacked, rows (N_x, N_y, D): one product per evaluation. Filled
-    # in from the four fields unless given (ZmpModel gives them, and the
-    # fields above are then views of them).
-    ND_u: np.ndarray | None = field(default=None, repr=False, compare=False)
-    ND_0: np.ndarray | None = field(default=None, repr=False, compare=False)
+    Stored stacked, rows (N_x, N_y, D): ``ND_u`` (3, nv) and ``ND_0`` (3,),
+    one product per evaluation; N_u, N_0, D_u, D_0 are read-only views.
+    """
 
-    def __post_init__(self):
-        if self.ND_u is None:
-            object.__setattr__(self, "ND_u", np.vstack([self.N_u, self.D_u]))
-            object.__setattr__(self, "ND_0", np.append(self.N_0, self.D_0))
+    __slots__ = ("ND_u", "ND_0")
+
+    def __init__(self, *, N_u, N_0, D_u, D_0):
+        ND_u = np.vstack([np.asarray(N_u, dtype=float), np.asarray(D_u, dtype=float)])
+        ND_0 = np.append(np.asarray(N_0, dtype=float), float(D_0))
+        if ND_u.shape[0] != 3 or ND_0.shape != (3,):
+            raise ValueError("ZmpAffineMap: N_u must be (2, nv), D_u (nv,), N_0 (2,)")
+        self._set(ND_u, ND_0)
+
+    def _set(self, ND_u, ND_0):
+        ND_u.flags.writeable = False
+        ND_0.flags.writeable = False
+        object.__setattr__(self, "ND_u", ND_u)
+        object.__setattr__(self, "ND_0", ND_0)
+
+    def __setattr__(self, name, value):
+        raise AttributeError("ZmpAffineMap is immutable")
 
     @staticmethod
     def from_stacked(ND_u, ND_0) -> ZmpAffineMap:
-        return ZmpAffineMap(
-            N_u=ND_u[:2], N_0=ND_0[:2], D_u=ND_u[2], D_0=float(ND_0[2]), ND_u=ND_u, ND_0=ND_0
+        """From freshly computed stacked arrays (taken over, not copied)."""
+        zmp_map = object.__new__(ZmpAffineMap)
+        zmp_map._set(ND_u, ND_0)
+        return zmp_map
+
+    @property
+    def N_u(self) -> np.ndarray:  # (2, nv), N·m / (rad/s²) per unit of u
+        return self.ND_u[:2]
+
+    @property
+    def N_0(self) -> np.ndarray:  # (2,), N·m
+        return self.ND_0[:2]
+
+    @property
+    def D_u(self) -> np.ndarray:  # (nv,), N / (rad/s²)
+        return self.ND_u[2]
+
+    @property
+    def D_0(self) -> float:  # N
+        return float(self.ND_0[2])
+
+    def __reduce__(self):  # copy, deepcopy (Drake's Value clones) and pickle
+        return ZmpAffineMap.from_stacked, (self.ND_u.copy(), self.ND_0.copy())
+
+    def __repr__(self) -> str:
+        return (
+            f"ZmpAffineMap(N_u={self.N_u!r}, N_0={self.N_0!r}, D_u={self.D_u!r}, D_0={self.D_0!r})"
         )
 
     def numerator(self, u) -> np.ndarray:

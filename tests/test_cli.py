@@ -93,6 +93,10 @@ def test_list_names_the_builtins(capsys):
         (["run", "two_dof_sine", "--set", "robot.model_file=/nonexistent.sdf"], "not found"),
         (["run", "two_dof_sine", "--set", "robot.stance_foot_body=toe"], "no stance-foot body"),
         (
+            ["run", "two_dof_sine", "--set", "simulator_config.accuracy=1e-10"],
+            "accuracy=1e-10 has no effect with fixed steps",
+        ),
+        (
             [
                 "run",
                 "two_dof_sine",

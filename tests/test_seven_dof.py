@@ -1,6 +1,7 @@
 """The reconstructed 7-DOF humanoid (sdf/seven_dof_humanoid.sdf, sdf/README.md)."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -111,6 +112,28 @@ def test_ground_clearance_bound_holds_for_any_motion():
         assert z_new >= z - drop_bound - 1e-12
         tight.append((z - z_new) / drop_bound)
     assert max(tight) > 0.05  # the bound is not loose by orders of magnitude
+
+
+def test_ground_clearance_bound_counts_offsets_carried_by_welds():
+    # MJCF puts a nested body's offset into the weld's own pose, not into
+    # its frames; the bound must still cover the head 0.6 m up.
+    plant = MultibodyPlant(0.0)
+    model = Path(__file__).parent / "data" / "welded_head.xml"
+    add_robot(plant, model_file=str(model), stance_foot_body="foot")
+    plant.Finalize()
+    clearance = GroundClearance(plant, "foot")
+    assert clearance._reach >= 0.6
+    context = plant.CreateDefaultContext()
+    crossed = None
+    for angle in np.linspace(0.0, 2.0, 201):
+        q = np.array([angle])
+        plant.SetPositions(context, q)
+        if clearance.below_ground(context, q):
+            crossed = angle
+            break
+        assert clearance.lowest_z(context) >= 0.0
+    # The head is at z = 0.025 + 0.6 cos q: below ground past acos(−0.025/0.6).
+    assert crossed == pytest.approx(math.acos(-0.025 / 0.6), abs=0.011)
 
 
 def test_skipping_exact_ground_checks_changes_no_fall(monkeypatch):
