@@ -53,20 +53,26 @@ def robot_case(draw):
     return model.calc(np.concatenate([q, v])), u_nom, weights
 
 
-@SETTINGS
-@given(robot_case())
-def test_algorithm_2_success_means_the_zmp_is_on_the_sole(case):
+def algorithm_2(case, solution="weighted"):
+    """Algorithm 2 on a random robot case, starting from u_cur = u_nom."""
     zmp_map, u_nom, weights = case
-    d = decide(
+    return decide(
         zmp_map=zmp_map,
         sole=SOLE,
         u_nom=u_nom,
         u_cur=u_nom,
         algorithm="invariance",
-        solution="weighted",
+        solution=solution,
         weights=weights,
         tolerance_m=1e-9,
     )
+
+
+@SETTINGS
+@given(robot_case())
+def test_algorithm_2_success_means_the_zmp_is_on_the_sole(case):
+    zmp_map = case[0]
+    d = algorithm_2(case)
     if not (d.unloaded or d.singular):
         assert d.max_h <= 1e-9
         assert np.max(SOLE.h(zmp_map.zmp(d.u))) <= 1e-9
@@ -78,16 +84,7 @@ def test_decide_equals_the_thesis_constraint_solved_directly(case, solution):
     # decide() updates the edge distances by rank-1/rank-2 formulas; here the
     # same command comes from A u = b (thesis-spec §2) and corrective.solve().
     zmp_map, u_nom, weights = case
-    d = decide(
-        zmp_map=zmp_map,
-        sole=SOLE,
-        u_nom=u_nom,
-        u_cur=u_nom,
-        algorithm="invariance",
-        solution=solution,
-        weights=weights,
-        tolerance_m=1e-9,
-    )
+    d = algorithm_2(case, solution)
     assume(d.mode != 0 and not d.singular)
     if d.mode == 1:
         edge = d.active_edges[0]
