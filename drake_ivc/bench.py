@@ -144,6 +144,11 @@ def run_benchmark(*, repeats: int = 3, basin: bool = True, log=print) -> dict:
         out[f"{robot}_physics_control_step_us"] = 1e6 * statistics.median(physics) / max(steps, 1)
         out[f"{robot}_log_bytes_per_simulated_s"] = log_bytes / max(simulated, 1e-9)
         log(f"{robot}: ours {ours_s:.3f} s, floor {floor_s:.3f} s for {simulated:.2f} s simulated")
+    # The 7-DOF without corrections (the dance): what the corrective steps cost.
+    dance = [_ours("seven_dof_dance")[0].summary for _ in range(repeats)]
+    out["seven_dof_dance_realtime_factor"] = statistics.median(
+        d["simulated_s"] / d["wall_s"] for d in dance
+    )
     out["ratio_to_cpp_floor"] = out["seven_dof_ratio_to_cpp_floor"]
     out["control_step_us"] = out["seven_dof_control_step_us"]
     # The fast path must not change results: compare with the committed tapes.
