@@ -18,7 +18,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from drake_ivc.corrective import (
@@ -264,9 +263,8 @@ class InvarianceSwitch(LeafSystem):
         self._weights = np.asarray(weights, dtype=float)
         self._tolerance_m = tolerance_m
         self._u_nom_port = self.DeclareVectorInputPort("u_nom", nv)
-        self._map_port = self.DeclareAbstractInputPort(
-            "zmp_affine_map", AbstractValue.Make(ZmpAffineMap.nan(nv))
-        )
+        # The map as ZmpAffineMap.to_vector() lays it out.
+        self._map_port = self.DeclareVectorInputPort("zmp_affine_map", 3 * (nv + 1))
         # u_cur starts at zero ("hold still"); the first update is at t = 0,
         # before the plant integrates at all.
         self._u_state = self.DeclareDiscreteState(nv)
@@ -296,7 +294,7 @@ class InvarianceSwitch(LeafSystem):
     def _Update(self, context, discrete_state):
         u_cur = context.get_discrete_state(self._u_state).get_value()
         u_nom = self._u_nom_port.Eval(context)
-        zmp_map = self._map_port.Eval(context)
+        zmp_map = ZmpAffineMap.from_vector(self._map_port.Eval(context), self._nv)
         # (The update buffers are written through numpy views.)
         diagnostics = discrete_state.get_mutable_value(self._diagnostics_state)
         if not (math.isfinite(u_nom.sum()) and zmp_map.is_finite()):

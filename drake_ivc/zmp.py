@@ -17,7 +17,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import BodyIndex, JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem
 
@@ -54,6 +53,19 @@ class ZmpAffineMap:
         zmp_map = object.__new__(ZmpAffineMap)
         zmp_map._set(ND_u, ND_0)
         return zmp_map
+
+    def to_vector(self) -> np.ndarray:
+        """(ND_u row by row, ND_0): the 3 (nv + 1) numbers a vector port
+        carries (ZmpEstimator's ``zmp_affine_map``)."""
+        return np.concatenate([self.ND_u.ravel(), self.ND_0])
+
+    @staticmethod
+    def from_vector(vector, nv: int) -> ZmpAffineMap:
+        """The inverse of to_vector (views of ``vector``, read-only)."""
+        vector = np.asarray(vector, dtype=float)
+        if vector.shape != (3 * (nv + 1),):
+            raise ValueError(f"ZmpAffineMap: expected {3 * (nv + 1)} numbers, got {vector.shape}")
+        return ZmpAffineMap.from_stacked(vector[: 3 * nv].reshape(3, nv), vector[3 * nv :])
 
     @property
     def N_u(self) -> np.ndarray:  # (2, nv), N·m / (rad/s²) per unit of u
@@ -277,8 +289,16 @@ class ZmpModel:
     def calc(self, x) -> ZmpAffineMap:
         """The affine map at the welded robot's state x = (q, v); all NaN if x
         is not finite (Drake aborts the process on a non-finite state)."""
+        return ZmpAffineMap.from_vector(self.calc_vector(x), self._nv)
+
+    def calc_vector(self, x) -> np.ndarray:
+        """calc(x) as ZmpAffineMap.to_vector() lays it out (what the
+        estimator's port carries: no Python object per step)."""
+        nv = self._nv
+        flat = np.empty(3 * (nv + 1))
         if not math.isfinite(x.sum()):
-            return ZmpAffineMap.nan(self._nv)
+            flat.fill(np.nan)
+            return flat
         # Runs every control step: one SetPositionsAndVelocities, three
         # C++ dynamics calls, two small products.
         self._qv_full[self._qv_index] = x
@@ -287,13 +307,14 @@ class ZmpModel:
         M = copy.CalcMassMatrix(context)
         tau_0 = copy.CalcBiasTerm(context) - copy.CalcGravityGeneralizedForces(context)
         if not math.isfinite(tau_0.sum()):
-            return ZmpAffineMap.nan(self._nv)  # velocities so large they overflow
+            flat.fill(np.nan)  # velocities so large they overflow
+            return flat
         # (N_x, N_y, D) = S (n_Fo, f), S precomputed in __init__; the base rows
         # of M are ∂(n_Fo, f)/∂u.
         S = self._wrench_to_zmp
-        return ZmpAffineMap.from_stacked(
-            S @ M[self._base, self._joint_columns], S @ tau_0[self._base]
-        )
+        np.matmul(S, M[self._base, self._joint_columns], out=flat[: 3 * nv].reshape(3, nv))
+        np.matmul(S, tau_0[self._base], out=flat[3 * nv :])
+        return flat
 
 
 class ZmpEstimator(LeafSystem):
@@ -310,8 +331,10 @@ class ZmpEstimator(LeafSystem):
         - zmp
 
     ``zmp_affine_map`` depends on the state only (it is what the invariance
-    switch needs); ``zmp`` is (x, y, max_h): the ZMP of ``u`` and its largest
-    signed distance from the sole's edges (negative = inside).
+    switch needs), laid out as ZmpAffineMap.to_vector() (a vector port: no
+    Python object crosses into Drake each step); ``zmp`` is (x, y, max_h):
+    the ZMP of ``u`` and its largest signed distance from the sole's edges
+    (negative = inside).
 
     Args:
         zmp_model: a ZmpModel of the robot.
@@ -328,19 +351,17 @@ class ZmpEstimator(LeafSystem):
         self._u_port = self.DeclareVectorInputPort("u", nv)
         state_ticket = {self.input_port_ticket(self._state_port.get_index())}
         both_tickets = state_ticket | {self.input_port_ticket(self._u_port.get_index())}
-        self._map_port = self.DeclareAbstractOutputPort(
-            "zmp_affine_map",
-            lambda: AbstractValue.Make(ZmpAffineMap.nan(nv)),
-            self._CalcMap,
-            prerequisites_of_calc=state_ticket,
+        self._map_port = self.DeclareVectorOutputPort(
+            "zmp_affine_map", 3 * (nv + 1), self._CalcMap, prerequisites_of_calc=state_ticket
         )
         self._zmp_port = self.DeclareVectorOutputPort(
             "zmp", 3, self._CalcZmp, prerequisites_of_calc=both_tickets
         )
 
-    def _CalcMap(self, context, output):
-        output.set_value(self._zmp_model.calc(self._state_port.Eval(context)))
+    def _CalcMap(self, context, output: BasicVector):
+        output.SetFromVector(self._zmp_model.calc_vector(self._state_port.Eval(context)))
 
     def _CalcZmp(self, context, output: BasicVector):
-        p = self._map_port.Eval(context).zmp(self._u_port.Eval(context))
+        zmp_map = ZmpAffineMap.from_vector(self._map_port.Eval(context), self._nv)
+        p = zmp_map.zmp(self._u_port.Eval(context))
         output.SetFromVector([p[0], p[1], float(np.max(self._sole.h(p)))])

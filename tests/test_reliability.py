@@ -20,7 +20,8 @@ def test_zmp_estimator_never_hands_a_nan_state_to_the_plant():
     context = estimator.CreateDefaultContext()
     estimator.GetInputPort("estimated_state").FixValue(context, [np.nan, 0.0, 0.0, 0.0])
     estimator.GetInputPort("u").FixValue(context, [0.0, 0.0])
-    assert not estimator.GetOutputPort("zmp_affine_map").Eval(context).is_finite()
+    vector = estimator.GetOutputPort("zmp_affine_map").Eval(context)
+    assert not ZmpAffineMap.from_vector(vector, 2).is_finite()
 
 
 def test_switch_holds_u_and_flags_nonfinite_input():
@@ -30,7 +31,7 @@ def test_switch_holds_u_and_flags_nonfinite_input():
     context.SetDiscreteState(0, [0.25, -0.5])
     switch.GetInputPort("u_nom").FixValue(context, [np.nan, 0.0])
     zmp_map = ZmpAffineMap(N_u=np.zeros((2, 2)), N_0=np.zeros(2), D_u=np.zeros(2), D_0=60.0)
-    switch.GetInputPort("zmp_affine_map").FixValue(context, zmp_map)
+    switch.GetInputPort("zmp_affine_map").FixValue(context, zmp_map.to_vector())
     simulator = Simulator(switch, context)
     simulator.AdvanceTo(0.0005)  # runs the periodic update at t = 0
     state = simulator.get_context().get_discrete_state()
