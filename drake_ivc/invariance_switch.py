@@ -107,7 +107,7 @@ def decide(
         )
 
     def _decision(u, mode, edges, p, h, **flags) -> Decision:
-        max_h = float(np.max(h))
+        max_h = float(h.max())
         return Decision(
             u=np.asarray(u, dtype=float),
             mode=mode,
@@ -162,6 +162,9 @@ def decide(
     def distances(e):
         return e[:k] / e[k] if e[k] > 0.0 else np.full(k, np.inf)
 
+    def max_distance(e) -> float:
+        return float(e[:k].max() / e[k]) if e[k] > 0.0 else math.inf
+
     def candidate(u, mode, edges, **flags) -> Decision:
         # The chosen u's ZMP and distances afresh (not from the updates).
         p, h = zmp_distances(zmp_map, sole, u)
@@ -176,19 +179,20 @@ def decide(
         u1, e1 = line(I1)
     except SingularConstraint:
         return _decision(u_nom, MODE_NOMINAL, (-1, -1), p_nom, h_nom, singular=True)
-    h1 = distances(e1)
-    if algorithm == "basic" or h1.max() <= tolerance_m or not math.isfinite(h1.max()):
+    max_h1 = max_distance(e1)
+    if algorithm == "basic" or max_h1 <= tolerance_m or not math.isfinite(max_h1):
         # (Non-finite h: u1 would unload the foot; flagged, the run ends.)
         return candidate(u1, MODE_LINE, (I1, -1))
 
     # The largest violation among the other edges (h1[I1] = 0 up to rounding).
+    h1 = distances(e1)
     h1[I1] = -np.inf
     I2 = int(np.argmax(h1))
     try:
         u2, e2 = line(I2)
     except SingularConstraint:
         return candidate(u1, MODE_LINE, (I1, -1), singular=True)
-    if distances(e2).max() <= tolerance_m:
+    if max_distance(e2) <= tolerance_m:
         return candidate(u2, MODE_LINE, (I2, -1))
 
     vertex, adjacent = sole.corner(I1, I2)
@@ -197,7 +201,7 @@ def decide(
         y_a, y_b = point_gram_solve(Q[a, a], Q[a, b], Q[b, b], -e0[a], -e0[b])
     except SingularConstraint:
         # Keep the better of the two line solutions.
-        if distances(e1).max() <= distances(e2).max():
+        if max_distance(e1) <= max_distance(e2):
             return candidate(u1, MODE_LINE, (I1, -1), singular=True)
         return candidate(u2, MODE_LINE, (I2, -1), singular=True)
     u3 = u0 + y_a * W2L[a] + y_b * W2L[b]

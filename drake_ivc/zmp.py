@@ -105,7 +105,8 @@ class ZmpAffineMap:
         # The u-coefficients come from the mass matrix, finite whenever the
         # state is; ZmpModel.calc returns NaN (D_0 = NaN) for a bad state or an
         # overflowing bias term, so the constant terms decide (and are cheap).
-        return math.isfinite(self.D_0 + self.N_0[0] + self.N_0[1])
+        ND_0 = self.ND_0
+        return math.isfinite(ND_0[0] + ND_0[1] + ND_0[2])
 
     @staticmethod
     def nan(nv: int) -> ZmpAffineMap:
