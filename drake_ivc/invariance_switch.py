@@ -296,7 +296,7 @@ class InvarianceSwitch(LeafSystem):
         return self._u_state
 
     def _Update(self, context, discrete_state):
-        u_cur = context.get_discrete_state(self._u_state).get_value()
+        u_cur = self._u_port.Eval(context)  # the held u (a state copy)
         u_nom = self._u_nom_port.Eval(context)
         zmp_map = ZmpAffineMap.from_vector(self._map_port.Eval(context), self._nv)
         # (The update buffers are written through numpy views.)
@@ -318,9 +318,9 @@ class InvarianceSwitch(LeafSystem):
             margin_m=self._margin_m,
             min_normal_force_N=self._min_normal_force_N,
         )
-        discrete_state.get_mutable_value(self._u_state)[:] = d.u
-        discrete_state.get_mutable_value(self._mode_state)[0] = d.mode
-        discrete_state.get_mutable_value(self._edges_state)[:] = d.active_edges
+        discrete_state.set_value(self._u_state, d.u)
+        discrete_state.set_value(self._mode_state, (d.mode,))
+        discrete_state.set_value(self._edges_state, d.active_edges)
         diagnostics[:] = (
             d.p_WZmp[0],
             d.p_WZmp[1],

@@ -394,7 +394,6 @@ def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, outcome: dict):
     plant = balance.plant
     nq = plant.num_positions()
     switch = balance.switch
-    diagnostics_index = switch.diagnostics_state_index
     limit = math.pi / 2
     clearance = (
         GroundClearance(plant, scenario.robot.stance_foot_body)
@@ -411,12 +410,15 @@ def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, outcome: dict):
     can_settle = settle_tol > 0 and balance.q_target is not None
 
     mode_index = switch.mode_state_index
+    state_port = plant.get_state_output_port()
+    diagnostics_port = switch.GetOutputPort("diagnostics")
     stop_on_unloaded = scenario.robot.stop_on_foot_unloaded
     did_nothing = EventStatus.DidNothing()
     contexts = {}  # the subsystem contexts, looked up once per root context
 
     def monitor(root_context):
-        # Runs after every integrator step: reads state vectors, no port Eval.
+        # Runs after every integrator step. The two ports read here are state
+        # copies the loggers have just evaluated (cached), no Python calc.
         key = id(root_context)
         if key not in contexts:
             contexts.clear()
@@ -425,8 +427,8 @@ def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, outcome: dict):
                 switch.GetMyContextFromRoot(root_context),
             )
         plant_context, switch_context = contexts[key]
-        x = plant_context.get_continuous_state_vector().CopyToVector()
-        diagnostics = switch_context.get_discrete_state(diagnostics_index).get_value()
+        x = state_port.Eval(plant_context)
+        diagnostics = diagnostics_port.Eval(switch_context)
         q = x[:nq]
         reason = None
         any_beyond = bool((np.abs(q) > limits).any())
