@@ -69,8 +69,9 @@ def solve(A, b, *, u_nom, solution: str, weights=None) -> np.ndarray:
     G = AS @ AS.T
     residual = b - A @ u0
     rows = G.shape[0]
-    # The line (1 row) and point (2 rows) cases in closed form: numpy's
-    # general solvers cost more than the arithmetic here, every control step.
+    # The line (1 row) and point (2 rows) cases in closed form, with the
+    # same checks decide() uses (it calls line_gram/point_gram_solve itself;
+    # this function is the reference the property tests compare it with).
     if rows == 1:
         y = residual / line_gram(G[0, 0])
     elif rows == 2:

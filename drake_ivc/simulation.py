@@ -301,7 +301,7 @@ class GroundClearance:
     no point has sunk more than D Σ_j |q_j − q_ref,j|, D bounding every r_j
     (_reach_bound). That bound holds whatever moved the robot (pushes
     included), so skipping while it leaves clearance finds every crossing at
-    the same step an every-step check would. Models with a prismatic joint
+    the same step an every-step check would. Models with any non-revolute joint
     are checked exactly at every step.
     """
 

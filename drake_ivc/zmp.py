@@ -26,7 +26,8 @@ class ZmpAffineMap:
     inertial-plus-gravity force divided by −1 (the foot's normal force).
 
     Stored stacked, rows (N_x, N_y, D): ``ND_u`` (3, nv) and ``ND_0`` (3,),
-    one product per evaluation; N_u, N_0, D_u, D_0 are read-only views.
+    one product per evaluation; N_u, N_0, D_u are read-only views of them
+    and D_0 a float.
     """
 
     __slots__ = ("ND_u", "ND_0")
@@ -83,7 +84,7 @@ class ZmpAffineMap:
     def D_0(self) -> float:  # N
         return float(self.ND_0[2])
 
-    def __reduce__(self):  # copy, deepcopy (Drake's Value clones) and pickle
+    def __reduce__(self):  # copy, deepcopy and pickle (__setattr__ refuses)
         return ZmpAffineMap.from_stacked, (self.ND_u.copy(), self.ND_0.copy())
 
     def __repr__(self) -> str:
