@@ -105,7 +105,6 @@ def _cmd_bench(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    from drake_ivc.io import write_json
     from drake_ivc.sweeps import basin_figure, basin_map, push_envelope, push_envelope_figure
 
     if args.sweep == "push":
@@ -120,13 +119,13 @@ def _cmd_sweep(args) -> int:
             scheduler=args.scheduler,
             progress=not args.json,
         )
-        write_json(args.output / "push_envelope.json", envelope)
-        push_envelope_figure(envelope, args.output / "push_envelope.png")
-        if args.json:
-            print(json.dumps(envelope))
-        else:
-            print(f"push envelope over {args.directions} directions; wrote {args.output}")
-        return 0
+        return _write_sweep(
+            args,
+            envelope,
+            "push_envelope",
+            push_envelope_figure,
+            f"push envelope over {args.directions} directions",
+        )
     if args.grid < 2 or not args.range_deg > 0:
         raise DrakeIvcError("--grid must be >= 2 and --range-deg > 0")
     basin = basin_map(
@@ -139,12 +138,18 @@ def _cmd_sweep(args) -> int:
         scheduler=args.scheduler,
         progress=not args.json,
     )
-    write_json(args.output / "basin.json", basin)
-    basin_figure(basin, args.output / "basin.png")
-    if args.json:
-        print(json.dumps(basin))
-    else:
-        print(f"basin {args.grid}x{args.grid}: {basin['counts']}; wrote {args.output}")
+    return _write_sweep(
+        args, basin, "basin", basin_figure, f"basin {args.grid}x{args.grid}: {basin['counts']}"
+    )
+
+
+def _write_sweep(args, result: dict, name: str, figure, summary: str) -> int:
+    """NAME.json and NAME.png in --output; the JSON or a summary line on stdout."""
+    from drake_ivc.io import write_json
+
+    write_json(args.output / f"{name}.json", result)
+    figure(result, args.output / f"{name}.png")
+    print(json.dumps(result) if args.json else f"{summary}; wrote {args.output}")
     return 0
 
 

@@ -33,10 +33,9 @@ class NominalController(LeafSystem):
 
     def __init__(self, *, kp, kd):
         super().__init__()
-        self._kp = np.asarray(kp, dtype=float)
-        self._kd = np.asarray(kd, dtype=float)
-        n = len(self._kp)
-        self._k = np.concatenate([self._kp, self._kd])  # gains on (q, q̇) errors
+        kp, kd = np.asarray(kp, dtype=float), np.asarray(kd, dtype=float)
+        n = len(kp)
+        self._k = np.concatenate([kp, kd])  # gains on the (q, q̇) errors
         self._n = n
         self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * n)
         self._desired_state_port = self.DeclareVectorInputPort("desired_state", 2 * n)

@@ -255,7 +255,6 @@ class ZmpModel:
         # The foot held where the weld puts it.
         X_WF = plant.GetBodyByName(stance_foot_body).EvalPoseInWorld(plant.CreateDefaultContext())
         copy.SetFreeBodyPose(context, foot, X_WF)
-        self._p_WFo = X_WF.translation()
         self._copy = copy
         self._context = context
         self._nv = plant.num_velocities()
@@ -278,7 +277,7 @@ class ZmpModel:
         self._joint_columns = slice(v_index[0], v_index[0] + self._nv) if contiguous else v_index
         # Moment about the world origin n_O = n_Fo + p_WFo × f; the CoP on z = 0
         # is x = −n_Oy / f_z, y = n_Ox / f_z: rows (N_x, N_y, D) of a 3×6 map.
-        p = self._p_WFo
+        p = X_WF.translation()
         skew = np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
         to_origin = np.hstack([np.eye(3), skew])  # n_O = to_origin @ (n_Fo, f)
         self._wrench_to_zmp = np.vstack([-to_origin[1], to_origin[0], np.eye(6)[5]])

@@ -6,10 +6,12 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_ivc.invariance_switch import MODE_LINE, MODE_POINT, decide
+from drake_ivc.invariance_switch import MODE_LINE, MODE_POINT
 from drake_ivc.scenario import load_scenario
 from drake_ivc.simulation import build_diagram
 from drake_ivc.zmp import CalcZmpAffineMap, point_masses
+
+from .decisions import algorithm_2
 
 
 @pytest.fixture
@@ -77,27 +79,15 @@ def zmp_from_plant_accelerations(balance, context, vdot):
     plant = balance.plant
     plant_context = plant.GetMyContextFromRoot(context)
     g = plant.gravity_field().gravity_vector()
+    world = plant.world_frame()
     num = np.zeros(2)
     den = 0.0
     for pm in point_masses(plant):
         frame = plant.get_body(pm.body_index).body_frame()
-        p = plant.CalcPointsPositions(plant_context, frame, pm.p_BoBcm_B, plant.world_frame())[:, 0]
-        J = plant.CalcJacobianTranslationalVelocity(
-            plant_context,
-            JacobianWrtVariable.kV,
-            frame,
-            pm.p_BoBcm_B,
-            plant.world_frame(),
-            plant.world_frame(),
-        )
-        bias = plant.CalcBiasTranslationalAcceleration(
-            plant_context,
-            JacobianWrtVariable.kV,
-            frame,
-            pm.p_BoBcm_B,
-            plant.world_frame(),
-            plant.world_frame(),
-        )[:, 0]
+        p = plant.CalcPointsPositions(plant_context, frame, pm.p_BoBcm_B, world)[:, 0]
+        at_mass = (plant_context, JacobianWrtVariable.kV, frame, pm.p_BoBcm_B, world, world)
+        J = plant.CalcJacobianTranslationalVelocity(*at_mass)
+        bias = plant.CalcBiasTranslationalAcceleration(*at_mass)[:, 0]
         a = J @ vdot + bias
         den += pm.mass * (a[2] - g[2])
         num[0] += pm.mass * ((a[2] - g[2]) * p[0] - (a[0] - g[0]) * p[2])
@@ -117,16 +107,7 @@ def test_corrective_u_puts_the_plants_zmp_on_the_edge_or_corner(balance, rng, so
         plant.SetPositions(ctx, q)
         plant.SetVelocities(ctx, v)
         zmp_map = CalcZmpAffineMap(plant, ctx, point_masses(plant))
-        d = decide(
-            zmp_map=zmp_map,
-            sole=sole,
-            u_nom=u_nom,
-            u_cur=u_nom,
-            algorithm="invariance",
-            solution=solution,
-            weights=[1.0, 3.0],
-            tolerance_m=1e-9,
-        )
+        d = algorithm_2(zmp_map, sole, u_nom, solution=solution, weights=[1.0, 3.0])
         if d.mode == 0 or d.unloaded:
             continue
         context = set_state_and_u(balance, q, v, d.u)

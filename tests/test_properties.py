@@ -9,12 +9,13 @@ from hypothesis import strategies as st
 from pydrake.multibody.plant import MultibodyPlant
 
 from drake_ivc.corrective import SingularConstraint, line_constraint, point_constraint, solve
-from drake_ivc.invariance_switch import decide
 from drake_ivc.models import add_robot
 from drake_ivc.qp import qp_filter
 from drake_ivc.scenario import THESIS_SOLE_POLYGON
 from drake_ivc.sole import SolePolygon
 from drake_ivc.zmp import ZmpModel
+
+from .decisions import algorithm_2
 
 SETTINGS = settings(max_examples=150, deadline=None, derandomize=True)
 SOLE = SolePolygon(vertices=THESIS_SOLE_POLYGON, p_WAnkle_xy=[0.0, 0.0])
@@ -53,26 +54,17 @@ def robot_case(draw):
     return model.calc(np.concatenate([q, v])), u_nom, weights
 
 
-def algorithm_2(case, solution="weighted"):
+def on_case(case, solution="weighted"):
     """Algorithm 2 on a random robot case, starting from u_cur = u_nom."""
     zmp_map, u_nom, weights = case
-    return decide(
-        zmp_map=zmp_map,
-        sole=SOLE,
-        u_nom=u_nom,
-        u_cur=u_nom,
-        algorithm="invariance",
-        solution=solution,
-        weights=weights,
-        tolerance_m=1e-9,
-    )
+    return algorithm_2(zmp_map, SOLE, u_nom, solution=solution, weights=weights)
 
 
 @SETTINGS
 @given(robot_case())
 def test_algorithm_2_success_means_the_zmp_is_on_the_sole(case):
     zmp_map = case[0]
-    d = algorithm_2(case)
+    d = on_case(case)
     if not (d.unloaded or d.singular):
         assert d.max_h <= 1e-9
         assert np.max(SOLE.h(zmp_map.zmp(d.u))) <= 1e-9
@@ -84,7 +76,7 @@ def test_decide_equals_the_thesis_constraint_solved_directly(case, solution):
     # decide() updates the edge distances by rank-1/rank-2 formulas; here the
     # same command comes from A u = b (thesis-spec §2) and corrective.solve().
     zmp_map, u_nom, weights = case
-    d = algorithm_2(case, solution)
+    d = on_case(case, solution)
     assume(d.mode != 0 and not d.singular)
     if d.mode == 1:
         edge = d.active_edges[0]

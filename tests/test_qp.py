@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 from pydrake.solvers import MathematicalProgram, Solve
 
-from drake_ivc.invariance_switch import decide
 from drake_ivc.qp import least_distance, qp_filter, zmp_constraints
 from drake_ivc.zmp import ZmpAffineMap
+
+from .decisions import algorithm_2
 
 
 def brute_force(G, g):
@@ -86,16 +87,7 @@ def test_qp_equals_algorithm_2_when_one_edge_is_active(rng, sole):
     for _ in range(200):
         zmp_map = random_map(rng, 2)
         u_nom = rng.normal(size=2) * 10
-        d = decide(
-            zmp_map=zmp_map,
-            sole=sole,
-            u_nom=u_nom,
-            u_cur=u_nom,
-            algorithm="invariance",
-            solution="weighted",
-            weights=[1.0, 2.0],
-            tolerance_m=1e-9,
-        )
+        d = algorithm_2(zmp_map, sole, u_nom, weights=[1.0, 2.0])
         u, edges, feasible = qp_filter(zmp_map, sole, u_nom=u_nom, weights=[1.0, 2.0])
         if d.mode == 1 and feasible and len(edges) == 1 and edges[0] == d.active_edges[0]:
             np.testing.assert_allclose(u, d.u, atol=1e-9)

@@ -6,10 +6,12 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from drake_ivc.cli import main
-from drake_ivc.invariance_switch import DIAG_NONFINITE, MODE_LINE, decide
+from drake_ivc.invariance_switch import DIAG_NONFINITE, MODE_LINE
 from drake_ivc.scenario import load_scenario
 from drake_ivc.simulation import build_diagram, simulate
 from drake_ivc.zmp import ZmpAffineMap
+
+from .decisions import algorithm_2
 
 
 def test_zmp_estimator_never_hands_a_nan_state_to_the_plant():
@@ -52,16 +54,7 @@ def test_singular_line_constraint_falls_back_and_is_flagged(sole):
     zmp_map = ZmpAffineMap(
         N_u=np.zeros((2, 2)), N_0=np.array([0.3 * 60.0, 0.0]), D_u=np.zeros(2), D_0=60.0
     )
-    d = decide(
-        zmp_map=zmp_map,
-        sole=sole,
-        u_nom=np.array([1.0, 2.0]),
-        u_cur=np.zeros(2),
-        algorithm="invariance",
-        solution="weighted",
-        weights=[1.0, 1.0],
-        tolerance_m=1e-9,
-    )
+    d = algorithm_2(zmp_map, sole, [1.0, 2.0], u_cur=np.zeros(2))
     assert d.singular and d.mode == 0
     np.testing.assert_array_equal(d.u, [1.0, 2.0])  # no wild u
 
@@ -75,16 +68,7 @@ def test_foot_unloaded_is_reported_never_divided_by(sole):
         D_u=np.array([-100.0, 0.0]),
         D_0=60.0,
     )
-    d = decide(
-        zmp_map=zmp_map,
-        sole=sole,
-        u_nom=np.zeros(2),
-        u_cur=np.zeros(2),
-        algorithm="invariance",
-        solution="least_norm",
-        weights=[1.0, 1.0],
-        tolerance_m=1e-9,
-    )
+    d = algorithm_2(zmp_map, sole, np.zeros(2), solution="least_norm")
     assert d.mode == MODE_LINE and d.unloaded and not np.isfinite(d.max_h)
 
 
