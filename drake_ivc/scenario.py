@@ -266,6 +266,7 @@ def load_scenario(name_or_path: str, overrides: list[str] | tuple[str, ...] = ()
     for item in overrides:
         scenario = apply_override(scenario, item)
     _check_finite(scenario)
+    _check_simulator_config(scenario)
     return scenario
 
 
@@ -302,10 +303,14 @@ def _check_finite(scenario: Scenario) -> None:
                 walk(getattr(obj, f.name), f"{path}.{f.name}" if path else f.name)
 
     walk(scenario, "")
+
+
+def _check_simulator_config(scenario: Scenario) -> None:
     for name in ("max_step_size", "accuracy"):
         value = getattr(scenario.simulator_config, name)
         if not math.isfinite(value) or value <= 0:
             raise ScenarioError(f"scenario value simulator_config.{name} must be > 0")
+    # accuracy only steers an error-controlled integrator.
     config = scenario.simulator_config
     if not config.use_error_control and config.accuracy != DEFAULT_ACCURACY:
         raise ScenarioError(
