@@ -13,10 +13,8 @@ import resource
 import statistics
 import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.controllers import InverseDynamics, InverseDynamicsController
 from pydrake.systems.framework import DiagramBuilder
@@ -29,9 +27,9 @@ from pydrake.systems.primitives import (
     ZeroOrderHold,
 )
 
-from drake_ivc.models import add_robot
-from drake_ivc.scenario import load_scenario
-from drake_ivc.simulation import simulate, validate
+from drake_ivc.robots.builder import add_robot
+from drake_ivc.scenario import bind, load_scenario
+from drake_ivc.simulation import simulate
 
 
 def floor_wall_s(scenario, duration_s=None, *, controller="idc_zoh") -> float:
@@ -45,16 +43,9 @@ def floor_wall_s(scenario, duration_s=None, *, controller="idc_zoh") -> float:
     = 0, with no reference, ZMP logic or logging.
     """
     builder = DiagramBuilder()
-    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
-    add_robot(
-        plant,
-        model_file=scenario.robot.model_file,
-        stance_foot_body=scenario.robot.stance_foot_body,
-    )
-    plant.mutable_gravity_field().set_gravity_vector(scenario.gravity)
-    plant.Finalize()
+    plant = add_robot(builder, robot=scenario.robot, gravity=scenario.gravity).plant
     nv = plant.num_velocities()
-    p = validate(scenario, nv)
+    p = bind(scenario, plant)
     c = scenario.controller
     if controller == "computed_torque":
         u = builder.AddSystem(ConstantVectorSource(np.zeros(nv)))
@@ -70,10 +61,8 @@ def floor_wall_s(scenario, duration_s=None, *, controller="idc_zoh") -> float:
                 plant, np.full(nv, c.kp), np.zeros(nv), np.full(nv, c.kd), True
             )
         )
-        sine = builder.AddSystem(
-            Sine(p["amplitude"], 2 * math.pi * p["frequency_hz"], np.zeros(nv))
-        )
-        offset = builder.AddSystem(ConstantVectorSource(p["offset"]))
+        sine = builder.AddSystem(Sine(p.amplitude, 2 * math.pi * p.frequency_hz, np.zeros(nv)))
+        offset = builder.AddSystem(ConstantVectorSource(p.offset))
         q_des = builder.AddSystem(Adder(2, nv))
         mux = builder.AddSystem(Multiplexer([nv, nv]))
         builder.Connect(sine.get_output_port(0), q_des.get_input_port(0))
@@ -94,8 +83,8 @@ def floor_wall_s(scenario, duration_s=None, *, controller="idc_zoh") -> float:
     simulator = Simulator(diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
     plant_context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
-    plant.SetPositions(plant_context, p["q0"])
-    plant.SetVelocities(plant_context, p["v0"])
+    plant.SetPositions(plant_context, p.q0)
+    plant.SetVelocities(plant_context, p.v0)
     start = time.perf_counter()
     simulator.AdvanceTo(scenario.duration_s if duration_s is None else duration_s)
     return time.perf_counter() - start
@@ -117,7 +106,7 @@ def _ours(name):
 
 
 def run_benchmark(*, repeats: int = 3, basin: bool = True, log=print) -> dict:
-    from drake_ivc.tapes import TAPES, load_tape, tape_differences
+    from drake_ivc.experiments.tapes import TAPE_DIR, TAPES, load_tape, tape_differences
 
     out: dict = {}
     # Both sides use the scenario's integrator (fixed-step RK3 at the 1 ms
@@ -152,7 +141,7 @@ def run_benchmark(*, repeats: int = 3, basin: bool = True, log=print) -> dict:
     out["ratio_to_cpp_floor"] = out["seven_dof_ratio_to_cpp_floor"]
     out["control_step_us"] = out["seven_dof_control_step_us"]
     # The fast path must not change results: compare with the committed tapes.
-    data = Path(__file__).resolve().parent.parent / "tests" / "data"
+    data = TAPE_DIR
     problems = []
     for tape_name, (scenario_name, overrides) in TAPES.items():
         tape = load_tape(data / f"{tape_name}.npz")
@@ -166,7 +155,7 @@ def run_benchmark(*, repeats: int = 3, basin: bool = True, log=print) -> dict:
     out["memory_per_simulated_s_kb"] = (_rss_bytes() - rss_before) / 40.0 / 1024
     del long_run
     if basin:
-        from drake_ivc.sweeps import basin_map
+        from drake_ivc.experiments.sweeps import basin_map
 
         with tempfile.TemporaryDirectory() as folder:
             start = time.perf_counter()

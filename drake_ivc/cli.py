@@ -75,7 +75,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _cmd_reproduce(args) -> int:
-    from drake_ivc.report import reproduce
+    from drake_ivc.report.reproduce import reproduce
 
     claims = reproduce(output=args.output, full=args.full, workers=args.workers)
     for c in claims:
@@ -105,7 +105,12 @@ def _cmd_bench(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    from drake_ivc.sweeps import basin_figure, basin_map, push_envelope, push_envelope_figure
+    from drake_ivc.experiments.sweeps import (
+        basin_figure,
+        basin_map,
+        push_envelope,
+        push_envelope_figure,
+    )
 
     if args.sweep == "push":
         if args.directions < 1 or not args.tolerance > 0:
@@ -172,7 +177,7 @@ def _cmd_run(args) -> int:
     if result.details["message"]:
         print(f"drake-ivc: run stopped: {result.details['message']}", file=sys.stderr)
     if args.output is not None:
-        from drake_ivc.figures import run_figures
+        from drake_ivc.report.figures import run_figures
 
         write_npz(args.output / "logs.npz", result.logs)
         write_json(args.output / "summary.json", result.summary)
@@ -195,10 +200,10 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_diagram(args) -> int:
-    from drake_ivc.diagram_render import render_svg
+    from drake_ivc.diagram import build_diagram
     from drake_ivc.io import write_text
+    from drake_ivc.report.diagram_svg import render_svg
     from drake_ivc.scenario import load_scenario
-    from drake_ivc.simulation import build_diagram
 
     balance = build_diagram(load_scenario(args.scenario, args.overrides))
     write_text(args.output, render_svg(balance.diagram))
@@ -207,7 +212,7 @@ def _cmd_diagram(args) -> int:
 
 
 def _cmd_figures(args) -> int:
-    from drake_ivc.figures import seven_dof_figures, two_dof_figures
+    from drake_ivc.report.figures import seven_dof_figures, two_dof_figures
 
     (two_dof_figures if args.robot == "two_dof" else seven_dof_figures)(args.output)
     print(f"wrote figures to {args.output}")

@@ -1,6 +1,13 @@
 """Scenarios: one dataclass tree per experiment, loaded from YAML with
-``yaml_load_typed`` and overridden by ``--set KEY=VALUE`` pairs."""
+``yaml_load_typed`` and overridden by ``--set KEY=VALUE`` pairs or, in code,
+by ``vary`` (typed values, never YAML text).
 
+One path from YAML to a validated Scenario, in two stages: ``check`` (the
+schema: keys, types, option lists, ranges; at load and after every change)
+and ``bind`` (what needs the built robot: one value per joint, push bodies).
+"""
+
+import copy
 import dataclasses
 import math
 import typing
@@ -8,6 +15,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
 from pydrake.common.yaml import (
     yaml_dump,
     yaml_dump_typed,
@@ -18,8 +26,13 @@ from pydrake.common.yaml import (
 from pydrake.systems.analysis import SimulatorConfig
 
 from drake_ivc.errors import ScenarioError
+from drake_ivc.robots.zmp_model import ZMP_METHODS
+from drake_ivc.systems.corrective import SOLUTIONS
+from drake_ivc.systems.fall_monitor import FALL_RULES
+from drake_ivc.systems.switch import MODES
 
-# Table A.1 of the thesis, in its order (the SolePolygon builds the hull).
+# Table A.1 of the thesis, in its order (the SolePolygon builds the hull);
+# in the stance foot's frame, m.
 THESIS_SOLE_POLYGON = [
     [-0.050, 0.012],
     [-0.025, 0.035],
@@ -38,7 +51,6 @@ THESIS_SOLE_POLYGON = [
     [-0.050, -0.012],
 ]
 
-FALL_RULES = ("joint_beyond_90deg", "link_below_ground")
 # simulator_config.accuracy when error control is turned on (the
 # error-controlled RK3 that was the default before fixed steps).
 DEFAULT_ACCURACY = 1e-8
@@ -53,7 +65,8 @@ class RobotConfig:
     model_file: str = "package://drake_ivc/two_dof_pendulum.sdf"
     # The body welded to the world whose sole carries the ZMP.
     stance_foot_body: str = "foot"
-    # Sole vertices in the ground frame, m, in order around the boundary.
+    # Sole vertices in the stance foot's frame (x, y), m, in order around the
+    # boundary; the foot's sole lies on the ground (z = 0).
     sole_polygon: list[list[float]] = field(default_factory=lambda: THESIS_SOLE_POLYGON)
     # One of FALL_RULES.
     fall_rule: str = "joint_beyond_90deg"
@@ -77,9 +90,9 @@ class ReferenceConfig:
 
 @dataclass
 class ControllerConfig:
-    # nominal | basic (Algorithm 1) | invariance (Algorithm 2) | qp (all edges at once).
+    # One of MODES: nominal | basic (Algorithm 1) | invariance (Algorithm 2) | qp.
     mode: str = "invariance"
-    # least_norm | least_deviation | weighted.
+    # One of SOLUTIONS: least_norm | least_deviation | weighted.
     solution: str = "weighted"
     # Diagonal of W (weighted option); empty = identity.
     weights: list[float] = field(default_factory=list)
@@ -99,8 +112,8 @@ class ControllerConfig:
 
 @dataclass
 class ZmpConfig:
-    # point_mass (the thesis's formula: every body a point mass at its CoM)
-    # | wrench (centre of pressure of the full rigid-body reaction wrench).
+    # One of ZMP_METHODS: point_mass (the thesis's formula: every body a
+    # point mass at its CoM) | wrench (centre of pressure of the full rigid-body reaction wrench).
     method: str = "point_mass"
 
 
@@ -157,6 +170,24 @@ class Scenario:
             accuracy=DEFAULT_ACCURACY,  # used only if use_error_control is set
         )
     )
+
+
+# Keys whose value must be one of a list (each list kept where it is implemented).
+CHOICES = {
+    ("controller", "mode"): MODES,
+    ("controller", "solution"): SOLUTIONS,
+    ("zmp", "method"): ZMP_METHODS,
+    ("robot", "fall_rule"): FALL_RULES,
+}
+# Keys that must be > 0 (and, for the second set, >= 0).
+POSITIVE = (
+    ("controller", "kp"),
+    ("controller", "kd"),
+    ("controller", "period_s"),
+    ("controller", "min_normal_force_N"),
+    ("duration_s",),
+)
+NON_NEGATIVE = (("controller", "tolerance_m"), ("controller", "margin_m"))
 
 
 def builtin_scenarios() -> dict[str, Path]:
@@ -243,7 +274,7 @@ def _load_file(path) -> Scenario:
 
 def load_scenario(name_or_path: str, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
     """A built-in scenario by name, or a YAML file, with KEY=VALUE overrides
-    (VALUE is YAML, KEY dotted: ``controller.mode=basic``)."""
+    (VALUE is YAML, KEY dotted: ``controller.mode=basic``), checked."""
     builtins = builtin_scenarios()
     path = Path(name_or_path)
     if name_or_path in builtins:
@@ -265,12 +296,12 @@ def load_scenario(name_or_path: str, overrides: list[str] | tuple[str, ...] = ()
         )
     for item in overrides:
         scenario = apply_override(scenario, item)
-    _check_finite(scenario)
-    _check_simulator_config(scenario)
+    check(scenario)
     return scenario
 
 
 def apply_override(scenario: Scenario, item: str) -> Scenario:
+    """One ``--set KEY=VALUE`` (VALUE is YAML text from the user)."""
     key, sep, value_text = item.partition("=")
     key = key.strip()
     if not sep or not key:
@@ -290,6 +321,31 @@ def apply_override(scenario: Scenario, item: str) -> Scenario:
     return new
 
 
+def vary(scenario: Scenario, changes: dict) -> Scenario:
+    """A checked copy of ``scenario`` with typed values at dotted keys, e.g.
+    ``vary(s, {"controller.mode": "nominal", "initial_q_deg": [8.0, 8.0]})``:
+    how experiments build their variants (no YAML text)."""
+    result = copy.deepcopy(scenario)
+    for key, value in changes.items():
+        *parents, leaf = key.split(".")
+        node = result
+        for part in parents:
+            node = getattr(node, part, None)
+            if not dataclasses.is_dataclass(node):
+                raise ScenarioError(f"unknown scenario key {key!r}")
+        if leaf not in {f.name for f in dataclasses.fields(node)}:
+            raise ScenarioError(f"unknown scenario key {key!r}")
+        setattr(node, leaf, copy.deepcopy(value))
+    check(result)
+    return result
+
+
+def _get(scenario, path):
+    for part in path:
+        scenario = getattr(scenario, part)
+    return scenario
+
+
 def _check_finite(scenario: Scenario) -> None:
     def walk(obj, path):
         if isinstance(obj, float):
@@ -305,13 +361,12 @@ def _check_finite(scenario: Scenario) -> None:
     walk(scenario, "")
 
 
-def _check_simulator_config(scenario: Scenario) -> None:
+def _check_simulator_config(config: SimulatorConfig) -> None:
     for name in ("max_step_size", "accuracy"):
-        value = getattr(scenario.simulator_config, name)
+        value = getattr(config, name)
         if not math.isfinite(value) or value <= 0:
             raise ScenarioError(f"scenario value simulator_config.{name} must be > 0")
     # accuracy only steers an error-controlled integrator.
-    config = scenario.simulator_config
     if not config.use_error_control and config.accuracy != DEFAULT_ACCURACY:
         raise ScenarioError(
             f"simulator_config.accuracy={config.accuracy:g} has no effect with fixed steps "
@@ -320,5 +375,105 @@ def _check_simulator_config(scenario: Scenario) -> None:
         )
 
 
+def _check_pushes(pushes) -> None:
+    for k, push in enumerate(pushes):
+        if len(push.impulse_Ns) != 3 or len(push.p_BoBq_B) != 3:
+            raise ScenarioError(f"pushes[{k}]: impulse_Ns and p_BoBq_B must be 3-vectors")
+        if not push.duration_s > 0:
+            raise ScenarioError(f"pushes[{k}]: duration_s must be > 0")
+        if not push.time_s >= 0:
+            raise ScenarioError(f"pushes[{k}]: time_s must be >= 0")
+        with np.errstate(over="ignore"):
+            F_W = np.asarray(push.impulse_Ns, dtype=float) / push.duration_s
+        if not np.all(np.isfinite(F_W)):
+            raise ScenarioError(f"pushes[{k}]: impulse_Ns / duration_s overflows")
+
+
+def check(scenario: Scenario) -> None:
+    """The schema's checks, each naming its key (ScenarioError)."""
+    _check_finite(scenario)
+    for path, options in CHOICES.items():
+        if _get(scenario, path) not in options:
+            raise ScenarioError(
+                f"{'.'.join(path)} must be one of {options}, got {_get(scenario, path)!r}"
+            )
+    for path in POSITIVE:
+        if not _get(scenario, path) > 0:
+            raise ScenarioError(f"{'.'.join(path)} must be > 0, got {_get(scenario, path)}")
+    for path in NON_NEGATIVE:
+        if not _get(scenario, path) >= 0:
+            raise ScenarioError(f"{'.'.join(path)} must be >= 0, got {_get(scenario, path)}")
+    c = scenario.controller
+    if c.period_s < 1e-6:
+        raise ScenarioError(f"controller.period_s must be >= 1e-6 s, got {c.period_s}")
+    if scenario.duration_s / c.period_s > 1e8:
+        raise ScenarioError("duration_s / controller.period_s exceeds 1e8 control steps")
+    if len(scenario.gravity) != 3:
+        raise ScenarioError(f"gravity must be [gx, gy, gz], got {scenario.gravity}")
+    _check_pushes(scenario.pushes)
+    _check_simulator_config(scenario.simulator_config)
+
+
+@dataclass(frozen=True)
+class JointVectors:
+    """The scenario's per-joint values for a robot with nv joints (SI units)."""
+
+    weights: np.ndarray  # diagonal of W
+    amplitude: np.ndarray  # A, rad
+    frequency_hz: np.ndarray  # f, Hz
+    offset: np.ndarray  # c, rad
+    q0: np.ndarray  # rad
+    v0: np.ndarray  # rad/s
+
+    @property
+    def q_target(self) -> np.ndarray | None:
+        """q_des when the reference is constant (all amplitudes zero)."""
+        return None if np.any(self.amplitude) else self.offset
+
+
+def _vector(values, n, name) -> np.ndarray:
+    array = np.asarray(values, dtype=float)
+    if array.shape != (n,):
+        raise ScenarioError(f"{name} must have {n} entries (one per joint), got {list(values)}")
+    return array
+
+
+def bind(scenario: Scenario, plant) -> JointVectors:
+    """The robot-bound checks, once the (finalized) plant is built: one value
+    per joint, pushed bodies that exist and move. Returns the joint vectors."""
+    nv = plant.num_velocities()
+    c, r = scenario.controller, scenario.reference
+    weights = _vector(c.weights, nv, "controller.weights") if c.weights else np.ones(nv)
+    if not np.all(weights > 0):
+        raise ScenarioError(f"controller.weights must all be > 0, got {list(c.weights)}")
+    qdot = scenario.initial_qdot_deg_s
+    vectors = dict(
+        weights=weights,
+        amplitude=np.radians(_vector(r.amplitude_deg, nv, "reference.amplitude_deg")),
+        frequency_hz=_vector(r.frequency_hz, nv, "reference.frequency_hz"),
+        offset=np.radians(_vector(r.offset_deg, nv, "reference.offset_deg")),
+        q0=np.radians(_vector(scenario.initial_q_deg, nv, "initial_q_deg")),
+        v0=np.radians(_vector(qdot, nv, "initial_qdot_deg_s")) if qdot else np.zeros(nv),
+    )
+    if scenario.start_on_reference:
+        # q_des(0) = c, q̇_des(0) = A ω (sin 0 = 0, cos 0 = 1).
+        vectors["q0"] = vectors["offset"].copy()
+        vectors["v0"] = vectors["amplitude"] * 2 * math.pi * vectors["frequency_hz"]
+    for k, push in enumerate(scenario.pushes):
+        if not plant.HasBodyNamed(push.body):
+            raise ScenarioError(f"pushes[{k}]: the model has no body named {push.body!r}")
+        if plant.IsAnchored(plant.GetBodyByName(push.body)):
+            raise ScenarioError(
+                f"pushes[{k}]: body {push.body!r} is welded to the world; a push there "
+                "would do nothing"
+            )
+    return JointVectors(**vectors)
+
+
 def dump_scenario(scenario: Scenario) -> str:
     return yaml_dump_typed(scenario)
+
+
+def scenario_from_yaml(text: str) -> Scenario:
+    """The inverse of dump_scenario (how a task carries its scenario)."""
+    return _load(defaults=Scenario(), data=text)

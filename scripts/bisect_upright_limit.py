@@ -5,7 +5,7 @@ exit. Prints JSON. Usage: python scripts/bisect_upright_limit.py [--set K=V]..."
 import argparse
 import json
 
-from drake_ivc.sweeps import bisect_upright_limit, nominal_first_exit
+from drake_ivc.experiments.sweeps import bisect_upright_limit, nominal_first_exit
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__)

@@ -1,4 +1,4 @@
-"""Regenerates the committed reference tapes in tests/data/.
+"""Regenerates the committed reference tapes in drake_ivc/experiments/tapes/.
 
     .venv/bin/python scripts/make_reference_tapes.py     (or: make tapes)
 
@@ -6,12 +6,9 @@ Review the change in the test's numbers before committing a new tape: a tape
 records what the code did, it does not prove it right.
 """
 
-from pathlib import Path
-
-from drake_ivc.tapes import TAPES, record_tape
+from drake_ivc.experiments.tapes import TAPE_DIR, TAPES, record_tape
 
 if __name__ == "__main__":
-    folder = Path(__file__).resolve().parent.parent / "tests" / "data"
     for name in TAPES:
-        path = record_tape(name, folder)
+        path = record_tape(name, TAPE_DIR)
         print(f"wrote {path}")

@@ -58,9 +58,9 @@ import numpy as np
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
+from drake_ivc.robots.point_masses import CalcPointMassZmpMap, PointMass, point_masses
+from drake_ivc.robots.sole import SolePolygon
 from drake_ivc.scenario import THESIS_SOLE_POLYGON
-from drake_ivc.sole import SolePolygon
-from drake_ivc.zmp import CalcZmpAffineMap, PointMass, point_masses
 
 # Thesis numbers (reference/thesis_parameters.yaml, seven_dof block). -----------
 H1_SHANK_M = 0.4  # h1
@@ -559,7 +559,7 @@ class StructureEvaluator:
         for k in range(len(self.q)):
             self.plant.SetPositions(self.context, self.q[k] + o)
             self.plant.SetVelocities(self.context, self.v[k])
-            path[k] = CalcZmpAffineMap(self.plant, self.context, masses).zmp(self.a[k])
+            path[k] = CalcPointMassZmpMap(self.plant, self.context, masses).zmp(self.a[k])
         return path
 
     def knee_hyperextension_rad(self, offsets_deg) -> float:
@@ -597,7 +597,7 @@ def sdf_zmp_path(sdf: str, times) -> np.ndarray:
     for k in range(len(q)):
         plant.SetPositions(context, q[k])
         plant.SetVelocities(context, v[k])
-        path[k] = CalcZmpAffineMap(plant, context, masses).zmp(a[k])
+        path[k] = CalcPointMassZmpMap(plant, context, masses).zmp(a[k])
     return path
 
 

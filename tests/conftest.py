@@ -5,8 +5,8 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
+from drake_ivc.robots.sole import SolePolygon  # noqa: E402
 from drake_ivc.scenario import THESIS_SOLE_POLYGON  # noqa: E402
-from drake_ivc.sole import SolePolygon  # noqa: E402
 
 
 @pytest.fixture

@@ -52,7 +52,7 @@ def test_set_overrides_reach_the_simulation(capsys):
 
 
 def test_run_from_a_yaml_file_with_a_relative_model(tmp_path, capsys):
-    from drake_ivc.models import SDF_DIR
+    from drake_ivc.robots.loading import SDF_DIR
 
     (tmp_path / "robot.sdf").write_text((SDF_DIR / "two_dof_pendulum.sdf").read_text())
     (tmp_path / "mine.yaml").write_text(

@@ -6,10 +6,10 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_ivc.invariance_switch import MODE_LINE, MODE_POINT
+from drake_ivc.diagram import build_diagram
+from drake_ivc.robots.point_masses import CalcPointMassZmpMap, point_masses
 from drake_ivc.scenario import load_scenario
-from drake_ivc.simulation import build_diagram
-from drake_ivc.zmp import CalcZmpAffineMap, point_masses
+from drake_ivc.systems.switch import MODE_LINE, MODE_NOMINAL, MODE_POINT
 
 from .decisions import algorithm_2
 
@@ -106,9 +106,9 @@ def test_corrective_u_puts_the_plants_zmp_on_the_edge_or_corner(balance, rng, so
         ctx = plant.CreateDefaultContext()
         plant.SetPositions(ctx, q)
         plant.SetVelocities(ctx, v)
-        zmp_map = CalcZmpAffineMap(plant, ctx, point_masses(plant))
+        zmp_map = CalcPointMassZmpMap(plant, ctx, point_masses(plant))
         d = algorithm_2(zmp_map, sole, u_nom, solution=solution, weights=[1.0, 3.0])
-        if d.mode == 0 or d.unloaded:
+        if d.mode == MODE_NOMINAL or d.unloaded:
             continue
         context = set_state_and_u(balance, q, v, d.u)
         vdot = plant_vdot(balance, context)

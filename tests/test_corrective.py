@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
-from drake_ivc.corrective import SingularConstraint, solve
+from drake_ivc.systems.corrective import SingularConstraint
+
+from .oracles import solve
 
 
 def kkt(A, b, u0, s):

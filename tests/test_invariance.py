@@ -3,10 +3,12 @@
 import numpy as np
 import pytest
 
-from drake_ivc.invariance_switch import decide
 from drake_ivc.scenario import load_scenario
 from drake_ivc.simulation import simulate
-from drake_ivc.zmp import ZmpAffineMap
+from drake_ivc.systems.switch import MODE_LINE, MODE_NOMINAL, decide
+from drake_ivc.systems.zmp import ZmpAffineMap
+
+from .decisions import switch_config
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +34,7 @@ def test_invariance_keeps_the_zmp_on_the_sole_and_nominal_does_not(sine_runs):
 def test_nominal_steps_of_the_invariance_run_match_the_nominal_run(sine_runs):
     """Until the first correction the two runs are the same simulation."""
     a, b = sine_runs["invariance"].logs, sine_runs["nominal"].logs
-    first = int(np.flatnonzero(a["mode"] != 0)[0])
+    first = int(np.flatnonzero(a["mode"] != MODE_NOMINAL)[0])
     assert first > 100
     np.testing.assert_array_equal(a["q"][:first], b["q"][:first])
 
@@ -43,18 +45,18 @@ def test_logged_applied_zmp_is_the_zmp_of_the_logged_u(sine_runs):
     logs = result.logs
     plant = result.balance.plant
     context = plant.CreateDefaultContext()
-    from drake_ivc.zmp import CalcZmpAffineMap, point_masses
+    from drake_ivc.robots.point_masses import CalcPointMassZmpMap, point_masses
 
     masses = point_masses(plant)
-    for k in np.flatnonzero(logs["mode"] != 0)[::10]:
+    for k in np.flatnonzero(logs["mode"] != MODE_NOMINAL)[::10]:
         plant.SetPositions(context, logs["q"][k])
         plant.SetVelocities(context, logs["qdot"][k])
-        zmp = CalcZmpAffineMap(plant, context, masses).zmp(logs["u"][k])
+        zmp = CalcPointMassZmpMap(plant, context, masses).zmp(logs["u"][k])
         np.testing.assert_allclose(zmp, logs["zmp_applied"][k], atol=1e-12)
 
 
 def edge_switch_rate(logs):
-    corrective = logs["mode"] != 0
+    corrective = logs["mode"] != MODE_NOMINAL
     changed = np.any(logs["active_edges"][1:] != logs["active_edges"][:-1], axis=1)
     switches = np.count_nonzero(changed & corrective[1:] & corrective[:-1])
     return switches / (np.count_nonzero(corrective) * 1e-3)
@@ -84,17 +86,10 @@ def test_decide_switches_back_to_nominal_once_u_nom_is_safe(sole):
     zmp_map = ZmpAffineMap(
         N_u=np.array([[0.0, 0.0], [0.6, 0.0]]), N_0=np.zeros(2), D_u=np.zeros(2), D_0=60.0
     )
-    kwargs = dict(
-        zmp_map=zmp_map,
-        sole=sole,
-        algorithm="invariance",
-        solution="weighted",
-        weights=[1.0, 1.0],
-        tolerance_m=1e-9,
-    )
+    kwargs = dict(zmp_map=zmp_map, sole=sole, config=switch_config(weights=[1.0, 1.0]))
     outside = decide(u_nom=np.array([6.0, 0.0]), u_cur=np.array([6.0, 0.0]), **kwargs)
-    assert outside.mode == 1
+    assert outside.mode == MODE_LINE
     # The line solution holds y on the upper edge nearest y = 0.06.
     assert outside.max_h == pytest.approx(0.0, abs=1e-12)
     inside = decide(u_nom=np.array([1.0, 0.0]), u_cur=outside.u, **kwargs)
-    assert inside.mode == 0 and np.array_equal(inside.u, [1.0, 0.0])
+    assert inside.mode == MODE_NOMINAL and np.array_equal(inside.u, [1.0, 0.0])

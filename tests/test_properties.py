@@ -8,14 +8,16 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from pydrake.multibody.plant import MultibodyPlant
 
-from drake_ivc.corrective import SingularConstraint, line_constraint, point_constraint, solve
-from drake_ivc.models import add_robot
-from drake_ivc.qp import qp_filter
+from drake_ivc.robots.loading import parse_robot
+from drake_ivc.robots.sole import SolePolygon
+from drake_ivc.robots.zmp_model import ZmpModel
 from drake_ivc.scenario import THESIS_SOLE_POLYGON
-from drake_ivc.sole import SolePolygon
-from drake_ivc.zmp import ZmpModel
+from drake_ivc.systems.corrective import SingularConstraint
+from drake_ivc.systems.qp import qp_filter
+from drake_ivc.systems.switch import MODE_LINE, MODE_NOMINAL
 
 from .decisions import algorithm_2
+from .oracles import line_constraint, point_constraint, solve
 
 SETTINGS = settings(max_examples=150, deadline=None, derandomize=True)
 SOLE = SolePolygon(vertices=THESIS_SOLE_POLYGON, p_WAnkle_xy=[0.0, 0.0])
@@ -29,11 +31,11 @@ _zmp_models = {}
 def zmp_model(robot):
     if robot not in _zmp_models:
         plant = MultibodyPlant(0.0)
-        add_robot(plant, model_file=MODELS[robot], stance_foot_body="foot")
+        parse_robot(plant, model_file=MODELS[robot], stance_foot_body="foot")
         plant.mutable_gravity_field().set_gravity_vector([0, 0, -9.80665])
         plant.Finalize()
         _zmp_models[robot] = (
-            ZmpModel(plant=plant, model_file=MODELS[robot], stance_foot_body="foot"),
+            ZmpModel(plant=plant, stance_foot_body="foot"),
             plant.num_velocities(),
         )
     return _zmp_models[robot]
@@ -77,8 +79,8 @@ def test_decide_equals_the_thesis_constraint_solved_directly(case, solution):
     # same command comes from A u = b (thesis-spec §2) and corrective.solve().
     zmp_map, u_nom, weights = case
     d = on_case(case, solution)
-    assume(d.mode != 0 and not d.singular)
-    if d.mode == 1:
+    assume(d.mode != MODE_NOMINAL and not d.singular)
+    if d.mode == MODE_LINE:
         edge = d.active_edges[0]
         A, b = line_constraint(zmp_map, SOLE.normals[edge], SOLE.offsets[edge])
     else:

@@ -9,8 +9,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Integrator
 
 from drake_ivc.errors import ScenarioError
-from drake_ivc.pusher import Pusher
 from drake_ivc.scenario import PushConfig
+from drake_ivc.systems.pusher import Pusher
 
 MASS = 2.0  # kg
 

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 from pydrake.solvers import MathematicalProgram, Solve
 
-from drake_ivc.qp import least_distance, qp_filter, zmp_constraints
-from drake_ivc.zmp import ZmpAffineMap
+from drake_ivc.systems.qp import least_distance, qp_filter, zmp_constraints
+from drake_ivc.systems.switch import MODE_LINE
+from drake_ivc.systems.zmp import ZmpAffineMap
 
 from .decisions import algorithm_2
 
@@ -89,7 +90,7 @@ def test_qp_equals_algorithm_2_when_one_edge_is_active(rng, sole):
         u_nom = rng.normal(size=2) * 10
         d = algorithm_2(zmp_map, sole, u_nom, weights=[1.0, 2.0])
         u, edges, feasible = qp_filter(zmp_map, sole, u_nom=u_nom, weights=[1.0, 2.0])
-        if d.mode == 1 and feasible and len(edges) == 1 and edges[0] == d.active_edges[0]:
+        if d.mode == MODE_LINE and feasible and len(edges) == 1 and edges[0] == d.active_edges[0]:
             np.testing.assert_allclose(u, d.u, atol=1e-9)
             agreed += 1
     assert agreed > 10

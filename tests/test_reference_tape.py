@@ -4,16 +4,14 @@ Regenerate with ``make tapes`` (scripts/make_reference_tapes.py) only after a
 deliberate change, and say why in the commit.
 """
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
+from drake_ivc.experiments.tapes import CHANNELS, TAPE_DIR, TAPES, load_tape, tape_differences
 from drake_ivc.scenario import load_scenario
 from drake_ivc.simulation import simulate
-from drake_ivc.tapes import CHANNELS, TAPES, load_tape, tape_differences
 
-DATA = Path(__file__).parent / "data"
+DATA = TAPE_DIR
 
 
 @pytest.mark.parametrize("name", list(TAPES))

@@ -6,10 +6,11 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from drake_ivc.cli import main
-from drake_ivc.invariance_switch import DIAG_NONFINITE, MODE_LINE
+from drake_ivc.diagram import build_diagram
 from drake_ivc.scenario import load_scenario
-from drake_ivc.simulation import build_diagram, simulate
-from drake_ivc.zmp import ZmpAffineMap
+from drake_ivc.simulation import simulate
+from drake_ivc.systems.switch import MODE_LINE, MODE_NOMINAL, Diagnostics
+from drake_ivc.systems.zmp import ZmpAffineMap
 
 from .decisions import algorithm_2
 
@@ -21,7 +22,6 @@ def test_zmp_estimator_never_hands_a_nan_state_to_the_plant():
     estimator = balance.diagram.GetSubsystemByName("zmp_estimator")
     context = estimator.CreateDefaultContext()
     estimator.GetInputPort("estimated_state").FixValue(context, [np.nan, 0.0, 0.0, 0.0])
-    estimator.GetInputPort("u").FixValue(context, [0.0, 0.0])
     vector = estimator.GetOutputPort("zmp_affine_map").Eval(context)
     assert not ZmpAffineMap.from_vector(vector, 2).is_finite()
 
@@ -39,7 +39,7 @@ def test_switch_holds_u_and_flags_nonfinite_input():
     state = simulator.get_context().get_discrete_state()
     np.testing.assert_array_equal(state.get_vector(0).get_value(), [0.25, -0.5])
     diagnostics = state.get_vector(switch.diagnostics_state_index).get_value()
-    assert diagnostics[DIAG_NONFINITE] == 1.0
+    assert Diagnostics(diagnostics).nonfinite == 1.0
 
 
 def test_overflowing_state_ends_as_numerical_failure_not_abort():
@@ -55,7 +55,7 @@ def test_singular_line_constraint_falls_back_and_is_flagged(sole):
         N_u=np.zeros((2, 2)), N_0=np.array([0.3 * 60.0, 0.0]), D_u=np.zeros(2), D_0=60.0
     )
     d = algorithm_2(zmp_map, sole, [1.0, 2.0], u_cur=np.zeros(2))
-    assert d.singular and d.mode == 0
+    assert d.singular and d.mode == MODE_NOMINAL
     np.testing.assert_array_equal(d.u, [1.0, 2.0])  # no wild u
 
 

@@ -1,6 +1,6 @@
 """The 3D replay opens in a real browser and shows the named objects."""
 
-from drake_ivc.replay import write_replay
+from drake_ivc.report.replay import write_replay
 from drake_ivc.scenario import load_scenario
 from drake_ivc.simulation import simulate
 

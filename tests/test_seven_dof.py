@@ -7,11 +7,12 @@ import numpy as np
 import pytest
 from pydrake.multibody.plant import MultibodyPlant
 
-from drake_ivc.models import add_robot
+from drake_ivc.robots.clearance import GroundClearance
+from drake_ivc.robots.loading import parse_robot
+from drake_ivc.robots.point_masses import CalcPointMassZmpMap, point_masses
+from drake_ivc.robots.sole import SolePolygon
 from drake_ivc.scenario import load_scenario
-from drake_ivc.simulation import GroundClearance, simulate
-from drake_ivc.sole import SolePolygon
-from drake_ivc.zmp import CalcZmpAffineMap, point_masses
+from drake_ivc.simulation import simulate
 
 MODEL = "package://drake_ivc/seven_dof_humanoid.sdf"
 # The chosen layout's dance margin under perfect tracking, as the search
@@ -21,7 +22,7 @@ DANCE_MARGIN_M = 0.04439245
 
 def test_model_loads_cleanly_with_the_thesis_masses(capfd):
     plant = MultibodyPlant(0.0)
-    add_robot(plant, model_file=MODEL, stance_foot_body="foot")
+    parse_robot(plant, model_file=MODEL, stance_foot_body="foot")
     plant.Finalize()
     assert "warning" not in capfd.readouterr().err.lower()
     masses = point_masses(plant)
@@ -46,7 +47,7 @@ def test_dance_margin_regression():
     """Perfect tracking (our own evaluation, not the search's) and the closed
     loop both keep the nominal ZMP inside by the recorded margin."""
     plant = MultibodyPlant(0.0)
-    add_robot(plant, model_file=MODEL, stance_foot_body="foot")
+    parse_robot(plant, model_file=MODEL, stance_foot_body="foot")
     plant.mutable_gravity_field().set_gravity_vector([0, 0, -9.80665])
     plant.Finalize()
     scenario = load_scenario("seven_dof_dance")
@@ -60,7 +61,7 @@ def test_dance_margin_regression():
     for t in np.arange(0.0, 1.0, 0.001):  # one period
         plant.SetPositions(context, A * np.sin(w * t) + c)
         plant.SetVelocities(context, A * w * np.cos(w * t))
-        zmp = CalcZmpAffineMap(plant, context, masses).zmp(-A * w**2 * np.sin(w * t))
+        zmp = CalcPointMassZmpMap(plant, context, masses).zmp(-A * w**2 * np.sin(w * t))
         worst = max(worst, float(sole.h(zmp).max()))
     assert -worst == pytest.approx(DANCE_MARGIN_M, abs=2e-4)
     run = simulate(load_scenario("seven_dof_dance")).summary
@@ -73,7 +74,7 @@ def test_fall_monitor_stops_at_the_first_frame_below_ground():
     result = simulate(load_scenario("seven_dof_strong_push", sets))
     assert result.summary["fall_reason"] == "link_below_ground"
     plant = result.balance.plant
-    clearance = GroundClearance(plant, "foot")
+    clearance = GroundClearance(plant=plant, stance_foot_body="foot")
     context = plant.CreateDefaultContext()
     logs = result.logs
     heights = []
@@ -94,9 +95,9 @@ def test_ground_clearance_bound_holds_for_any_motion():
     """No point sinks more than D Σ|Δq| (the bound that lets the monitor skip
     exact checks), for random pairs of postures near and far apart."""
     plant = MultibodyPlant(0.0)
-    add_robot(plant, model_file=MODEL, stance_foot_body="foot")
+    parse_robot(plant, model_file=MODEL, stance_foot_body="foot")
     plant.Finalize()
-    clearance = GroundClearance(plant, "foot")
+    clearance = GroundClearance(plant=plant, stance_foot_body="foot")
     assert 0.5 < clearance._reach < 20.0  # finite and not vacuous (metres)
     context = plant.CreateDefaultContext()
     rng = np.random.default_rng(7)
@@ -119,9 +120,9 @@ def test_ground_clearance_bound_counts_offsets_carried_by_welds():
     # its frames; the bound must still cover the head 0.6 m up.
     plant = MultibodyPlant(0.0)
     model = Path(__file__).parent / "data" / "welded_head.xml"
-    add_robot(plant, model_file=str(model), stance_foot_body="foot")
+    parse_robot(plant, model_file=str(model), stance_foot_body="foot")
     plant.Finalize()
-    clearance = GroundClearance(plant, "foot")
+    clearance = GroundClearance(plant=plant, stance_foot_body="foot")
     assert clearance._reach >= 0.6
     context = plant.CreateDefaultContext()
     crossed = None
@@ -164,7 +165,7 @@ def test_a_fall_from_near_rest_is_caught_at_once():
     result = simulate(load_scenario("seven_dof_dance", sets))
     assert result.summary["fall_reason"] == "link_below_ground"
     plant = result.balance.plant
-    clearance = GroundClearance(plant, "foot")
+    clearance = GroundClearance(plant=plant, stance_foot_body="foot")
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, result.logs["q"][-1])
     assert 0.0 <= clearance.lowest_z(context) < 0.05  # stopped at the crossing

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from drake_ivc.errors import PolygonError
+from drake_ivc.robots.sole import SolePolygon
 from drake_ivc.scenario import THESIS_SOLE_POLYGON
-from drake_ivc.sole import SolePolygon
 
 
 def test_half_planes_contain_every_vertex_and_pass_through_their_edge(sole):

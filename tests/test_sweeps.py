@@ -10,10 +10,10 @@ from pathlib import Path
 
 import pytest
 
-from drake_ivc.runner import Task, run_tasks
+from drake_ivc.experiments.runner import Task, run_tasks
+from drake_ivc.experiments.sweeps import basin_map, classify
 from drake_ivc.scenario import load_scenario
 from drake_ivc.simulation import simulate
-from drake_ivc.sweeps import basin_map, classify
 
 GRID, RANGE = 5, 12.0  # q(0) in {-12, -6, 0, 6, 12}²
 
@@ -138,7 +138,7 @@ def test_early_stop_when_settled_never_changes_the_class(start):
 
 
 def test_push_envelope_marks_an_impulse_survived_at_the_upper_limit(tmp_path):
-    from drake_ivc.sweeps import push_envelope
+    from drake_ivc.experiments.sweeps import push_envelope
 
     # 0.5 N·s along +x is survived by both controllers (thresholds ~2.7 / ~2.0).
     env = push_envelope(directions=1, hi=0.5, store=tmp_path, workers=1, progress=False)
@@ -149,8 +149,8 @@ def test_push_envelope_marks_an_impulse_survived_at_the_upper_limit(tmp_path):
 
 
 def test_lip_bound_by_hand():
-    from drake_ivc.sole import SolePolygon
-    from drake_ivc.sweeps import lip_bound
+    from drake_ivc.experiments.sweeps import lip_bound
+    from drake_ivc.robots.sole import SolePolygon
 
     square = SolePolygon(vertices=[[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]])
     omega = (9.81 / 0.5) ** 0.5

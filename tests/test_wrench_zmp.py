@@ -6,17 +6,20 @@ import pytest
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
 
-from drake_ivc.models import add_robot
+from drake_ivc.diagram import build_diagram
+from drake_ivc.robots.loading import parse_robot
+from drake_ivc.robots.point_masses import CalcPointMassZmpMap, point_masses
+from drake_ivc.robots.zmp_model import ZmpModel
 from drake_ivc.scenario import load_scenario
-from drake_ivc.simulation import build_diagram, simulate
-from drake_ivc.zmp import CalcZmpAffineMap, ZmpModel, point_masses
+from drake_ivc.simulation import simulate
+from drake_ivc.systems.switch import MODE_NOMINAL
 
 ROD = "package://drake_ivc/two_dof_rod.sdf"
 
 
 def welded(model_file):
     plant = MultibodyPlant(0.0)
-    add_robot(plant, model_file=model_file, stance_foot_body="foot")
+    parse_robot(plant, model_file=model_file, stance_foot_body="foot")
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -9.80665])
     plant.Finalize()
     return plant
@@ -28,13 +31,13 @@ def test_methods_agree_on_the_point_mass_robot(rng):
     context = plant.CreateDefaultContext()
     masses = point_masses(plant)
     models = {
-        m: ZmpModel(plant=plant, model_file=model, stance_foot_body="foot", method=m)
+        m: ZmpModel(plant=plant, stance_foot_body="foot", method=m)
         for m in ("point_mass", "wrench")
     }
     for _ in range(50):
         x, u = rng.uniform(-1.2, 1.2, 4), rng.uniform(-20, 20, 2)
         plant.SetPositionsAndVelocities(context, x)
-        loop = CalcZmpAffineMap(plant, context, masses).zmp(u)  # the spec's formula, per body
+        loop = CalcPointMassZmpMap(plant, context, masses).zmp(u)  # the spec's formula, per body
         for zmp_model in models.values():
             np.testing.assert_allclose(zmp_model.calc(x).zmp(u), loop, atol=1e-9)
 
@@ -60,7 +63,7 @@ def rod_run():
     plant_context = balance.plant.GetMyMutableContextFromRoot(context)
     plant = balance.plant
     zmp_model = {
-        m: ZmpModel(plant=plant, model_file=ROD, stance_foot_body="foot", method=m)
+        m: ZmpModel(plant=plant, stance_foot_body="foot", method=m)
         for m in ("point_mass", "wrench")
     }
     switch_context = balance.switch.GetMyContextFromRoot(context)
@@ -106,7 +109,7 @@ def test_invariance_with_wrench_keeps_the_plants_own_zmp_on_the_sole():
     switch_context = balance.switch.GetMyMutableContextFromRoot(context)
     logs = result.logs
     worst = -np.inf
-    for k in np.flatnonzero(logs["mode"] != 0):
+    for k in np.flatnonzero(logs["mode"] != MODE_NOMINAL):
         plant.SetPositions(plant_context, logs["q"][k])
         plant.SetVelocities(plant_context, logs["qdot"][k])
         switch_context.SetDiscreteState(0, logs["u"][k])

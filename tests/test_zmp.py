@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from pydrake.multibody.plant import MultibodyPlant
 
-from drake_ivc.models import add_robot
-from drake_ivc.zmp import CalcZmpAffineMap, point_masses
+from drake_ivc.robots.loading import parse_robot
+from drake_ivc.robots.point_masses import CalcPointMassZmpMap, point_masses
 
 G = 9.80665
 M0, M1, L, H = 1.0, 5.0, 0.4, 0.025  # table A.2
@@ -15,7 +15,9 @@ X0 = 0.069696  # foot mass x (sdf/two_dof_pendulum.sdf)
 @pytest.fixture
 def pendulum():
     plant = MultibodyPlant(0.0)
-    add_robot(plant, model_file="package://drake_ivc/two_dof_pendulum.sdf", stance_foot_body="foot")
+    parse_robot(
+        plant, model_file="package://drake_ivc/two_dof_pendulum.sdf", stance_foot_body="foot"
+    )
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -G])
     plant.Finalize()
     return plant, plant.CreateDefaultContext()
@@ -24,7 +26,7 @@ def pendulum():
 def zmp_of(plant, context, q, v, u):
     plant.SetPositions(context, q)
     plant.SetVelocities(context, v)
-    return CalcZmpAffineMap(plant, context, point_masses(plant)).zmp(u)
+    return CalcPointMassZmpMap(plant, context, point_masses(plant)).zmp(u)
 
 
 def test_static_pose_by_hand(pendulum):

@@ -16,10 +16,10 @@ import sys
 
 import numba
 import numpy as np
+from drake_ivc.corrective import POINT_SIN2_FLOOR, SINGULAR_RCOND
 
 from drake_ivc import invariance_switch as sw
 from drake_ivc import simulation
-from drake_ivc.corrective import POINT_SIN2_FLOOR, SINGULAR_RCOND
 from drake_ivc.scenario import load_scenario
 
 

@@ -10,6 +10,8 @@ from drake_ivc.io import write_npz
 from drake_ivc.scenario import load_scenario
 from drake_ivc.simulation import simulate
 
+# The committed tapes (package data, so that bench finds them when installed).
+TAPE_DIR = Path(__file__).resolve().parent / "tapes"
 # Tape name -> (scenario, overrides).
 TAPES = {
     "two_dof_sine_weighted": ("two_dof_sine", ["controller.solution=weighted"]),

@@ -1,4 +1,4 @@
-"""Loading a robot model into a MultibodyPlant, with clear errors."""
+"""Parsing a robot model into a MultibodyPlant, with clear errors."""
 
 from __future__ import annotations
 
@@ -12,10 +12,11 @@ from drake_ivc.errors import ModelError
 
 def _sdf_dir() -> Path:
     """sdf/ beside the package in a checkout; drake_ivc.sdf when installed."""
-    checkout = Path(__file__).resolve().parent.parent / "sdf"
+    package = Path(__file__).resolve().parent.parent
+    checkout = package.parent / "sdf"
     if (checkout / "package.xml").is_file():
         return checkout
-    return Path(__file__).resolve().parent / "sdf"  # pyproject maps sdf/ there
+    return package / "sdf"  # pyproject maps sdf/ there
 
 
 SDF_DIR = _sdf_dir()
@@ -28,7 +29,7 @@ def make_parser(plant) -> Parser:
     return parser
 
 
-def add_robot(plant, *, model_file: str, stance_foot_body: str):
+def parse_robot(plant, *, model_file: str, stance_foot_body: str):
     """Adds the robot to an unfinalized plant. Returns its model instance."""
     parser = make_parser(plant)
     try:

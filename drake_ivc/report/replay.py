@@ -16,7 +16,7 @@ from pydrake.geometry import Cylinder, Meshcat, MeshcatAnimation, MeshcatParams,
 from pydrake.math import RigidTransform, RotationMatrix
 
 from drake_ivc.io import write_text
-from drake_ivc.zmp import point_masses
+from drake_ivc.robots.point_masses import point_masses
 
 LINK_COLOUR = Rgba(0.3, 0.45, 0.7, 1.0)
 MASS_COLOUR = Rgba(0.15, 0.2, 0.35, 1.0)

@@ -180,7 +180,7 @@ def two_dof_figures(folder, *, falling_start_deg=None) -> dict:
 
 
 def _stick_figure(ax, plant, sole, q, *, colour, label=None):
-    from drake_ivc.replay import robot_sketch
+    from drake_ivc.report.replay import robot_sketch
 
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, q)

@@ -40,7 +40,7 @@ def compare_run(scenario: str, overrides=()) -> dict:
 def compare_controllers(*, cases, basin_grid: int, basin_range_deg: float, store, workers=None):
     """The comparison table for ``cases`` [(label, scenario, overrides)] and
     the 2-DOF basin's corrected_ok/balanced cell counts per controller."""
-    from drake_ivc.sweeps import basin_map
+    from drake_ivc.experiments.sweeps import basin_map
 
     table = {label: compare_run(scenario, overrides) for label, scenario, overrides in cases}
     basins = {}

@@ -39,7 +39,7 @@ class Task:
 
 @functools.lru_cache(maxsize=64)
 def _file_digest(model_file: str) -> str:
-    from drake_ivc.models import SDF_DIR
+    from drake_ivc.robots.loading import SDF_DIR
 
     prefix = "package://drake_ivc/"
     path = (

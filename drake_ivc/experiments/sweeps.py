@@ -70,7 +70,7 @@ def classify(summary: dict) -> str:
 
 
 def basin_tasks(*, robot="two_dof", grid=21, range_deg=20.0, controller="invariance", overrides=()):
-    from drake_ivc.runner import Task
+    from drake_ivc.experiments.runner import Task
 
     if robot not in BASIN_SCENARIOS:
         raise ValueError(f"basin maps exist for {sorted(BASIN_SCENARIOS)}, not {robot!r}")
@@ -106,7 +106,7 @@ def basin_map(
     """Classifies a grid of upright starts q(0) = (q1, q2), from rest."""
     import time
 
-    from drake_ivc.runner import run_tasks
+    from drake_ivc.experiments.runner import run_tasks
 
     axis, tasks = basin_tasks(
         robot=robot, grid=grid, range_deg=range_deg, controller=controller, overrides=overrides
@@ -211,7 +211,7 @@ def push_envelope(
     """
     import time
 
-    from drake_ivc.runner import Task, run_tasks
+    from drake_ivc.experiments.runner import Task, run_tasks
 
     scenario_name = PUSH_SCENARIOS[robot]
     base = load_scenario(scenario_name)
@@ -283,7 +283,7 @@ def push_envelope(
             else:
                 open_brackets[key][1] = J
     # The LIP bound at the push instant's posture (the dance's start).
-    from drake_ivc.simulation import build_diagram
+    from drake_ivc.diagram import build_diagram
 
     balance = build_diagram(base)
     context = balance.plant.CreateDefaultContext()

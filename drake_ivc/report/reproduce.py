@@ -42,7 +42,7 @@ def _cached(folder: Path, name: str, compute, *, log):
 
 
 def _two_dof_options(folder: Path, falling_start_deg: float):
-    from drake_ivc.figures import two_dof_figures
+    from drake_ivc.report.figures import two_dof_figures
 
     return two_dof_figures(folder / "fig", falling_start_deg=falling_start_deg)
 
@@ -128,7 +128,7 @@ def _claims_4_1_1(n: dict) -> list[Claim]:
 
 
 def _upright_limit(tol=0.01):
-    from drake_ivc.sweeps import bisect_upright_limit, nominal_first_exit
+    from drake_ivc.experiments.sweeps import bisect_upright_limit, nominal_first_exit
 
     result = bisect_upright_limit(lo=0.0, hi=30.0, tol=tol)
     result["nominal_sine_first_exit"] = nominal_first_exit()
@@ -165,7 +165,7 @@ def _claims_4_1_2(limit: dict, n: dict) -> list[Claim]:
 
 
 def _basin(folder: Path, grid: int, range_deg: float, workers):
-    from drake_ivc.sweeps import basin_figure, basin_map
+    from drake_ivc.experiments.sweeps import basin_figure, basin_map
 
     basin = basin_map(
         grid=grid, range_deg=range_deg, store=folder / "runs" / "basin", workers=workers
@@ -261,8 +261,8 @@ THESIS_RULE = "robot.stop_on_foot_unloaded=false"  # fall only by the thesis's r
 
 
 def _seven_dof(folder: Path):
-    from drake_ivc.figures import seven_dof_figures
-    from drake_ivc.replay import write_replay
+    from drake_ivc.report.figures import seven_dof_figures
+    from drake_ivc.report.replay import write_replay
     from drake_ivc.scenario import load_scenario
     from drake_ivc.simulation import simulate
 
@@ -385,7 +385,7 @@ def _claims_seven_dof(n: dict) -> list[Claim]:
 
 
 def _envelope(folder: Path, directions: int, workers, tol=0.05):
-    from drake_ivc.sweeps import push_envelope, push_envelope_figure
+    from drake_ivc.experiments.sweeps import push_envelope, push_envelope_figure
 
     env = push_envelope(
         directions=directions, tol=tol, store=folder / "runs" / "push", workers=workers
@@ -447,7 +447,7 @@ def _median_ratio(env) -> float | None:
 
 
 def _comparison(folder: Path, grid: int, workers):
-    from drake_ivc.comparison import compare_controllers
+    from drake_ivc.experiments.comparison import compare_controllers
 
     cases = [
         ("two_dof_sine", "two_dof_sine", []),
@@ -471,7 +471,7 @@ def _comparison_figure(result, path):
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from drake_ivc.comparison import CONTROLLERS
+    from drake_ivc.experiments.comparison import CONTROLLERS
     from drake_ivc.io import save_figure
 
     labels = list(result["runs"])

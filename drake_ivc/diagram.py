@@ -1,0 +1,186 @@
+"""Wiring the balance diagram (the thesis's block diagram, docs/method.md §2):
+
+    plant → nominal controller → ZMP estimator → invariance switch
+          → computed torque (τ = M u + n) → plant,   pusher → plant,
+
+with loggers at the control period. ``build_diagram`` only wires: the
+scenario is checked when loaded and bound to the robot here (scenario.bind).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.controllers import InverseDynamics
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import (
+    Adder,
+    ConstantVectorSource,
+    LogVectorOutput,
+    MatrixGain,
+    Multiplexer,
+    Sine,
+)
+
+from drake_ivc.robots.builder import Robot, add_robot
+from drake_ivc.robots.sole import SolePolygon
+from drake_ivc.scenario import JointVectors, Scenario, bind
+from drake_ivc.systems.nominal import NominalController
+from drake_ivc.systems.pusher import Pusher
+from drake_ivc.systems.switch import InvarianceSwitch, SwitchConfig
+from drake_ivc.systems.zmp import ZmpEstimator
+
+
+@dataclass
+class BalanceDiagram:
+    """The built diagram and handles to the parts a caller needs."""
+
+    diagram: object
+    robot: Robot
+    switch: InvarianceSwitch
+    # Logger name -> (logger, {signal name: slice of its input}).
+    loggers: dict
+    joints: JointVectors
+
+    @property
+    def plant(self):
+        return self.robot.plant
+
+    @property
+    def sole(self) -> SolePolygon:
+        return self.robot.sole
+
+    @property
+    def q0(self) -> np.ndarray:
+        return self.joints.q0
+
+    @property
+    def v0(self) -> np.ndarray:
+        return self.joints.v0
+
+    @property
+    def q_target(self) -> np.ndarray | None:
+        return self.joints.q_target
+
+
+def _add_reference(builder, joints: JointVectors):
+    """q_des = A sin(ωt) + c, with q̇_des and q̈_des (Drake's Sine)."""
+    nv = len(joints.offset)
+    sine = builder.AddNamedSystem(
+        "reference_sine",
+        Sine(joints.amplitude, 2 * math.pi * joints.frequency_hz, np.zeros(nv)),
+    )
+    offset = builder.AddNamedSystem("reference_offset", ConstantVectorSource(joints.offset))
+    q_des = builder.AddNamedSystem("q_des", Adder(2, nv))
+    builder.Connect(sine.get_output_port(0), q_des.get_input_port(0))
+    builder.Connect(offset.get_output_port(), q_des.get_input_port(1))
+    desired_state = builder.AddNamedSystem("desired_state", Multiplexer([nv, nv]))
+    builder.Connect(q_des.get_output_port(), desired_state.get_input_port(0))
+    builder.Connect(sine.get_output_port(1), desired_state.get_input_port(1))
+    return q_des, desired_state, sine
+
+
+def _add_computed_torque(builder, plant, u_port):
+    """τ = M(q) u + n(q, q̇) for the held u; returns the τ port."""
+    computed_torque = builder.AddNamedSystem("computed_torque", InverseDynamics(plant))
+    builder.Connect(plant.get_state_output_port(), computed_torque.get_input_port_estimated_state())
+    builder.Connect(u_port, computed_torque.get_input_port_desired_acceleration())
+    B = plant.MakeActuationMatrix()
+    tau_port = computed_torque.get_output_port_generalized_force()
+    if not np.array_equal(B, np.eye(plant.num_velocities())):
+        # Actuators listed in another order than the joints: actuation = Bᵀ τ.
+        permute = builder.AddNamedSystem("actuator_order", MatrixGain(B.T))
+        builder.Connect(tau_port, permute.get_input_port())
+        builder.Connect(permute.get_output_port(), plant.get_actuation_input_port())
+    else:
+        builder.Connect(tau_port, plant.get_actuation_input_port())
+    return tau_port
+
+
+def _add_loggers(builder, groups: dict, period_s: float) -> dict:
+    """One LogVectorOutput per group of named ports, fed by one C++ Multiplexer."""
+    loggers = {}
+    for group, ports in groups.items():
+        sizes = [port.size() for port in ports.values()]
+        mux = builder.AddNamedSystem(f"{group}_signals", Multiplexer(sizes))
+        for k, port in enumerate(ports.values()):
+            builder.Connect(port, mux.get_input_port(k))
+        logger = LogVectorOutput(mux.get_output_port(), builder, publish_period=period_s)
+        logger.set_name(f"log_{group}")
+        bounds = np.cumsum([0, *sizes])
+        slices = {name: slice(bounds[k], bounds[k + 1]) for k, name in enumerate(ports)}
+        loggers[group] = (logger, slices)
+    return loggers
+
+
+def build_diagram(scenario: Scenario) -> BalanceDiagram:
+    """Plant + reference + nominal controller + ZMP estimator + invariance
+    switch + computed torque + pusher, with loggers at the control period."""
+    builder = DiagramBuilder()
+    robot = add_robot(builder, robot=scenario.robot, gravity=scenario.gravity)
+    plant = robot.plant
+    joints = bind(scenario, plant)
+    nv = plant.num_velocities()
+    c = scenario.controller
+    q_des, desired_state, sine = _add_reference(builder, joints)
+
+    nominal = builder.AddNamedSystem(
+        "nominal_controller", NominalController(kp=np.full(nv, c.kp), kd=np.full(nv, c.kd))
+    )
+    builder.Connect(plant.get_state_output_port(), nominal.GetInputPort("estimated_state"))
+    builder.Connect(desired_state.get_output_port(), nominal.GetInputPort("desired_state"))
+    builder.Connect(sine.get_output_port(2), nominal.GetInputPort("desired_acceleration"))
+
+    zmp_estimator = builder.AddNamedSystem(
+        "zmp_estimator", ZmpEstimator(zmp_model=robot.zmp_model(scenario.zmp.method), nv=nv)
+    )
+    builder.Connect(plant.get_state_output_port(), zmp_estimator.GetInputPort("estimated_state"))
+
+    config = SwitchConfig(
+        mode=c.mode,
+        solution=c.solution,
+        weights=joints.weights,
+        tolerance_m=c.tolerance_m,
+        margin_m=c.margin_m,
+        min_normal_force_N=c.min_normal_force_N,
+    )
+    switch = builder.AddNamedSystem(
+        "invariance_switch",
+        InvarianceSwitch(sole=robot.sole, nv=nv, config=config, period_s=c.period_s),
+    )
+    builder.Connect(nominal.GetOutputPort("u_nom"), switch.GetInputPort("u_nom"))
+    builder.Connect(
+        zmp_estimator.GetOutputPort("zmp_affine_map"), switch.GetInputPort("zmp_affine_map")
+    )
+    tau_port = _add_computed_torque(builder, plant, switch.GetOutputPort("u"))
+
+    pusher = builder.AddNamedSystem("pusher", Pusher(plant=plant, pushes=scenario.pushes))
+    builder.Connect(
+        pusher.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port()
+    )
+
+    # Signals of the state at t_k, and the switch's (and pusher's) discrete
+    # state, which a sample at t_k shows as set at t_{k−1} (simulation.py).
+    groups = {
+        "state_side": {
+            "x": plant.get_state_output_port(),
+            "q_des": q_des.get_output_port(),
+            "u_nom": nominal.GetOutputPort("u_nom"),
+        },
+        "decision_side": {
+            "u": switch.GetOutputPort("u"),
+            "mode": switch.GetOutputPort("mode"),
+            "active_edges": switch.GetOutputPort("active_edges"),
+            "diagnostics": switch.GetOutputPort("diagnostics"),
+            "tau": tau_port,
+            "push_force": pusher.GetOutputPort("force_W"),
+        },
+    }
+    loggers = _add_loggers(builder, groups, c.period_s)
+    diagram = builder.Build()
+    diagram.set_name("invariance_controlled_balance")
+    return BalanceDiagram(
+        diagram=diagram, robot=robot, switch=switch, loggers=loggers, joints=joints
+    )

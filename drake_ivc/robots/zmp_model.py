@@ -1,0 +1,125 @@
+"""The controller's model of the ZMP: the affine map p_WZmp(u) at a state,
+from the ground reaction wrench of a copy of the robot (docs/method.md §2)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.multibody.tree import BodyIndex, RotationalInertia, SpatialInertia
+
+from drake_ivc.robots.tree_copy import copy_tree
+from drake_ivc.systems.zmp import ZmpAffineMap
+
+ZMP_METHODS = ("point_mass", "wrench")
+
+
+def _lump_masses(copy, context) -> None:
+    """Every body a point mass at its CoM (the thesis's model)."""
+    for i in range(copy.num_bodies()):
+        body = copy.get_body(BodyIndex(i))
+        if body.index() == copy.world_body().index():
+            continue
+        M_BBo_B = body.CalcSpatialInertiaInBodyFrame(context)
+        point = (
+            SpatialInertia.MakeFromCentralInertia(
+                M_BBo_B.get_mass(), M_BBo_B.get_com(), RotationalInertia(0.0, 0.0, 0.0)
+            )
+            if M_BBo_B.get_mass() > 0.0
+            else SpatialInertia.Zero()
+        )
+        body.SetSpatialInertiaInBodyFrame(context, point)
+
+
+def _dof_index(plant, copy):
+    """The welded robot's (q, v) entries -> the copy's (matched by joint name)."""
+    q_index, v_index = np.empty(plant.num_positions(), int), np.empty(plant.num_velocities(), int)
+    for j in plant.GetJointIndices():
+        joint = plant.get_joint(j)
+        if joint.num_velocities() == 0:
+            continue
+        twin = copy.GetJointByName(joint.name())
+        for k in range(joint.num_positions()):
+            q_index[joint.position_start() + k] = twin.position_start() + k
+        for k in range(joint.num_velocities()):
+            v_index[joint.velocity_start() + k] = twin.velocity_start() + k
+    return q_index, v_index
+
+
+class ZmpModel:
+    """The ZMP's affine map by inverse dynamics of a copy of the robot whose
+    stance foot is free (a floating base) but held at its weld pose with zero
+    acceleration: the floating joint's six generalised forces are the wrench
+    the ground must apply.
+
+    ``method="wrench"`` uses the model's inertias: the exact ZMP (centre of
+    pressure). ``method="point_mass"`` gives every body of the copy a point
+    mass at its CoM: the thesis's formula, in a few C++ calls instead of
+    three per body.
+
+    Args:
+        plant: the finalized (welded) plant the copy is made from.
+        stance_foot_body: the body welded to the world.
+        method: one of ZMP_METHODS.
+    """
+
+    def __init__(self, *, plant, stance_foot_body, method="point_mass"):
+        copy = copy_tree(plant, stance_foot_body=stance_foot_body, weld_foot=False)
+        foot = copy.GetBodyByName(stance_foot_body)
+        context = copy.CreateDefaultContext()
+        if method == "point_mass":
+            _lump_masses(copy, context)
+        # The foot held where the weld puts it.
+        X_WF = plant.GetBodyByName(stance_foot_body).EvalPoseInWorld(plant.CreateDefaultContext())
+        copy.SetFreeBodyPose(context, foot, X_WF)
+        self._copy = copy
+        self._context = context
+        self._nv = plant.num_velocities()
+        q_index, v_index = _dof_index(plant, copy)
+        start = foot.floating_velocities_start_in_v()
+        # QuaternionFloatingJoint velocities: ω_WF (in W), then v_WFo (in W).
+        self._base = slice(start, start + 6)
+        # The joints' columns: a slice (a view, no copy) when contiguous.
+        contiguous = np.array_equal(v_index, np.arange(v_index[0], v_index[0] + self._nv))
+        self._joint_columns = slice(v_index[0], v_index[0] + self._nv) if contiguous else v_index
+        # Moment about the world origin n_O = n_Fo + p_WFo × f; the CoP on z = 0
+        # is x = −n_Oy / f_z, y = n_Ox / f_z: rows (N_x, N_y, D) of a 3×6 map.
+        p = X_WF.translation()
+        skew = np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
+        to_origin = np.hstack([np.eye(3), skew])  # n_O = to_origin @ (n_Fo, f)
+        self._wrench_to_zmp = np.vstack([-to_origin[1], to_origin[0], np.eye(6)[5]])
+        # x = (q, v) of the welded robot -> (q, v) of the copy.
+        self._qv_full = np.concatenate(
+            [copy.GetPositions(context), np.zeros(copy.num_velocities())]
+        )
+        self._qv_index = np.concatenate([q_index, copy.num_positions() + v_index])
+
+    def calc(self, x) -> ZmpAffineMap:
+        """The affine map at the welded robot's state x = (q, v); all NaN if x
+        is not finite (Drake aborts the process on a non-finite state)."""
+        return ZmpAffineMap.from_vector(self.calc_vector(x), self._nv)
+
+    def calc_vector(self, x) -> np.ndarray:
+        """calc(x) as ZmpAffineMap.to_vector() lays it out (what the
+        estimator's port carries: no Python object per step)."""
+        nv = self._nv
+        flat = np.empty(3 * (nv + 1))
+        if not math.isfinite(x.sum()):
+            flat.fill(np.nan)
+            return flat
+        # Runs every control step: one SetPositionsAndVelocities, three
+        # C++ dynamics calls, two small products.
+        self._qv_full[self._qv_index] = x
+        copy, context = self._copy, self._context
+        copy.SetPositionsAndVelocities(context, self._qv_full)
+        M = copy.CalcMassMatrix(context)
+        tau_0 = copy.CalcBiasTerm(context) - copy.CalcGravityGeneralizedForces(context)
+        if not math.isfinite(tau_0.sum()):
+            flat.fill(np.nan)  # velocities so large they overflow
+            return flat
+        # (N_x, N_y, D) = S (n_Fo, f), S precomputed in __init__; the base rows
+        # of M are ∂(n_Fo, f)/∂u.
+        S = self._wrench_to_zmp
+        np.matmul(S, M[self._base, self._joint_columns], out=flat[: 3 * nv].reshape(3, nv))
+        np.matmul(S, tau_0[self._base], out=flat[3 * nv :])
+        return flat

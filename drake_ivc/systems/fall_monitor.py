@@ -1,0 +1,129 @@
+"""The fall rules, checked after every integrator step as the Simulator's
+monitor (docs/method.md §8): the run ends at the first fall, or early once
+it has settled."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.framework import EventStatus
+
+from drake_ivc.systems.switch import MODE_NOMINAL, Diagnostics
+
+FALL_RULES = ("joint_beyond_90deg", "link_below_ground")
+# "Settled" (stop_when_settled_deg) also needs the ZMP this far inside, m.
+SETTLED_ZMP_MARGIN_M = 0.01
+_RIGHT_ANGLE = math.pi / 2
+
+
+@dataclass
+class Outcome:
+    """How a run ended, and when it first did what the rules watch (s)."""
+
+    fall_reason: str | None = None
+    fall_time_s: float | None = None
+    joint_beyond_90deg_s: float | None = None
+    settled_s: float | None = None
+    foot_unloaded_s: float | None = None
+
+
+@dataclass(frozen=True)
+class SettleRule:
+    """Stop early (balanced) once |q − q_target| and |q̇| are below
+    tolerance_rad after ``after_s``, with u_nom in charge."""
+
+    q_target: np.ndarray
+    tolerance_rad: float
+    after_s: float
+
+
+class FallMonitor:
+    """``simulator.set_monitor(monitor)``; its Outcome is filled as it runs.
+
+    Args:
+        diagram: the root diagram (for ReachedTermination).
+        plant: the simulated plant.
+        switch: the InvarianceSwitch.
+        clearance: a GroundClearance for the link_below_ground rule, else
+            None (the 90° rule).
+        q0: the initial positions (joints starting at or beyond 90°, such as
+            arms at −90°, are not counted by the 90° rule).
+        settle: a SettleRule, or None.
+        stop_on_unloaded: end the run when the foot would unload.
+    """
+
+    def __init__(self, *, diagram, plant, switch, clearance, q0, settle, stop_on_unloaded):
+        self.outcome = Outcome()
+        self._diagram = diagram
+        self._plant = plant
+        self._switch = switch
+        self._clearance = clearance
+        self._settle = settle
+        self._stop_on_unloaded = stop_on_unloaded
+        self._nq = plant.num_positions()
+        # |q| beyond these counts for the 90° rule (noted, not stopping, when
+        # the fall rule is another one).
+        self._limits = np.where(np.abs(q0) >= _RIGHT_ANGLE - 1e-9, np.inf, _RIGHT_ANGLE)
+        self._state_port = plant.get_state_output_port()
+        self._diagnostics_port = switch.GetOutputPort("diagnostics")
+        self._contexts = {}  # the subsystem contexts, looked up once per root context
+
+    def _subcontexts(self, root_context):
+        key = id(root_context)
+        if key not in self._contexts:
+            self._contexts.clear()
+            self._contexts[key] = (
+                self._plant.GetMyContextFromRoot(root_context),
+                self._switch.GetMyContextFromRoot(root_context),
+            )
+        return self._contexts[key]
+
+    def _fall_reason(self, root_context, plant_context, x, diagnostics, any_beyond):
+        outcome = self.outcome
+        if not math.isfinite(x.sum()) or diagnostics.nonfinite:
+            return "numerical_failure"
+        if self._clearance is None:
+            if any_beyond:
+                return "joint_beyond_90deg"
+        elif self._clearance.below_ground(plant_context, x[: self._nq]):
+            return "link_below_ground"
+        if diagnostics.unloaded:
+            # D(u) ≤ 0: the foot would have to pull on the ground; it lifts off.
+            if outcome.foot_unloaded_s is None:
+                outcome.foot_unloaded_s = root_context.get_time()
+            if self._stop_on_unloaded:
+                return "foot_unloaded"
+        return None
+
+    def _settled(self, root_context, switch_context, x, diagnostics) -> bool:
+        rule, nq = self._settle, self._nq
+        return (
+            diagnostics.max_h < -SETTLED_ZMP_MARGIN_M
+            and root_context.get_time() > rule.after_s
+            and np.abs(x[:nq] - rule.q_target).max() < rule.tolerance_rad
+            and np.abs(x[nq:]).max() < rule.tolerance_rad
+            and switch_context.get_discrete_state(self._switch.mode_state_index).GetAtIndex(0)
+            == MODE_NOMINAL
+        )
+
+    def __call__(self, root_context):
+        # Runs after every integrator step. The two ports read here are state
+        # copies the loggers have just evaluated (cached), no Python calc.
+        plant_context, switch_context = self._subcontexts(root_context)
+        x = self._state_port.Eval(plant_context)
+        diagnostics = Diagnostics(self._diagnostics_port.Eval(switch_context))
+        any_beyond = bool((np.abs(x[: self._nq]) > self._limits).any())
+        reason = self._fall_reason(root_context, plant_context, x, diagnostics, any_beyond)
+        outcome = self.outcome
+        if any_beyond and outcome.joint_beyond_90deg_s is None:
+            outcome.joint_beyond_90deg_s = root_context.get_time()
+        if reason is not None:
+            outcome.fall_reason = reason
+            outcome.fall_time_s = root_context.get_time()
+            return EventStatus.ReachedTermination(self._diagram, reason)
+        if self._settle is not None and self._settled(root_context, switch_context, x, diagnostics):
+            outcome.settled_s = root_context.get_time()
+            return EventStatus.ReachedTermination(self._diagram, "settled")
+        return EventStatus.DidNothing()
