@@ -27,8 +27,9 @@ from pydrake.systems.primitives import (
     ZeroOrderHold,
 )
 
+from drake_ivc.experiments.registry import BENCH, BENCH_DANCE
 from drake_ivc.robots.builder import add_robot
-from drake_ivc.scenario import bind, load_scenario
+from drake_ivc.scenario import bind
 from drake_ivc.simulation import simulate
 
 
@@ -99,23 +100,24 @@ def _rss_bytes() -> int:
         return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 
 
-def _ours(name):
-    result = simulate(load_scenario(name))
+def _ours(variant):
+    result = simulate(variant.build())
     log_bytes = sum(v.nbytes for v in result.logs.values())
     return result, log_bytes
 
 
 def run_benchmark(*, repeats: int = 3, basin: bool = True, log=print) -> dict:
-    from drake_ivc.experiments.tapes import TAPE_DIR, TAPES, load_tape, tape_differences
+    from drake_ivc.experiments.registry import TAPES
+    from drake_ivc.experiments.tapes import TAPE_DIR, load_tape, tape_differences
 
     out: dict = {}
     # Both sides use the scenario's integrator (fixed-step RK3 at the 1 ms
     # control period): the same step, the same duration.
-    for robot, name in (("two_dof", "two_dof_sine"), ("seven_dof", "seven_dof_two_pushes")):
-        scenario = load_scenario(name)
+    for robot, variant in BENCH.items():
+        scenario = variant.build()
         ours, floors, physics, steps, log_bytes, simulated = [], [], [], 0, 0, 0.0
         for _ in range(repeats):
-            result, log_bytes = _ours(name)
+            result, log_bytes = _ours(variant)
             ours.append(result.summary["wall_s"])
             simulated = result.summary["simulated_s"]
             steps = len(result.logs["t"])
@@ -134,7 +136,7 @@ def run_benchmark(*, repeats: int = 3, basin: bool = True, log=print) -> dict:
         out[f"{robot}_log_bytes_per_simulated_s"] = log_bytes / max(simulated, 1e-9)
         log(f"{robot}: ours {ours_s:.3f} s, floor {floor_s:.3f} s for {simulated:.2f} s simulated")
     # The 7-DOF without corrections (the dance): what the corrective steps cost.
-    dance = [_ours("seven_dof_dance")[0].summary for _ in range(repeats)]
+    dance = [_ours(BENCH_DANCE)[0].summary for _ in range(repeats)]
     out["seven_dof_dance_realtime_factor"] = statistics.median(
         d["simulated_s"] / d["wall_s"] for d in dance
     )
@@ -143,15 +145,15 @@ def run_benchmark(*, repeats: int = 3, basin: bool = True, log=print) -> dict:
     # The fast path must not change results: compare with the committed tapes.
     data = TAPE_DIR
     problems = []
-    for tape_name, (scenario_name, overrides) in TAPES.items():
+    for tape_name, variant in TAPES.items():
         tape = load_tape(data / f"{tape_name}.npz")
-        logs = simulate(load_scenario(scenario_name, overrides)).logs
+        logs = simulate(variant.build()).logs
         problems += [f"{tape_name}: {p}" for p in tape_differences(logs, tape)]
     out["matches_reference_tapes"] = not problems
     out["tape_differences"] = problems
     # Memory that a longer run's logs hold, per simulated second.
     rss_before = _rss_bytes()
-    long_run = simulate(load_scenario("two_dof_sine", ["duration_s=40"]))
+    long_run = simulate(BENCH["two_dof"].build({"duration_s": 40.0}))
     out["memory_per_simulated_s_kb"] = (_rss_bytes() - rss_before) / 40.0 / 1024
     del long_run
     if basin:

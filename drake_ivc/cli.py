@@ -41,6 +41,12 @@ def _parser() -> argparse.ArgumentParser:
     figures = sub.add_parser("figures", help="the thesis's figures for one robot")
     figures.add_argument("robot", choices=["two_dof", "seven_dof"])
     figures.add_argument("--output", type=Path, required=True, help="folder for the PNGs")
+    figures.add_argument(
+        "--falling-start-deg",
+        type=float,
+        default=12.0,
+        help="two_dof: the falling upright start (a, a) shown beside the recovering one",
+    )
     reproduce = sub.add_parser("reproduce", help="every thesis experiment, as an HTML report")
     reproduce.add_argument("--output", type=Path, default=Path("report"))
     reproduce.add_argument("--full", action="store_true", help="the fine grids (slower)")
@@ -105,25 +111,20 @@ def _cmd_bench(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    from drake_ivc.experiments.sweeps import (
-        basin_figure,
-        basin_map,
-        push_envelope,
-        push_envelope_figure,
-    )
+    from drake_ivc.experiments.sweeps import basin_map, push_envelope
+    from drake_ivc.report.figures import basin_figure, push_envelope_figure
 
+    common = dict(
+        robot=args.robot,
+        store=args.output / "runs",
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=not args.json,
+    )
     if args.sweep == "push":
         if args.directions < 1 or not args.tolerance > 0:
             raise DrakeIvcError("--directions must be >= 1 and --tolerance > 0")
-        envelope = push_envelope(
-            robot=args.robot,
-            directions=args.directions,
-            tol=args.tolerance,
-            store=args.output / "runs",
-            workers=args.workers,
-            scheduler=args.scheduler,
-            progress=not args.json,
-        )
+        envelope = push_envelope(directions=args.directions, tol=args.tolerance, **common)
         return _write_sweep(
             args,
             envelope,
@@ -134,14 +135,7 @@ def _cmd_sweep(args) -> int:
     if args.grid < 2 or not args.range_deg > 0:
         raise DrakeIvcError("--grid must be >= 2 and --range-deg > 0")
     basin = basin_map(
-        robot=args.robot,
-        grid=args.grid,
-        range_deg=args.range_deg,
-        controller=args.controller,
-        store=args.output / "runs",
-        workers=args.workers,
-        scheduler=args.scheduler,
-        progress=not args.json,
+        grid=args.grid, range_deg=args.range_deg, controller=args.controller, **common
     )
     return _write_sweep(
         args, basin, "basin", basin_figure, f"basin {args.grid}x{args.grid}: {basin['counts']}"
@@ -212,9 +206,15 @@ def _cmd_diagram(args) -> int:
 
 
 def _cmd_figures(args) -> int:
+    from drake_ivc.experiments import chapter4
     from drake_ivc.report.figures import seven_dof_figures, two_dof_figures
 
-    (two_dof_figures if args.robot == "two_dof" else seven_dof_figures)(args.output)
+    if args.robot == "two_dof":
+        _, results = chapter4.two_dof_runs(falling_start_deg=args.falling_start_deg)
+        two_dof_figures(results, args.output)
+    else:
+        _, results = chapter4.seven_dof_runs()
+        seven_dof_figures(results, args.output)
     print(f"wrote figures to {args.output}")
     return 0
 

@@ -115,17 +115,9 @@ def _add_loggers(builder, groups: dict, period_s: float) -> dict:
     return loggers
 
 
-def build_diagram(scenario: Scenario) -> BalanceDiagram:
-    """Plant + reference + nominal controller + ZMP estimator + invariance
-    switch + computed torque + pusher, with loggers at the control period."""
-    builder = DiagramBuilder()
-    robot = add_robot(builder, robot=scenario.robot, gravity=scenario.gravity)
-    plant = robot.plant
-    joints = bind(scenario, plant)
-    nv = plant.num_velocities()
-    c = scenario.controller
-    q_des, desired_state, sine = _add_reference(builder, joints)
-
+def _add_controller(builder, robot: Robot, joints: JointVectors, scenario, desired_state, sine):
+    """The nominal controller, the ZMP estimator and the invariance switch."""
+    plant, nv, c = robot.plant, robot.plant.num_velocities(), scenario.controller
     nominal = builder.AddNamedSystem(
         "nominal_controller", NominalController(kp=np.full(nv, c.kp), kd=np.full(nv, c.kd))
     )
@@ -154,6 +146,19 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
     builder.Connect(
         zmp_estimator.GetOutputPort("zmp_affine_map"), switch.GetInputPort("zmp_affine_map")
     )
+    return nominal, switch
+
+
+def build_diagram(scenario: Scenario) -> BalanceDiagram:
+    """Plant + reference + nominal controller + ZMP estimator + invariance
+    switch + computed torque + pusher, with loggers at the control period."""
+    builder = DiagramBuilder()
+    robot = add_robot(builder, robot=scenario.robot, gravity=scenario.gravity)
+    plant = robot.plant
+    joints = bind(scenario, plant)
+    q_des, desired_state, sine = _add_reference(builder, joints)
+
+    nominal, switch = _add_controller(builder, robot, joints, scenario, desired_state, sine)
     tau_port = _add_computed_torque(builder, plant, switch.GetOutputPort("u"))
 
     pusher = builder.AddNamedSystem("pusher", Pusher(plant=plant, pushes=scenario.pushes))
@@ -178,7 +183,7 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
             "push_force": pusher.GetOutputPort("force_W"),
         },
     }
-    loggers = _add_loggers(builder, groups, c.period_s)
+    loggers = _add_loggers(builder, groups, scenario.controller.period_s)
     diagram = builder.Build()
     diagram.set_name("invariance_controlled_balance")
     return BalanceDiagram(

@@ -459,7 +459,13 @@ def bind(scenario: Scenario, plant) -> JointVectors:
         # q_des(0) = c, q̇_des(0) = A ω (sin 0 = 0, cos 0 = 1).
         vectors["q0"] = vectors["offset"].copy()
         vectors["v0"] = vectors["amplitude"] * 2 * math.pi * vectors["frequency_hz"]
-    for k, push in enumerate(scenario.pushes):
+    check_push_bodies(scenario.pushes, plant)
+    return JointVectors(**vectors)
+
+
+def check_push_bodies(pushes, plant) -> None:
+    """Every pushed body exists and is not welded to the world."""
+    for k, push in enumerate(pushes):
         if not plant.HasBodyNamed(push.body):
             raise ScenarioError(f"pushes[{k}]: the model has no body named {push.body!r}")
         if plant.IsAnchored(plant.GetBodyByName(push.body)):
@@ -467,7 +473,6 @@ def bind(scenario: Scenario, plant) -> JointVectors:
                 f"pushes[{k}]: body {push.body!r} is welded to the world; a push there "
                 "would do nothing"
             )
-    return JointVectors(**vectors)
 
 
 def dump_scenario(scenario: Scenario) -> str:

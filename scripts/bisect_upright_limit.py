@@ -6,6 +6,7 @@ import argparse
 import json
 
 from drake_ivc.experiments.sweeps import bisect_upright_limit, nominal_first_exit
+from drake_ivc.scenario import load_scenario
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__)
@@ -14,6 +15,7 @@ if __name__ == "__main__":
     parser.add_argument("--hi", type=float, default=30.0)
     parser.add_argument("--tol", type=float, default=0.01)
     args = parser.parse_args()
-    result = bisect_upright_limit(lo=args.lo, hi=args.hi, tol=args.tol, overrides=args.overrides)
+    base = load_scenario("two_dof_upright", args.overrides)
+    result = bisect_upright_limit(lo=args.lo, hi=args.hi, tol=args.tol, base=base)
     result["nominal_sine_first_exit"] = nominal_first_exit()
     print(json.dumps(result, indent=2))

@@ -1,14 +1,21 @@
-"""Search the layout of the reconstructed 7-DOF humanoid (thesis section 4.2).
+"""The reconstructed 7-DOF humanoid (thesis section 4.2): its SDF, and the
+search that chose its layout.
 
 The thesis's figures that fix the 7-DOF robot's joint axes and where each
-length and point mass sits are missing; ``sdf/README.md`` reconstructs them.
-This script re-derives the choices that README leaves to numbers:
+length and point mass sits are missing; ``sdf/README.md`` reconstructs them
+and leaves these numbers to a search:
 
-- the sign of the ankle-yaw, ankle-pitch and hip-pitch axes (which way each
-  joint turns for a positive dance angle) and the two shoulder axes,
-- a constant zero-posture offset per joint (built into the model as a fixed
-  rotation about the joint's axis, so the dance values stay the thesis's),
+- the sign of the ankle-yaw, ankle-pitch and hip-pitch axes and the two
+  shoulder axes (the "structure": 72 of them, README step 6),
+- a zero-posture offset per joint (a fixed rotation about the joint's axis in
+  the child link's pose, so the dance values stay the thesis's),
 - where each point mass sits along its link (35 %-65 % of the link).
+
+``CHOSEN_LAYOUT`` is the search's result, and ``sdf_text(CHOSEN_LAYOUT)`` is
+``sdf/seven_dof_humanoid.sdf`` byte for byte: the text comes from the template
+``seven_dof_humanoid.sdf.template`` beside this script (``string.Template``
+placeholders for every number that depends on the layout or on the thesis's
+tables; its comments are wrapped for the committed numbers).
 
 Criterion 1 (the thesis's dance): under perfect tracking (started on the
 trajectory, q̈ = u_nom = q̈_des) the nominal ZMP at time t is the ZMP map at
@@ -19,11 +26,10 @@ push outcomes under invariance control (survives 2.6 N·s along x at 1 s and
 then 2.3 N·s along y at 3 s; falls under 3.0 N·s along x at 1 s), and the
 largest x-push at 1 s survived, bisected; full simulations.
 
-Stages, all deterministic (seeded):
-  1. every discrete structure (72: axis signs x shoulder axes): ``--samples``
-     random sets of the 11 continuous parameters (plus the box centre: no
-     offsets, CoMs mid-link), dance margin of each at ``--grid`` points of one
-     period (the dance is 1 Hz periodic);
+Search stages, all deterministic (seeded):
+  1. every structure: ``--samples`` random sets of the 11 continuous
+     parameters (the first is the box centre: no offsets, CoMs mid-link), dance
+     margin of each at ``--grid`` points of one period (the dance is 1 Hz);
   2. the best ``--refine`` structures: Nelder-Mead from each one's best
      ``--starts`` samples;
   3. every optimum rebuilt from its SDF text and checked at 1 kHz over
@@ -33,12 +39,14 @@ Stages, all deterministic (seeded):
   5. x-push threshold by bisection for the best ``--bisect``, the thesis-like
      ones and those that outlived the 2.6 N·s x push.
 The choice: among the screened dance-feasible layouts, the one matching the
-most of the thesis's three push outcomes (outlives the 2.6 N·s x push,
-outlives the 2.3 N·s y push, falls under 3.0 N·s), ties broken by the dance
-margin (said so in the output).
+most of the thesis's three push outcomes, ties broken by the dance margin.
 
-Usage (from the repository root; about 4 minutes on one core):
+Usage (from the repository root):
   .venv/bin/python scripts/search_seven_dof_layout.py --write sdf/seven_dof_humanoid.sdf
+      writes the SDF of CHOSEN_LAYOUT (instant);
+  .venv/bin/python scripts/search_seven_dof_layout.py --search
+      runs the search (slow: 4-6 minutes on one core), prints the chosen
+      layout and exits 1 if it differs from CHOSEN_LAYOUT.
 """
 
 from __future__ import annotations
@@ -48,11 +56,13 @@ import dataclasses
 import itertools
 import json
 import math
+import string
 import tempfile
-import textwrap
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 from pydrake.multibody.parsing import Parser
@@ -60,51 +70,57 @@ from pydrake.multibody.plant import MultibodyPlant
 
 from drake_ivc.robots.point_masses import CalcPointMassZmpMap, PointMass, point_masses
 from drake_ivc.robots.sole import SolePolygon
-from drake_ivc.scenario import THESIS_SOLE_POLYGON
+from drake_ivc.scenario import THESIS_SOLE_POLYGON, load_scenario, vary
+from drake_ivc.simulation import simulate
 
-# Thesis numbers (reference/thesis_parameters.yaml, seven_dof block). -----------
-H1_SHANK_M = 0.4  # h1
-H2_SHOULDER_WIDTH_M = 0.2  # h2
-H3_THIGH_M = 0.4  # h3
-H4_ARM_M = 0.2  # h4
-H5_TORSO_M = 0.3  # h5
-H_ANKLE_M = 0.025  # h_ankle
-LINK_MASS_KG = 1.0  # m0 .. m7
-DANCE_AMPLITUDE_DEG = np.array([2.5, 10, -10, 0, -10, 20, -20])
-DANCE_OFFSET_DEG = np.array([5, 20, -20, 0, 20, -90, -90])
+# Thesis numbers ------------------------------------------------------------------
+# Table A.3 (the 7-DOF robot): lengths, m, and the eight 1 kg point masses.
+H1_SHANK_M = 0.4
+H2_SHOULDER_WIDTH_M = 0.2
+H3_THIGH_M = 0.4
+H4_ARM_M = 0.2
+H5_TORSO_M = 0.3
+H_ANKLE_M = 0.025
+LINK_MASS_KG = 1.0  # m0 (the stance foot) .. m7
+# Table A.4 (the dance): q_des,i = A_i sin(2π f t) + c_i, joints q1..q7.
+DANCE_AMPLITUDE_DEG = (2.5, 10.0, -10.0, 0.0, -10.0, 20.0, -20.0)
+DANCE_OFFSET_DEG = (5.0, 20.0, -20.0, 0.0, 20.0, -90.0, -90.0)
 DANCE_FREQUENCY_HZ = 1.0
-GRAVITY = [0.0, 0.0, -9.80665]
-# The foot's mass: the sole polygon's area centroid at half the ankle height
-# (as in sdf/two_dof_pendulum.sdf).
-FOOT_COM = (0.069696, 0.0, 0.0125)
+# Section 4.2 (invariance control): survives 2.6 N·s along x at 1 s and then
+# 2.3 N·s along y at 3 s; collapses under one 3.0 N·s along x at 1 s. Pushes
+# are (time_s, impulse_Ns), at the middle of the torso (the scenarios
+# seven_dof_two_pushes and seven_dof_strong_push).
+TWO_PUSHES = ((1.0, (2.6, 0.0, 0.0)), (3.0, (0.0, 2.3, 0.0)))
+TWO_PUSHES_RUN_S = 8.0
+STRONG_PUSH = ((1.0, (3.0, 0.0, 0.0)),)
+STRONG_PUSH_RUN_S = 5.0
 
-JOINT_NAMES = [f"q{i}" for i in range(1, 8)]
-# Search box of the continuous parameters (README step 5 and 6).
-OFFSET_BOUNDS_DEG = np.array(
-    [
-        [-10, 10],  # o1 ankle yaw
-        [-30, 30],  # o2 ankle pitch
-        [-30, 30],  # o3 knee
-        [-10, 10],  # o4 hip roll
-        [-30, 30],  # o5 hip pitch
-        [-45, 45],  # o6 left shoulder
-        [-45, 45],  # o7 right shoulder
-    ],
-    dtype=float,
+# Reconstruction choices (sdf/README.md) -----------------------------------------
+JOINT_NAMES = tuple(f"q{i}" for i in range(1, 8))
+GRAVITY = (0.0, 0.0, -9.80665)  # the scenarios' default
+# Search box of the zero-posture offsets, degrees (README step 6), q1..q7.
+OFFSET_BOUNDS_DEG = ((-10, 10), (-30, 30), (-30, 30), (-10, 10), (-30, 30), (-45, 45), (-45, 45))
+COM_FRACTION_BOUNDS = (0.35, 0.65)  # shank, thigh, torso, arms (README step 5)
+N_PARAMS = len(OFFSET_BOUNDS_DEG) + 4
+AXIS_VECTORS = MappingProxyType(
+    {"+x": (1, 0, 0), "-x": (-1, 0, 0), "+y": (0, 1, 0), "-y": (0, -1, 0)}
 )
-COM_FRACTION_BOUNDS = (0.35, 0.65)  # of each link with a length
-COM_NAMES = ("shank", "thigh", "torso", "arm")
-AXIS_VECTORS = {"+x": (1, 0, 0), "-x": (-1, 0, 0), "+y": (0, 1, 0), "-y": (0, -1, 0)}
 # Shoulder axes with which an arm at the dance's -90° points forward, back or
 # outward; "+x" on the left arm (and "-x" on the right) would point it through
 # the torso to the other side, which README step 4 excludes.
 LEFT_ARM_AXES = ("+y", "-y", "-x")
 RIGHT_ARM_AXES = ("+y", "-y", "+x")
+# The push point, the middle of the torso in its frame (README step 8), and
+# the pulse's length (as in the scenarios).
+P_TORSO_MIDDLE = (0.0, 0.0, H5_TORSO_M / 2)
+PUSH_DURATION_S = 0.01
+THRESHOLD_PUSH_TIME_S = 1.0  # the x-push bisected, and how long each run is
+THRESHOLD_RUN_S = 4.0
 
 
 @dataclass(frozen=True)
 class Layout:
-    """One reconstruction of the 7-DOF robot (README steps 2–6)."""
+    """One reconstruction of the 7-DOF robot (README steps 2-6)."""
 
     # Signs of the axes: q1 about ±z (ankle yaw), q2/q3/q5 about ±y (ankle
     # pitch, knee, hip pitch); q4 (hip roll) is about +x always.
@@ -115,30 +131,19 @@ class Layout:
     left_arm_axis: str = "+y"
     right_arm_axis: str = "+y"
     # Zero-posture offsets o_i, degrees: the physical joint angle is q_i + o_i.
-    offsets_deg: tuple = (0.0,) * 7
+    offsets_deg: tuple[float, ...] = (0.0,) * 7
     # Point mass along shank, thigh, torso and arms (fraction of the length).
-    com_fractions: tuple = (0.5, 0.5, 0.5, 0.5)
+    com_fractions: tuple[float, ...] = (0.5, 0.5, 0.5, 0.5)
 
-    def structure(self) -> tuple:
-        return (
-            self.yaw_sign,
-            self.ankle_pitch_sign,
-            self.knee_sign,
-            self.hip_pitch_sign,
-            self.left_arm_axis,
-            self.right_arm_axis,
-        )
-
-    def axes(self) -> list[tuple]:
-        s = self
+    def axes(self) -> list[tuple[int, int, int]]:
         return [
-            (0, 0, s.yaw_sign),
-            (0, s.ankle_pitch_sign, 0),
-            (0, s.knee_sign, 0),
+            (0, 0, self.yaw_sign),
+            (0, self.ankle_pitch_sign, 0),
+            (0, self.knee_sign, 0),
             (1, 0, 0),
-            (0, s.hip_pitch_sign, 0),
-            AXIS_VECTORS[s.left_arm_axis],
-            AXIS_VECTORS[s.right_arm_axis],
+            (0, self.hip_pitch_sign, 0),
+            AXIS_VECTORS[self.left_arm_axis],
+            AXIS_VECTORS[self.right_arm_axis],
         ]
 
     def label(self) -> str:
@@ -150,354 +155,114 @@ class Layout:
         )
 
 
-# Whether the knee must bend like a human's (README step 4); --any-knee drops
-# the rule to show what it costs.
-KNEE_RULE = True
+# The search's choice (sdf/README.md steps 5, 6 and 9): rank 5 of a
+# `--search` with the default settings.
+CHOSEN_LAYOUT = Layout(
+    yaw_sign=-1,
+    ankle_pitch_sign=1,
+    knee_sign=1,
+    hip_pitch_sign=1,
+    left_arm_axis="-y",
+    right_arm_axis="+y",
+    offsets_deg=(-4.19, 15.44, -29.8, -1.29, -28.49, -44.57, -27.44),
+    com_fractions=(0.443, 0.584, 0.393, 0.642),
+)
 
 
-def all_structures() -> list[Layout]:
-    """Every sign of q1, q2, q5 and every allowed pair of shoulder axes. The
-    knee is about +y only: about -y the dance's q3 in [-30, -10] deg would bend
-    it the wrong way unless its offset were >= 30 deg (README step 4)."""
-    out = []
-    knee_signs = (1,) if KNEE_RULE else (1, -1)
-    for yaw, ankle, knee, hip in itertools.product((1, -1), (1, -1), knee_signs, (1, -1)):
-        for left, right in itertools.product(LEFT_ARM_AXES, RIGHT_ARM_AXES):
-            out.append(Layout(yaw, ankle, knee, hip, left, right))
-    return out
+def all_structures(*, knee_rule: bool = True) -> list[Layout]:
+    """Every sign of q1, q2, q5 and every allowed pair of shoulder axes. With
+    the knee rule the knee is about +y only: about -y the dance's q3 in
+    [-30, -10] deg would bend it the wrong way unless its offset were >= 30 deg
+    (README step 4)."""
+    knee_signs = (1,) if knee_rule else (1, -1)
+    return [
+        Layout(yaw, ankle, knee, hip, left, right)
+        for yaw, ankle, knee, hip in itertools.product((1, -1), (1, -1), knee_signs, (1, -1))
+        for left, right in itertools.product(LEFT_ARM_AXES, RIGHT_ARM_AXES)
+    ]
 
 
 # The model as SDF text ---------------------------------------------------------
 
-_ZERO_INERTIA = (
-    "<inertia><ixx>0</ixx><ixy>0</ixy><ixz>0</ixz><iyy>0</iyy><iyz>0</iyz><izz>0</izz></inertia>"
-)
+TEMPLATE_PATH = Path(__file__).with_name("seven_dof_humanoid.sdf.template")
 
 
 def _num(x: float) -> str:
-    """A short exact-enough decimal (offsets are printed to 1e-4 degree)."""
+    """A short decimal: at most 4 places, no trailing zeros, no "-0"."""
     text = f"{x:.4f}".rstrip("0").rstrip(".")
     return "0" if text in ("-0", "") else text
 
 
-def _rotation_about(axis, angle_deg: float) -> str:
-    """Roll-pitch-yaw (degrees) of a rotation by angle about a signed
-    coordinate axis (one nonzero entry of rpy, so it is exact)."""
-    rpy = [a * angle_deg for a in axis]
-    return " ".join(_num(v) for v in rpy)
+def point_mass_heights(com_fractions) -> dict[str, float]:
+    """Each link's point mass on its segment, z in the link's frame, m (the
+    legs and torso run along +z from their proximal joint, the arms hang
+    along -z; README step 5)."""
+    f_shank, f_thigh, f_torso, f_arm = com_fractions
+    return {
+        "shank": f_shank * H1_SHANK_M,
+        "thigh": f_thigh * H3_THIGH_M,
+        "torso": f_torso * H5_TORSO_M,
+        "left_arm": -f_arm * H4_ARM_M,
+        "right_arm": -f_arm * H4_ARM_M,
+    }
 
 
-def _axis_text(axis) -> str:
-    return " ".join(str(int(a)) for a in axis)
-
-
-def _comment(text: str, indent: int) -> str:
-    """An XML comment wrapped to the file's width, at the given indent."""
-    pad = " " * indent
-    lines = textwrap.wrap(text, width=88 - indent, break_on_hyphens=False)
-    if len(lines) == 1:
-        return f"{pad}<!-- {lines[0]} -->"
-    body = "\n".join(f"{pad}     {line}" for line in lines[1:])
-    return f"{pad}<!-- {lines[0]}\n{body} -->"
+def sdf_fields(layout: Layout) -> dict[str, str]:
+    """The template's placeholders for a layout, as the SDF writes them."""
+    sole = np.array(THESIS_SOLE_POLYGON)
+    x_min, x_max = sole[:, 0].min(), sole[:, 0].max()
+    half_width = np.abs(sole[:, 1]).max()
+    # The foot's mass: the sole polygon's area centroid at half the ankle
+    # height (as in sdf/two_dof_pendulum.sdf; README step 1).
+    centroid = SolePolygon(vertices=THESIS_SOLE_POLYGON).area_centroid()
+    fields = {
+        "layout_label": layout.label(),
+        "mass_kg": _num(LINK_MASS_KG),
+        "h1": _num(H1_SHANK_M),
+        "h2": _num(H2_SHOULDER_WIDTH_M),
+        "h2_half": _num(H2_SHOULDER_WIDTH_M / 2),
+        "h3": _num(H3_THIGH_M),
+        "h4": _num(H4_ARM_M),
+        "h5": _num(H5_TORSO_M),
+        "h_ankle": _num(H_ANKLE_M),
+        "foot_com_x": f"{centroid[0]:.6f}",
+        "foot_com_y": _num(centroid[1]),
+        "foot_com_z": _num(H_ANKLE_M / 2),
+        "sole_x_min": f"{x_min:.3f}",
+        "sole_x_max": f"{x_max:.3f}",
+        "sole_half_width": f"{half_width:.3f}",
+        "sole_box_x": _num((x_min + x_max) / 2),
+        "sole_box_z": _num(H_ANKLE_M / 2),
+        "sole_box_length": _num(x_max - x_min),
+        "sole_box_width": _num(2 * half_width),
+    }
+    heights = point_mass_heights(layout.com_fractions)
+    segments = (  # template name, link, length along the link's z (m)
+        ("shank", "shank", H1_SHANK_M),
+        ("thigh", "thigh", H3_THIGH_M),
+        ("torso", "torso", H5_TORSO_M),
+        ("arm", "left_arm", -H4_ARM_M),  # both arms alike
+    )
+    for (name, link, length), fraction in zip(segments, layout.com_fractions, strict=True):
+        fields[f"{name}_com_percent"] = _num(100 * fraction)
+        fields[f"{name}_com_z"] = _num(heights[link])
+        fields[f"{name}_mid_z"] = _num(length / 2)
+    for i, (axis, offset) in enumerate(zip(layout.axes(), layout.offsets_deg, strict=True), 1):
+        fields[f"q{i}_axis"] = " ".join(str(a) for a in axis)
+        fields[f"q{i}_offset_deg"] = _num(offset)
+        # Roll-pitch-yaw (degrees) of the rotation by the offset about the
+        # signed coordinate axis: one nonzero entry, so it is exact.
+        fields[f"q{i}_rpy"] = " ".join(_num(a * offset) for a in axis)
+    return fields
 
 
 def sdf_text(layout: Layout) -> str:
     """The layout as an SDFormat 1.9 model, every number commented."""
-    o = layout.offsets_deg
-    f_shank, f_thigh, f_torso, f_arm = layout.com_fractions
-    ax = layout.axes()
-    half_width = H2_SHOULDER_WIDTH_M / 2
-
-    def point_mass(name: str, xyz: str, where: str) -> str:
-        return f"""      <inertial>
-{_comment(f"{name} = 1 kg (table A.3) {where}", 8)}
-        <pose>{xyz} 0 0 0</pose>
-        <mass>{LINK_MASS_KG:g}</mass>
-        {_ZERO_INERTIA}
-      </inertial>"""
-
-    def along(fraction: float, segment: str) -> str:
-        return (
-            f"at {_num(100 * fraction)} % of the {segment} from its proximal joint "
-            "(reconstruction choice, see README step 5)."
-        )
-
-    def segment(length: float, *, down: bool, radius: float = 0.012) -> str:
-        z = -length / 2 if down else length / 2
-        return f"""      <visual name="segment">
-        <pose>0 0 {_num(z)} 0 0 0</pose>
-        <geometry><cylinder><radius>{radius}</radius><length>{_num(length)}</length></cylinder></geometry>
-      </visual>"""
-
-    def mass_sphere(xyz: str) -> str:
-        return f"""      <visual name="point_mass">
-        <pose>{xyz} 0 0 0</pose>
-        <geometry><sphere><radius>0.03</radius></sphere></geometry>
-      </visual>"""
-
-    def joint(name, parent, child, axis, comment) -> str:
-        return f"""{_comment(comment, 4)}
-    <joint name="{name}" type="revolute">
-      <parent>{parent}</parent>
-      <child>{child}</child>
-      <axis>
-        <xyz>{_axis_text(axis)}</xyz>
-        <dynamics><damping>0</damping></dynamics>
-      </axis>
-    </joint>"""
-
-    def pose(parent, xyz, axis, offset_deg, where) -> str:
-        text = (
-            f"{where} Rotated by the zero-posture offset {_num(offset_deg)} deg about the "
-            "joint axis (reconstruction choice, see README step 6), so that the joint angle "
-            "is the dance's q_des itself."
-        )
-        rpy = _rotation_about(axis, offset_deg)
-        return f"""{_comment(text, 6)}
-      <pose relative_to="{parent}" degrees="true">{xyz} {rpy}</pose>"""
-
-    def arm(side: str, y: float, axis, offset_deg, mass_name: str) -> str:
-        za = _num(-f_arm * H4_ARM_M)
-        return f"""    <link name="{side}_arm">
-{
-            pose(
-                "torso",
-                f"0 {_num(y)} {H5_TORSO_M}",
-                axis,
-                offset_deg,
-                f"The {side} shoulder: at the torso's top (h5 = 0.3 m) and half the shoulder "
-                f"width (h2/2 = 0.1 m) to the {side} (table A.3, README step 3). At zero "
-                "posture the arm hangs along -z (README step 4).",
-            )
-        }
-{point_mass(mass_name, f"0 0 {za}", along(f_arm, "arm h4 = 0.2 m"))}
-{segment(H4_ARM_M, down=True)}
-{mass_sphere(f"0 0 {za}")}
-    </link>"""
-
-    zs, zt, ztor = (
-        _num(f_shank * H1_SHANK_M),
-        _num(f_thigh * H3_THIGH_M),
-        _num(f_torso * H5_TORSO_M),
-    )
-    sign_note = "sign: README step 6"
-    return f"""<?xml version="1.0"?>
-<!--
-  The 7-DOF humanoid-like robot of the thesis, section 4.2 (tables A.3/A.4),
-  RECONSTRUCTED: the thesis's figures that fix its joint axes and where each
-  length and mass sits are not available. sdf/README.md derives every choice
-  in numbered steps. Generated by scripts/search_seven_dof_layout.py --write
-  (layout: {layout.label()}).
-
-  Tree (README step 2): foot -q1 ankle yaw- ankle_yaw_link -q2 ankle pitch-
-  shank -q3 knee- thigh -q4 hip roll- pelvis -q5 hip pitch- torso; on the
-  torso -q6- left_arm and -q7- right_arm. Joints q1..q7 in the dance's order.
-
-  Ground frame = world: origin on the ground, z up, x forward (towards the
-  toe), y to the left. The stance foot is welded to the world (the thesis
-  watches the ZMP instead of simulating contact).
-
-  Point masses: each <inertial> writes its rotational inertia out as zero,
-  because SDFormat defaults a missing inertia to 1 kg·m² (the thesis treats
-  every link as a point mass). Link poses are relative to the parent link;
-  pose angles are in degrees (degrees="true"). Visuals are drawing only:
-  cylinders of radius 0.012 m (torso 0.02 m) along the segments, spheres of
-  radius 0.03 m at the point masses.
--->
-<sdf version="1.9">
-  <model name="seven_dof_humanoid">
-    <link name="foot">
-      <inertial>
-        <!-- m0 = 1 kg (table A.3). The thesis does not say where the foot's
-             mass sits; as for the 2-DOF model, at the sole polygon's area
-             centroid (x = 0.069696 m, y = 0; table A.1, shoelace formula) at
-             half the ankle height (0.025 / 2 m). README step 1. -->
-        <pose>{FOOT_COM[0]} {_num(FOOT_COM[1])} {FOOT_COM[2]} 0 0 0</pose>
-        <mass>{LINK_MASS_KG:g}</mass>
-        {_ZERO_INERTIA}
-      </inertial>
-      <visual name="sole">
-        <!-- Drawing only: a box spanning the sole polygon's extent
-             (x from -0.050 to 0.197 m, y ±0.050 m, table A.1). -->
-        <pose>0.0735 0 0.0125 0 0 0</pose>
-        <geometry><box><size>0.247 0.1 0.025</size></box></geometry>
-      </visual>
-    </link>
-
-    <joint name="stance_weld" type="fixed">
-      <parent>world</parent>
-      <child>foot</child>
-    </joint>
-
-    <link name="ankle_yaw_link">
-{
-        pose(
-            "foot",
-            f"0 0 {H_ANKLE_M}",
-            ax[0],
-            o[0],
-            "The ankle, h_ankle = 0.025 m above the ground origin (table A.3, README step 1).",
-        )
-    }
-{
-        point_mass(
-            "m1",
-            "0 0 0",
-            "at the ankle: this link has no length, q1 and q2 meet at the ankle "
-            "(README steps 3 and 5).",
-        )
-    }
-{mass_sphere("0 0 0")}
-    </link>
-
-{
-        joint(
-            "q1",
-            "foot",
-            "ankle_yaw_link",
-            ax[0],
-            f"q1: ankle yaw, about the vertical (reconstruction choice, README step 2; "
-            f"{sign_note}).",
-        )
-    }
-
-    <link name="shank">
-{pose("ankle_yaw_link", "0 0 0", ax[1], o[1], "At the ankle.")}
-{point_mass("m2", f"0 0 {zs}", along(f_shank, "shank h1 = 0.4 m"))}
-{segment(H1_SHANK_M, down=False)}
-{mass_sphere(f"0 0 {zs}")}
-    </link>
-
-{
-        joint(
-            "q2",
-            "ankle_yaw_link",
-            "shank",
-            ax[1],
-            f"q2: ankle pitch (reconstruction choice, README step 2; {sign_note}).",
-        )
-    }
-
-    <link name="thigh">
-{
-        pose(
-            "shank",
-            f"0 0 {H1_SHANK_M}",
-            ax[2],
-            o[2],
-            "The knee, at the shank's end h1 = 0.4 m (table A.3, README step 3).",
-        )
-    }
-{point_mass("m3", f"0 0 {zt}", along(f_thigh, "thigh h3 = 0.4 m"))}
-{segment(H3_THIGH_M, down=False)}
-{mass_sphere(f"0 0 {zt}")}
-    </link>
-
-{
-        joint(
-            "q3",
-            "shank",
-            "thigh",
-            ax[2],
-            "q3: knee pitch (reconstruction choice, README step 2; sign: README step 4).",
-        )
-    }
-
-    <link name="pelvis">
-{
-        pose(
-            "thigh",
-            f"0 0 {H3_THIGH_M}",
-            ax[3],
-            o[3],
-            "The hip, at the thigh's end h3 = 0.4 m (table A.3, README step 3).",
-        )
-    }
-{
-        point_mass(
-            "m4",
-            "0 0 0",
-            "at the hip: this link has no length, q4 and q5 meet at the hip "
-            "(README steps 3 and 5).",
-        )
-    }
-{mass_sphere("0 0 0")}
-    </link>
-
-{
-        joint(
-            "q4",
-            "thigh",
-            "pelvis",
-            ax[3],
-            "q4: hip roll, about the pelvis's x axis (reconstruction choice, README step 2).",
-        )
-    }
-
-    <link name="torso">
-{
-        pose(
-            "pelvis",
-            "0 0 0",
-            ax[4],
-            o[4],
-            "The torso frame's origin is the hip and the torso runs along its +z for "
-            "h5 = 0.3 m (table A.3), so its middle is (0, 0, 0.15) in this frame: the "
-            "scenarios' push point (README step 8).",
-        )
-    }
-{point_mass("m5", f"0 0 {ztor}", along(f_torso, "torso h5 = 0.3 m"))}
-{segment(H5_TORSO_M, down=False, radius=0.02)}
-      <visual name="shoulders">
-        <!-- Drawing only: the shoulder bar, width h2 = 0.2 m (table A.3),
-             at the torso's top (h5 = 0.3 m), along y (rolled 90 deg). -->
-        <pose degrees="true">0 0 {H5_TORSO_M} 90 0 0</pose>
-        <geometry><cylinder><radius>0.012</radius><length>{
-        H2_SHOULDER_WIDTH_M
-    }</length></cylinder></geometry>
-      </visual>
-{mass_sphere(f"0 0 {ztor}")}
-    </link>
-
-{
-        joint(
-            "q5",
-            "pelvis",
-            "torso",
-            ax[4],
-            f"q5: hip pitch (reconstruction choice, README step 2; {sign_note}).",
-        )
-    }
-
-{arm("left", half_width, ax[5], o[5], "m6")}
-
-{
-        joint(
-            "q6",
-            "torso",
-            "left_arm",
-            ax[5],
-            "q6: left shoulder (reconstruction choice, README steps 4 and 6).",
-        )
-    }
-
-{arm("right", -half_width, ax[6], o[6], "m7")}
-
-{
-        joint(
-            "q7",
-            "torso",
-            "right_arm",
-            ax[6],
-            "q7: right shoulder (reconstruction choice, README steps 4 and 6).",
-        )
-    }
-  </model>
-</sdf>
-"""
+    template = string.Template(TEMPLATE_PATH.read_text(encoding="utf-8"))
+    return template.substitute(sdf_fields(layout))
 
 
-# Plants and the dance margin ---------------------------------------------------
+# Criterion 1: the dance margin ----------------------------------------------------
 
 
 def build_plant(sdf: str) -> MultibodyPlant:
@@ -512,7 +277,7 @@ def build_plant(sdf: str) -> MultibodyPlant:
 
 
 def dance_samples(times) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """q_des, q̇_des, q̈_des at the given times (rows)."""
+    """q_des, q̇_des, q̈_des at the given times (rows), rad."""
     A = np.radians(DANCE_AMPLITUDE_DEG)
     c = np.radians(DANCE_OFFSET_DEG)
     w = 2 * math.pi * DANCE_FREQUENCY_HZ
@@ -520,62 +285,30 @@ def dance_samples(times) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return A * s + c, A * w * co, -A * w * w * s
 
 
-SOLE = SolePolygon(vertices=THESIS_SOLE_POLYGON, p_WAnkle_xy=[0.0, 0.0])
+def thesis_sole() -> SolePolygon:
+    return SolePolygon(vertices=THESIS_SOLE_POLYGON, p_WAnkle_xy=[0.0, 0.0])
 
 
-class StructureEvaluator:
-    """Dance margins of one discrete structure for any offsets and CoM
-    fractions, on one plant built with zero offsets. An offset o_i is a fixed
-    rotation about joint i's own axis, so the model with offsets at q is this
-    plant at q + o (exact); the CoM fractions only move the PointMass list."""
+def dance_margin(path, sole: SolePolygon) -> float:
+    """Smallest distance inside the sole along the ZMP path, m (< 0: outside)."""
+    return float(-np.max(sole.h(path)))
 
-    def __init__(self, structure: Layout, times):
-        self.structure = structure
-        self.plant = build_plant(sdf_text(structure))
-        self.context = self.plant.CreateDefaultContext()
-        self.q, self.v, self.a = dance_samples(np.asarray(times))
-        base = point_masses(self.plant)
-        self._bodies = {self.plant.get_body(pm.body_index).name(): pm for pm in base}
 
-    def masses(self, fractions) -> list[PointMass]:
-        f_shank, f_thigh, f_torso, f_arm = fractions
-        place = {
-            "shank": (0, 0, f_shank * H1_SHANK_M),
-            "thigh": (0, 0, f_thigh * H3_THIGH_M),
-            "torso": (0, 0, f_torso * H5_TORSO_M),
-            "left_arm": (0, 0, -f_arm * H4_ARM_M),
-            "right_arm": (0, 0, -f_arm * H4_ARM_M),
-        }
-        out = []
-        for name, pm in self._bodies.items():
-            p = np.array(place.get(name, pm.p_BoBcm_B), dtype=float)
-            out.append(dataclasses.replace(pm, p_BoBcm_B=p))
-        return out
+def zmp_path(plant, context, masses, q, v, a) -> np.ndarray:
+    """The nominal ZMP (rows) at the states (q, v) and accelerations a."""
+    path = np.empty((len(q), 2))
+    for k in range(len(q)):
+        plant.SetPositions(context, q[k])
+        plant.SetVelocities(context, v[k])
+        path[k] = CalcPointMassZmpMap(plant, context, masses).zmp(a[k])
+    return path
 
-    def zmp_path(self, offsets_deg, fractions) -> np.ndarray:
-        masses = self.masses(fractions)
-        o = np.radians(offsets_deg)
-        path = np.empty((len(self.q), 2))
-        for k in range(len(self.q)):
-            self.plant.SetPositions(self.context, self.q[k] + o)
-            self.plant.SetVelocities(self.context, self.v[k])
-            path[k] = CalcPointMassZmpMap(self.plant, self.context, masses).zmp(self.a[k])
-        return path
 
-    def knee_hyperextension_rad(self, offsets_deg) -> float:
-        """How far the knee bends the wrong way (> 0) at worst over the dance."""
-        return knee_hyperextension_rad(self.structure, offsets_deg, self.q[:, 2])
-
-    evaluations = 0  # margins computed, all evaluators (the search's size)
-
-    def margin(self, offsets_deg, fractions) -> float:
-        """The dance margin, m; a layout whose knee bends the wrong way scores
-        below -1 m (infeasible, README step 4), the more the worse."""
-        StructureEvaluator.evaluations += 1
-        wrong_way = self.knee_hyperextension_rad(offsets_deg)
-        if KNEE_RULE and wrong_way > 0.0:
-            return -1.0 - wrong_way
-        return dance_margin(self.zmp_path(offsets_deg, fractions))
+def sdf_zmp_path(sdf: str, times) -> np.ndarray:
+    """The nominal ZMP along the dance for a model given as SDF text, with
+    the masses as the model writes them."""
+    plant = build_plant(sdf)
+    return zmp_path(plant, plant.CreateDefaultContext(), point_masses(plant), *dance_samples(times))
 
 
 def knee_hyperextension_rad(layout: Layout, offsets_deg, q3) -> float:
@@ -586,43 +319,87 @@ def knee_hyperextension_rad(layout: Layout, offsets_deg, q3) -> float:
     return float(max(0.0, np.max(about_plus_y)))
 
 
-def sdf_zmp_path(sdf: str, times) -> np.ndarray:
-    """The nominal ZMP along the dance for a model given as SDF text, with
-    the masses as the model writes them (no offsets added)."""
-    plant = build_plant(sdf)
-    context = plant.CreateDefaultContext()
-    masses = point_masses(plant)
-    q, v, a = dance_samples(np.asarray(times))
-    path = np.empty((len(q), 2))
-    for k in range(len(q)):
-        plant.SetPositions(context, q[k])
-        plant.SetVelocities(context, v[k])
-        path[k] = CalcPointMassZmpMap(plant, context, masses).zmp(a[k])
-    return path
+class StructureEvaluator:
+    """Dance margins of one structure for any offsets and CoM fractions, on
+    one plant built with zero offsets. An offset o_i is a fixed rotation about
+    joint i's own axis, so the model with offsets at q is this plant at q + o
+    (exact); the CoM fractions only move the PointMass list."""
 
+    def __init__(self, structure: Layout, times, *, knee_rule: bool, sole: SolePolygon):
+        self.structure = structure
+        self.knee_rule = knee_rule
+        self.sole = sole
+        self.plant = build_plant(sdf_text(structure))
+        self.context = self.plant.CreateDefaultContext()
+        self.q, self.v, self.a = dance_samples(np.asarray(times))
+        self._bodies = {
+            self.plant.get_body(pm.body_index).name(): pm for pm in point_masses(self.plant)
+        }
+        self.evaluations = 0  # margins computed (the search's size)
 
-def dance_margin(path) -> float:
-    """Smallest distance inside the sole along the ZMP path, m (< 0: outside)."""
-    return float(-np.max(SOLE.h(path)))
+    def masses(self, fractions) -> list[PointMass]:
+        """The model's point masses, those on a segment moved to the fractions."""
+        heights = point_mass_heights(fractions)
+        result = []
+        for name, pm in self._bodies.items():
+            if name in heights:
+                pm = replace(pm, p_BoBcm_B=np.array([0.0, 0.0, heights[name]]))
+            result.append(pm)
+        return result
+
+    def margin(self, offsets_deg, fractions) -> float:
+        """The dance margin, m; with the knee rule a layout whose knee bends
+        the wrong way scores below -1 m (infeasible, README step 4), the more
+        the worse."""
+        self.evaluations += 1
+        wrong_way = knee_hyperextension_rad(self.structure, offsets_deg, self.q[:, 2])
+        if self.knee_rule and wrong_way > 0.0:
+            return -1.0 - wrong_way
+        q = self.q + np.radians(offsets_deg)
+        path = zmp_path(self.plant, self.context, self.masses(fractions), q, self.v, self.a)
+        return dance_margin(path, self.sole)
 
 
 # Continuous parameters in the unit box ------------------------------------------
 
 
-def to_params(x) -> tuple[tuple, tuple]:
+def to_params(x) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Offsets (deg) and CoM fractions for a point x of the unit box [0, 1]^11."""
     x = np.clip(np.asarray(x, dtype=float), 0.0, 1.0)
-    lo, hi = OFFSET_BOUNDS_DEG[:, 0], OFFSET_BOUNDS_DEG[:, 1]
-    offsets = lo + x[:7] * (hi - lo)
+    bounds = np.array(OFFSET_BOUNDS_DEG, dtype=float)
+    lo, hi = bounds[:, 0], bounds[:, 1]
+    n = len(OFFSET_BOUNDS_DEG)
+    offsets = lo + x[:n] * (hi - lo)
     f_lo, f_hi = COM_FRACTION_BOUNDS
-    fractions = f_lo + x[7:] * (f_hi - f_lo)
+    fractions = f_lo + x[n:] * (f_hi - f_lo)
     return tuple(float(v) for v in offsets), tuple(float(v) for v in fractions)
 
 
-N_PARAMS = 7 + len(COM_NAMES)
+def with_params(structure: Layout, x) -> Layout:
+    offsets, fractions = to_params(x)
+    # Rounded to what the SDF text writes (0.01 deg, 0.1 % of a link).
+    return replace(
+        structure,
+        offsets_deg=tuple(round(v, 2) for v in offsets),
+        com_fractions=tuple(round(v, 3) for v in fractions),
+    )
 
 
-def nelder_mead(fun, x0, *, step=0.15, iterations=150):
-    """Minimise fun on the unit box (clipped), deterministic."""
+def nelder_mead(fun, x0, *, step: float = 0.15, iterations: int = 150):
+    """Minimise fun over the unit box [0, 1]^n by Nelder-Mead; returns (x, fun(x)).
+
+    The textbook simplex method (Nelder and Mead, 1965) with reflection 1,
+    expansion 2, one inside contraction 1/2 (no outside contraction) and
+    shrink 1/2 towards the best point; trial points are clipped to the box.
+    The start simplex is x0 and x0 + step along each axis (- step where + would
+    leave the box). A fixed number of iterations and no convergence test, so
+    a run is deterministic.
+
+    Hand-written on purpose: scipy is no dependency, the cost (a minimum over
+    the dance) is non-smooth, which suits none of pydrake's gradient solvers
+    (SNOPT, IPOPT), and another derivative-free method (NLopt's, through
+    pydrake.solvers) would reach other optima than the committed layout.
+    """
     n = len(x0)
     simplex = [np.clip(np.asarray(x0, dtype=float), 0, 1)]
     for i in range(n):
@@ -636,20 +413,20 @@ def nelder_mead(fun, x0, *, step=0.15, iterations=150):
         values = [values[i] for i in order]
         centroid = np.mean(simplex[:-1], axis=0)
         worst = simplex[-1]
-        xr = np.clip(centroid + (centroid - worst), 0, 1)
+        xr = np.clip(centroid + (centroid - worst), 0, 1)  # reflection
         fr = fun(xr)
         if fr < values[0]:
-            xe = np.clip(centroid + 2 * (centroid - worst), 0, 1)
+            xe = np.clip(centroid + 2 * (centroid - worst), 0, 1)  # expansion
             fe = fun(xe)
             simplex[-1], values[-1] = (xe, fe) if fe < fr else (xr, fr)
         elif fr < values[-2]:
             simplex[-1], values[-1] = xr, fr
         else:
-            xc = np.clip(centroid + 0.5 * (worst - centroid), 0, 1)
+            xc = np.clip(centroid + 0.5 * (worst - centroid), 0, 1)  # contraction
             fc = fun(xc)
             if fc < values[-1]:
                 simplex[-1], values[-1] = xc, fc
-            else:
+            else:  # shrink towards the best
                 best = simplex[0]
                 simplex = [best] + [best + 0.5 * (x - best) for x in simplex[1:]]
                 values = [values[0]] + [fun(x) for x in simplex[1:]]
@@ -657,45 +434,8 @@ def nelder_mead(fun, x0, *, step=0.15, iterations=150):
     return simplex[k], values[k]
 
 
-# Pushes (full simulations) -------------------------------------------------------
+# Criterion 2: pushes (full simulations) -----------------------------------------
 
-# The thesis's push point, the middle of the torso (README step 8).
-P_TORSO_MIDDLE = "[0, 0, 0.15]"
-
-
-SIMULATIONS = 0  # full simulations run (the search's size)
-
-
-def push_outcome(model_file: str, pushes: str, duration_s: float) -> dict:
-    """Summary of the dance with the given pushes (scenario seven_dof_strong_push
-    with its pushes and duration replaced)."""
-    from drake_ivc.scenario import load_scenario
-    from drake_ivc.simulation import simulate
-
-    global SIMULATIONS
-    SIMULATIONS += 1
-    scenario = load_scenario(
-        "seven_dof_strong_push",
-        [f"robot.model_file={model_file}", f"pushes={pushes}", f"duration_s={duration_s}"],
-    )
-    return simulate(scenario).summary
-
-
-def x_push(impulse: float) -> str:
-    return (
-        f"[{{time_s: 1.0, impulse_Ns: [{impulse}, 0, 0], duration_s: 0.01, "
-        f"body: torso, p_BoBq_B: {P_TORSO_MIDDLE}}}]"
-    )
-
-
-# Thesis section 4.2 (as in drake_ivc/scenarios/seven_dof_two_pushes.yaml).
-THESIS_TWO_PUSHES = (
-    f"[{{time_s: 1.0, impulse_Ns: [2.6, 0, 0], duration_s: 0.01, body: torso, "
-    f"p_BoBq_B: {P_TORSO_MIDDLE}}}, {{time_s: 3.0, impulse_Ns: [0, 2.3, 0], "
-    f"duration_s: 0.01, body: torso, p_BoBq_B: {P_TORSO_MIDDLE}}}]"
-)
-THESIS_TWO_PUSHES_S = 8.0  # the scenario's duration_s
-THESIS_STRONG_PUSH_S = 5.0
 SUMMARY_KEYS = (
     "outcome",
     "fall_time_s",
@@ -705,14 +445,40 @@ SUMMARY_KEYS = (
 )
 
 
+def push_summary(model_file: str, pushes, duration_s: float) -> dict:
+    """Summary of the dance under invariance control with the given pushes
+    ((time_s, impulse_Ns) at the middle of the torso): the scenario
+    seven_dof_strong_push with its model, pushes and duration replaced."""
+    base = load_scenario("seven_dof_strong_push")
+    push = base.pushes[0]  # an instance of the scenario's push type
+    scenario = vary(
+        base,
+        {
+            "robot.model_file": model_file,
+            "duration_s": duration_s,
+            "pushes": [
+                replace(
+                    push,
+                    time_s=t,
+                    impulse_Ns=list(J),
+                    duration_s=PUSH_DURATION_S,
+                    body="torso",
+                    p_BoBq_B=list(P_TORSO_MIDDLE),
+                )
+                for t, J in pushes
+            ],
+        },
+    )
+    return simulate(scenario).summary
+
+
 def thesis_push_outcomes(model_file: str) -> dict:
-    two = push_outcome(model_file, THESIS_TWO_PUSHES, THESIS_TWO_PUSHES_S)
-    strong = push_outcome(model_file, x_push(3.0), THESIS_STRONG_PUSH_S)
+    two = push_summary(model_file, TWO_PUSHES, TWO_PUSHES_RUN_S)
+    strong = push_summary(model_file, STRONG_PUSH, STRONG_PUSH_RUN_S)
     # The thesis's three outcomes, each matched or not: the 2.6 N·s x push is
     # outlived (the run is up past the y push at 3 s), the y push too, and the
     # 3.0 N·s push makes it fall.
-    outlived_x = two["outcome"] == "balanced" or two["fall_time_s"] > 3.0
-    matched = [outlived_x, two["outcome"] == "balanced", strong["outcome"] == "fell"]
+    matched = [outlived_x_push(two), two["outcome"] == "balanced", strong["outcome"] == "fell"]
     return {
         "two_pushes": {k: two[k] for k in SUMMARY_KEYS},
         "strong_push": {k: strong[k] for k in SUMMARY_KEYS},
@@ -721,33 +487,49 @@ def thesis_push_outcomes(model_file: str) -> dict:
     }
 
 
-def bisect_x_push(model_file: str, *, lo: float, hi: float, tol: float) -> dict:
-    """Largest x-impulse at t = 1 s survived over 4 s (to tol), assuming one
-    transition in [lo, hi]."""
-    runs = []
+def outlived_x_push(two_pushes: dict) -> bool:
+    """Whether the two-push run was still up at the y push (3 s)."""
+    return two_pushes["outcome"] == "balanced" or two_pushes["fall_time_s"] > TWO_PUSHES[1][0]
 
-    def survives(J):
-        s = push_outcome(model_file, x_push(J), 4.0)
-        runs.append((J, s["outcome"], s["fall_reason"], s["fall_time_s"]))
-        return s["outcome"] == "balanced"
 
-    if not survives(lo):
-        return {"threshold_Ns": None, "note": f"falls already at {lo}", "runs": runs}
-    if survives(hi):
-        return {"threshold_Ns": None, "note": f"survives even {hi}", "runs": runs}
+def bisect(passes: Callable[[float], bool], lo: float, hi: float, tol: float):
+    """The largest value that passes and the smallest that fails, to tol, for
+    a test that passes below one threshold in [lo, hi] and fails above it.
+    Returns (last pass, first fail); None where the bracket holds no pass
+    (lo fails) or no fail (hi passes)."""
+    if not passes(lo):
+        return None, lo
+    if passes(hi):
+        return hi, None
     while hi - lo > tol:
         mid = round(0.5 * (lo + hi), 6)
-        if survives(mid):
+        if passes(mid):
             lo = mid
         else:
             hi = mid
-    return {"threshold_Ns": lo, "first_fall_Ns": hi, "runs": runs}
+    return lo, hi
+
+
+def x_push_threshold(model_file: str, *, lo: float, hi: float, tol: float) -> dict:
+    """Largest x-impulse at 1 s survived over 4 s, to tol, with every run."""
+    runs = []
+
+    def survives(impulse: float) -> bool:
+        s = push_summary(
+            model_file, ((THRESHOLD_PUSH_TIME_S, (impulse, 0.0, 0.0)),), THRESHOLD_RUN_S
+        )
+        runs.append((impulse, s["outcome"], s["fall_reason"], s["fall_time_s"]))
+        return s["outcome"] == "balanced"
+
+    survived, fell = bisect(survives, lo, hi, tol)
+    note = "" if survived is not None and fell is not None else "(not bracketed)"
+    return {"threshold_Ns": survived, "first_fall_Ns": fell, "note": note, "runs": runs}
 
 
 # The search ----------------------------------------------------------------------
 
 
-@dataclass
+@dataclass(frozen=True)
 class Candidate:
     layout: Layout
     margin_m: float
@@ -761,234 +543,261 @@ class Candidate:
             **self.extra,
         }
 
-
-def with_params(structure: Layout, x) -> Layout:
-    offsets, fractions = to_params(x)
-    # Rounded to what the SDF text writes (0.01 deg, 0.1 % of a link).
-    offsets = tuple(round(v, 2) for v in offsets)
-    fractions = tuple(round(v, 3) for v in fractions)
-    return replace(structure, offsets_deg=offsets, com_fractions=fractions)
-
-
-def layout_from_record(record: dict) -> Layout:
-    d = dict(record["layout"])
-    d["offsets_deg"] = tuple(d["offsets_deg"])
-    d["com_fractions"] = tuple(d["com_fractions"])
-    return Layout(**d)
+    def describe(self) -> str:
+        lay = self.layout
+        return (
+            f"{lay.label():44s} dance margin {1e3 * self.margin_m:7.2f} mm  "
+            f"offsets {[round(v, 1) for v in lay.offsets_deg]} "
+            f"com {[round(v, 3) for v in lay.com_fractions]}"
+        )
 
 
-def describe(c: Candidate) -> str:
-    lay = c.layout
-    return (
-        f"{lay.label():44s} dance margin {1e3 * c.margin_m:7.2f} mm  "
-        f"offsets {[round(v, 1) for v in lay.offsets_deg]} "
-        f"com {[round(v, 3) for v in lay.com_fractions]}"
+@dataclass(frozen=True)
+class Settings:
+    """The search's size (defaults: the committed choice's run)."""
+
+    seed: int = 20261212
+    samples: int = 48
+    grid: int = 50
+    refine: int = 16
+    starts: int = 4
+    iterations: int = 200
+    run_s: float = 8.0
+    screen: int = 64
+    bisect: int = 3
+    push_lo: float = 0.5
+    push_hi: float = 4.0
+    push_tol: float = 0.05
+    knee_rule: bool = True
+
+
+def log(*args) -> None:
+    print(*args, flush=True)
+
+
+def sample_structures(settings: Settings, sole: SolePolygon):
+    """Stage 1. Returns the structures ranked by their best sample, each with
+    its samples ranked [(margin, x)], the evaluators and a row per structure."""
+    rng = np.random.default_rng(settings.seed)
+    times = np.arange(settings.grid) / (settings.grid * DANCE_FREQUENCY_HZ)  # one period
+    structures = all_structures(knee_rule=settings.knee_rule)
+    log(
+        f"stage 1: {len(structures)} structures x {settings.samples} samples "
+        f"(dance margin at {settings.grid} points of one period)"
+    )
+    unit_samples = rng.random((settings.samples, N_PARAMS))
+    unit_samples[0] = 0.5  # the box centre: no offsets, CoMs mid-link
+    ranked, evaluators, rows = [], {}, []
+    for structure in structures:
+        ev = StructureEvaluator(structure, times, knee_rule=settings.knee_rule, sole=sole)
+        evaluators[structure] = ev
+        margins = np.array([ev.margin(*to_params(x)) for x in unit_samples])
+        order = np.argsort(-margins, kind="stable")
+        ranked.append((structure, [(margins[i], unit_samples[i]) for i in order]))
+        centre = ev.margin(*to_params(np.full(N_PARAMS, 0.5)))
+        inside = int(np.sum(margins > 0))
+        rows.append(
+            {
+                "label": structure.label(),
+                "centre_margin_m": centre,
+                "best_sample_margin_m": float(margins[order[0]]),
+                "samples_inside": inside,
+            }
+        )
+        log(
+            f"  {structure.label():44s} no offsets, CoMs mid-link {1e3 * centre:8.2f} mm;"
+            f" best sample {1e3 * margins[order[0]]:8.2f} mm; {inside} samples inside"
+        )
+    ranked.sort(key=lambda item: -item[1][0][0])
+    return ranked, evaluators, rows
+
+
+def refine(ranked, evaluators, settings: Settings) -> list[Candidate]:
+    """Stage 2: Nelder-Mead from the best samples of the best structures."""
+    log(
+        f"stage 2: Nelder-Mead from the best {settings.starts} samples of the best "
+        f"{settings.refine} structures"
+    )
+    refined = []
+    for structure, samples in ranked[: settings.refine]:
+        ev = evaluators[structure]
+        for _, x0 in samples[: settings.starts]:
+            x, value = nelder_mead(
+                lambda x, ev=ev: -ev.margin(*to_params(x)), x0, iterations=settings.iterations
+            )
+            refined.append(Candidate(with_params(structure, x), -value))
+            log(f"  {refined[-1].describe()}")
+    return refined
+
+
+def verify(refined: list[Candidate], settings: Settings, sole: SolePolygon) -> list[Candidate]:
+    """Stage 3: each optimum rebuilt from its SDF text, checked at 1 kHz;
+    sorted by margin."""
+    log(f"stage 3: SDF text rebuilt, dance margin at 1 kHz over {settings.run_s} s")
+    verified = []
+    for cand in refined:
+        path = sdf_zmp_path(sdf_text(cand.layout), np.arange(0.0, settings.run_s, 0.001))
+        extra = {
+            "zmp_x_range_m": [float(path[:, 0].min()), float(path[:, 0].max())],
+            "zmp_y_range_m": [float(path[:, 1].min()), float(path[:, 1].max())],
+        }
+        verified.append(Candidate(cand.layout, dance_margin(path, sole), extra))
+    verified.sort(key=lambda c: -c.margin_m)
+    for rank, cand in enumerate(verified):
+        log(f"  [{rank:2d}] {cand.describe()}")
+    return verified
+
+
+def screen_pushes(feasible: list[Candidate], settings: Settings, folder: Path) -> list[Candidate]:
+    """Stages 4 and 5 on the best dance-feasible candidates (SDF files in folder)."""
+    screened = feasible[: settings.screen]
+    files = []
+    for rank, cand in enumerate(screened):
+        files.append(folder / f"candidate_{rank}.sdf")
+        files[-1].write_text(sdf_text(cand.layout), encoding="utf-8")
+    log(
+        "stage 4: thesis pushes (2.6 N·s x at 1 s + 2.3 N·s y at 3 s; 3.0 N·s x "
+        f"at 1 s) on the best {len(screened)}"
+    )
+    pushed = []
+    for rank, (cand, path) in enumerate(zip(screened, files, strict=True)):
+        cand = replace(cand, extra={**cand.extra, **thesis_push_outcomes(str(path))})
+        pushed.append(cand)
+        two, strong = cand.extra["two_pushes"], cand.extra["strong_push"]
+        log(
+            f"  [{rank:2d}] {cand.layout.label():44s} {1e3 * cand.margin_m:6.2f} mm"
+            f"  two pushes: {two['outcome']:8s} ({two['fall_reason']} at "
+            f"{two['fall_time_s']} s)  3.0 N·s: {strong['outcome']:8s} "
+            f"({strong['fall_reason']} at {strong['fall_time_s']} s)"
+            + ("  THESIS-LIKE" if cand.extra["thesis_like"] else "")
+        )
+    # Stage 5: the best few by dance margin, the thesis-like ones, and those
+    # whose two-push run outlived the 2.6 N·s x push (fell only after the y push).
+    to_bisect = sorted(
+        set(range(min(settings.bisect, len(pushed))))
+        | {r for r, c in enumerate(pushed) if c.extra["thesis_like"]}
+        | {r for r, c in enumerate(pushed) if outlived_x_push(c.extra["two_pushes"])}
+    )
+    log(
+        f"stage 5: x-push threshold (bisection in [{settings.push_lo}, {settings.push_hi}] "
+        f"to {settings.push_tol} N·s) for ranks {to_bisect}"
+    )
+    for rank in to_bisect:
+        cand = pushed[rank]
+        xp = x_push_threshold(
+            str(files[rank]), lo=settings.push_lo, hi=settings.push_hi, tol=settings.push_tol
+        )
+        pushed[rank] = replace(cand, extra={**cand.extra, "x_push": xp})
+        log(
+            f"  [{rank:2d}] {cand.layout.label():44s} {1e3 * cand.margin_m:6.2f} mm"
+            f"  largest x-push survived {xp['threshold_Ns']} N·s, first fall "
+            f"{xp['first_fall_Ns']} N·s {xp['note']}"
+        )
+    return pushed
+
+
+def choose(screened: list[Candidate], verified: list[Candidate]) -> tuple[Candidate, str]:
+    """Most of the thesis's push outcomes matched (criterion 2 among the
+    dance-feasible), then the best dance margin (criterion 1)."""
+    if not screened:
+        return verified[0], "best dance margin (none keeps the dance inside)"
+    chosen = max(screened, key=lambda c: (c.extra["thesis_outcomes_matched"], c.margin_m))
+    matched = chosen.extra["thesis_outcomes_matched"]
+    return chosen, (
+        f"{matched} of the thesis's 3 push outcomes matched (the most of any screened), "
+        "then the best dance margin"
     )
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawTextHelpFormatter
-    )
-    parser.add_argument("--seed", type=int, default=20261212)
-    parser.add_argument("--samples", type=int, default=48, help="random sets per structure (1)")
-    parser.add_argument("--grid", type=int, default=50, help="dance samples per period (1-2)")
-    parser.add_argument("--refine", type=int, default=16, help="structures refined (2)")
-    parser.add_argument("--starts", type=int, default=4, help="Nelder-Mead starts each (2)")
-    parser.add_argument("--iterations", type=int, default=200, help="Nelder-Mead iterations")
-    parser.add_argument("--run-s", type=float, default=8.0, help="run checked in stage 3, s")
-    parser.add_argument("--screen", type=int, default=64, help="candidates pushed (4)")
-    parser.add_argument("--bisect", type=int, default=3, help="best-margin ones bisected (5)")
-    parser.add_argument("--push-lo", type=float, default=0.5)
-    parser.add_argument("--push-hi", type=float, default=4.0)
-    parser.add_argument("--push-tol", type=float, default=0.05)
-    parser.add_argument("--json-out", type=Path, help="write all results here (JSON)")
-    parser.add_argument("--write", type=Path, help="write the chosen layout's SDF here")
-    parser.add_argument(
-        "--any-knee", action="store_true", help="allow a knee that bends backwards (not chosen)"
-    )
-    args = parser.parse_args(argv)
-    global KNEE_RULE
-    KNEE_RULE = not args.any_knee
+def search(settings: Settings) -> tuple[Layout, dict]:
+    """All five stages; returns the chosen layout and every result (JSON-ready)."""
     start = time.perf_counter()
 
     def clock() -> str:
         return f"{time.perf_counter() - start:.1f} s"
 
-    rng = np.random.default_rng(args.seed)
-    times = np.arange(args.grid) / (args.grid * DANCE_FREQUENCY_HZ)  # one period
-    structures = all_structures()
+    sole = thesis_sole()
+    ranked, evaluators, rows = sample_structures(settings, sole)
 
-    # Stage 1: random samples in every structure. ---------------------------------
-    print(
-        f"stage 1: {len(structures)} structures x {args.samples} samples "
-        f"(dance margin at {args.grid} points of one period)",
-        flush=True,
-    )
-    unit_samples = rng.random((args.samples, N_PARAMS))
-    unit_samples[0] = 0.5  # the box centre: no offsets, CoMs mid-link
-    stage1 = []
-    structure_rows = []
-    evaluators = {}
-    for structure in structures:
-        ev = StructureEvaluator(structure, times)
-        evaluators[structure.structure()] = ev
-        margins = np.array([ev.margin(*to_params(x)) for x in unit_samples])
-        order = np.argsort(-margins, kind="stable")
-        stage1.append((structure, [(margins[i], unit_samples[i]) for i in order]))
-        structure_rows.append(
-            {
-                "label": structure.label(),
-                "centre_margin_m": None,
-                "best_sample_margin_m": float(margins[order[0]]),
-                "samples_inside": int(np.sum(margins > 0)),
-            }
-        )
-        centre = ev.margin(*to_params(np.full(N_PARAMS, 0.5)))
-        structure_rows[-1]["centre_margin_m"] = centre
-        print(
-            f"  {structure.label():44s} no offsets, CoMs mid-link {1e3 * centre:8.2f} mm;"
-            f" best sample {1e3 * margins[order[0]]:8.2f} mm;"
-            f" {int(np.sum(margins > 0))} samples inside",
-            flush=True,
-        )
-    stage1.sort(key=lambda item: -item[1][0][0])
-    print(f"stage 1 done at {clock()}: {StructureEvaluator.evaluations} layouts", flush=True)
+    def evaluations() -> int:
+        return sum(ev.evaluations for ev in evaluators.values())
 
-    # Stage 2: Nelder-Mead from the best samples of the best structures. ------------
-    print(
-        f"stage 2: Nelder-Mead from the best {args.starts} samples of the best "
-        f"{args.refine} structures",
-        flush=True,
-    )
-    refined: list[Candidate] = []
-    for structure, ranked in stage1[: args.refine]:
-        ev = evaluators[structure.structure()]
-        for _, x0 in ranked[: args.starts]:
-            x, value = nelder_mead(
-                lambda x, ev=ev: -ev.margin(*to_params(x)), x0, iterations=args.iterations
-            )
-            cand = Candidate(with_params(structure, x), -value)
-            refined.append(cand)
-            print(f"  {describe(cand)}", flush=True)
-    print(
-        f"stage 2 done at {clock()}: {StructureEvaluator.evaluations} layouts in stages 1-2",
-        flush=True,
-    )
-
-    # Stage 3: each optimum rebuilt from its SDF text, checked at 1 kHz. -----------
-    fine_times = np.arange(0.0, args.run_s, 0.001)
-    print(f"stage 3: SDF text rebuilt, dance margin at 1 kHz over {args.run_s} s", flush=True)
-    verified: list[Candidate] = []
-    for cand in refined:
-        path = sdf_zmp_path(sdf_text(cand.layout), fine_times)
-        extra = {
-            "zmp_x_range_m": [float(path[:, 0].min()), float(path[:, 0].max())],
-            "zmp_y_range_m": [float(path[:, 1].min()), float(path[:, 1].max())],
-        }
-        verified.append(Candidate(cand.layout, dance_margin(path), extra))
-    verified.sort(key=lambda c: -c.margin_m)
-    for rank, cand in enumerate(verified):
-        print(f"  [{rank:2d}] {describe(cand)}", flush=True)
+    log(f"stage 1 done at {clock()}: {evaluations()} layouts")
+    refined = refine(ranked, evaluators, settings)
+    log(f"stage 2 done at {clock()}: {evaluations()} layouts in stages 1-2")
+    verified = verify(refined, settings, sole)
     feasible = [c for c in verified if c.margin_m > 0]
-    print(f"stage 3 done at {clock()}: {len(feasible)} of {len(verified)} inside", flush=True)
-
+    log(f"stage 3 done at {clock()}: {len(feasible)} of {len(verified)} inside")
     with tempfile.TemporaryDirectory() as folder:
-
-        def model_file(rank: int) -> str:
-            path = Path(folder) / f"candidate_{rank}.sdf"
-            if not path.exists():
-                path.write_text(sdf_text(feasible[rank].layout))
-            return str(path)
-
-        # Stage 4: the thesis's two push experiments on the best candidates. --------
-        screened = feasible[: args.screen]
-        print(
-            f"stage 4: thesis pushes (2.6 N·s x at 1 s + 2.3 N·s y at 3 s; 3.0 N·s x "
-            f"at 1 s) on the best {len(screened)}",
-            flush=True,
-        )
-        for rank, cand in enumerate(screened):
-            cand.extra.update(thesis_push_outcomes(model_file(rank)))
-            two, strong = cand.extra["two_pushes"], cand.extra["strong_push"]
-            print(
-                f"  [{rank:2d}] {cand.layout.label():44s} {1e3 * cand.margin_m:6.2f} mm"
-                f"  two pushes: {two['outcome']:8s} ({two['fall_reason']} at "
-                f"{two['fall_time_s']} s)  3.0 N·s: {strong['outcome']:8s} "
-                f"({strong['fall_reason']} at {strong['fall_time_s']} s)"
-                + ("  THESIS-LIKE" if cand.extra["thesis_like"] else ""),
-                flush=True,
-            )
-        print(f"stage 4 done at {clock()}", flush=True)
-
-        # Stage 5: x-push thresholds. -----------------------------------------------
-        # The best few by dance margin, the thesis-like ones, and those whose
-        # two-push run outlived the 2.6 N·s x push (fell only after the y push).
-        outlived_x = {
-            r
-            for r, c in enumerate(screened)
-            if c.extra["two_pushes"]["outcome"] == "balanced"
-            or c.extra["two_pushes"]["fall_time_s"] > 3.0
-        }
-        to_bisect = sorted(
-            set(range(min(args.bisect, len(screened))))
-            | {r for r, c in enumerate(screened) if c.extra["thesis_like"]}
-            | outlived_x
-        )
-        print(
-            f"stage 5: x-push threshold (bisection in [{args.push_lo}, {args.push_hi}] "
-            f"to {args.push_tol} N·s) for ranks {to_bisect}",
-            flush=True,
-        )
-        for rank in to_bisect:
-            cand = screened[rank]
-            cand.extra["x_push"] = bisect_x_push(
-                model_file(rank), lo=args.push_lo, hi=args.push_hi, tol=args.push_tol
-            )
-            xp = cand.extra["x_push"]
-            print(
-                f"  [{rank:2d}] {cand.layout.label():44s} {1e3 * cand.margin_m:6.2f} mm"
-                f"  largest x-push survived {xp.get('threshold_Ns')} N·s, first fall "
-                f"{xp.get('first_fall_Ns')} N·s {xp.get('note', '')}",
-                flush=True,
-            )
-        print(f"stage 5 done at {clock()}", flush=True)
-
-    # The choice: most of the thesis's push outcomes matched, then the best
-    # dance margin (criterion 2 among the dance-feasible; criterion 1 breaks ties).
-    if screened:
-        chosen = max(screened, key=lambda c: (c.extra["thesis_outcomes_matched"], c.margin_m))
-        matched = chosen.extra["thesis_outcomes_matched"]
-        why = (
-            f"{matched} of the thesis's 3 push outcomes matched (the most of any screened), "
-            "then the best dance margin"
-        )
-    else:
-        chosen = verified[0]
-        why = "best dance margin (none keeps the dance inside)"
-    print(f"chosen: {why}:\n  {describe(chosen)}")
-    print(json.dumps(chosen.record()))
-    print(
-        f"total {clock()}: {StructureEvaluator.evaluations} layouts' dance margins, "
-        f"{len(verified)} optima rebuilt, {SIMULATIONS} full simulations"
+        screened = screen_pushes(feasible, settings, Path(folder))
+    log(f"stages 4-5 done at {clock()}")
+    chosen, why = choose(screened, verified)
+    simulations = sum(2 + len(c.extra.get("x_push", {}).get("runs", ())) for c in screened)
+    log(f"chosen: {why}:\n  {chosen.describe()}")
+    log(json.dumps(chosen.record()))
+    log(
+        f"total {clock()}: {evaluations()} layouts' dance margins, "
+        f"{len(verified)} optima rebuilt, {simulations} full simulations"
     )
-    if args.json_out:
-        args.json_out.write_text(
-            json.dumps(
-                {
-                    "args": {k: str(v) for k, v in vars(args).items()},
-                    "wall_s": time.perf_counter() - start,
-                    "structures": structure_rows,
-                    "candidates": [c.record() for c in verified],
-                    "chosen": {"why": why, **chosen.record()},
-                },
-                indent=1,
-            )
-        )
+    return chosen.layout, {
+        "settings": asdict(settings),
+        "wall_s": time.perf_counter() - start,
+        "structures": rows,
+        "candidates": [c.record() for c in verified],
+        "screened": [c.record() for c in screened],
+        "chosen": {"why": why, **chosen.record()},
+    }
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--write", type=Path, metavar="PATH", help="write CHOSEN_LAYOUT's SDF")
+    parser.add_argument("--search", action="store_true", help="run the search (slow)")
+    defaults = Settings()
+    group = parser.add_argument_group("search settings (with --search; stage numbers)")
+    group.add_argument("--seed", type=int, default=defaults.seed)
+    group.add_argument("--samples", type=int, default=defaults.samples, help="per structure (1)")
+    group.add_argument("--grid", type=int, default=defaults.grid, help="dance points/period (1-2)")
+    group.add_argument("--refine", type=int, default=defaults.refine, help="structures (2)")
+    group.add_argument("--starts", type=int, default=defaults.starts, help="Nelder-Mead each (2)")
+    group.add_argument("--iterations", type=int, default=defaults.iterations, help="Nelder-Mead")
+    group.add_argument("--run-s", type=float, default=defaults.run_s, help="run checked (3), s")
+    group.add_argument("--screen", type=int, default=defaults.screen, help="candidates pushed (4)")
+    group.add_argument("--bisect", type=int, default=defaults.bisect, help="best bisected (5)")
+    group.add_argument("--push-lo", type=float, default=defaults.push_lo)
+    group.add_argument("--push-hi", type=float, default=defaults.push_hi)
+    group.add_argument("--push-tol", type=float, default=defaults.push_tol)
+    group.add_argument(
+        "--any-knee", action="store_true", help="allow a knee that bends backwards (not chosen)"
+    )
+    group.add_argument("--json-out", type=Path, help="write all results here (JSON)")
+    args = parser.parse_args(argv)
+    if not (args.write or args.search):
+        parser.error("give --write PATH and/or --search")
     if args.write:
-        args.write.write_text(sdf_text(chosen.layout))
-        print(f"wrote {args.write}")
-    return 0
+        args.write.write_text(sdf_text(CHOSEN_LAYOUT), encoding="utf-8")
+        print(f"wrote {args.write} ({CHOSEN_LAYOUT.label()})")
+    if not args.search:
+        return 0
+    settings = Settings(
+        **{
+            f.name: getattr(args, f.name)
+            for f in dataclasses.fields(Settings)
+            if f.name != "knee_rule"
+        },
+        knee_rule=not args.any_knee,
+    )
+    chosen, result = search(settings)
+    if args.json_out:
+        args.json_out.write_text(json.dumps(result, indent=1))
+    print(f"chosen layout:\n  {chosen!r}")
+    if chosen == CHOSEN_LAYOUT:
+        print("= CHOSEN_LAYOUT (the committed sdf/seven_dof_humanoid.sdf)")
+        return 0
+    print("differs from CHOSEN_LAYOUT: paste it there to commit it, then --write the SDF")
+    return 1
 
 
 if __name__ == "__main__":

@@ -76,7 +76,7 @@ def test_algorithm_2_success_means_the_zmp_is_on_the_sole(case):
 @given(robot_case(), st.sampled_from(["least_norm", "least_deviation", "weighted"]))
 def test_decide_equals_the_thesis_constraint_solved_directly(case, solution):
     # decide() updates the edge distances by rank-1/rank-2 formulas; here the
-    # same command comes from A u = b (thesis-spec §2) and corrective.solve().
+    # same command comes from A u = b (docs/method.md §4) and the oracle solve().
     zmp_map, u_nom, weights = case
     d = on_case(case, solution)
     assume(d.mode != MODE_NOMINAL and not d.singular)

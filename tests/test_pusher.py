@@ -9,7 +9,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Integrator
 
 from drake_ivc.errors import ScenarioError
-from drake_ivc.scenario import PushConfig
+from drake_ivc.scenario import PushConfig, Scenario, check, check_push_bodies
 from drake_ivc.systems.pusher import Pusher
 
 MASS = 2.0  # kg
@@ -85,6 +85,8 @@ def test_no_force_outside_the_pulse():
     ],
 )
 def test_bad_pushes_are_named(push, message):
+    # The scenario's two stages: the schema at load, the push body once built.
     _, plant, _ = free_body_diagram([])
     with pytest.raises(ScenarioError, match=message):
-        Pusher(plant=plant, pushes=[push])
+        check(Scenario(pushes=[push]))
+        check_push_bodies([push], plant)

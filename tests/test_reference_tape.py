@@ -16,16 +16,14 @@ DATA = TAPE_DIR
 
 @pytest.mark.parametrize("name", list(TAPES))
 def test_matches_reference_tape(name):
-    scenario, overrides = TAPES[name]
-    logs = simulate(load_scenario(scenario, overrides)).logs
+    logs = simulate(TAPES[name].build()).logs
     tape = load_tape(DATA / f"{name}.npz")
     assert set(tape) == set(CHANNELS)
     assert tape_differences(logs, tape) == []
 
 
 def test_a_perturbed_run_is_caught():
-    scenario, overrides = TAPES["two_dof_sine_weighted"]
-    logs = simulate(load_scenario(scenario, [*overrides, "initial_q_deg=[0.0, 1e-5]"])).logs
+    logs = simulate(TAPES["two_dof_sine_weighted"].build({"initial_q_deg": [0.0, 1e-5]})).logs
     tape = load_tape(DATA / "two_dof_sine_weighted.npz")
     assert any(p.startswith("q ") for p in tape_differences(logs, tape))
 

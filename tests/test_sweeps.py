@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from drake_ivc.experiments.registry import UPRIGHT
 from drake_ivc.experiments.runner import Task, run_tasks
 from drake_ivc.experiments.sweeps import basin_map, classify
 from drake_ivc.scenario import load_scenario
@@ -86,7 +87,7 @@ def test_resume_after_sigkill_repeats_no_finished_run(tmp_path):
 def test_dask_local_cluster_gives_the_local_pools_results(tmp_path):
     distributed = pytest.importorskip("distributed")
     tasks = [
-        Task("two_dof_upright", (f"initial_q_deg=[{a}, {b}]",))
+        Task.of(UPRIGHT.build({"initial_q_deg": [float(a), float(b)]}))
         for a, b in [(0, 0), (6, 6), (9, 0), (-9, -9), (3, -7)]
     ]
     local = run_tasks(tasks, store=tmp_path / "local", workers=2, progress=False)

@@ -5,11 +5,10 @@ the same command resumes without repeating finished runs."""
 from __future__ import annotations
 
 import functools
-import hashlib
 import json
 import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from drake_ivc.io import write_json
@@ -17,43 +16,33 @@ from drake_ivc.io import write_json
 
 @dataclass(frozen=True)
 class Task:
-    """One simulation: a scenario with overrides."""
+    """One simulation: a resolved scenario, carried as its YAML dump (Drake's
+    config structs do not pickle; the dump round-trips every float exactly)."""
 
-    scenario: str
-    overrides: tuple[str, ...] = field(default_factory=tuple)
+    scenario_yaml: str
+    model_file: str
+
+    @staticmethod
+    def of(scenario) -> Task:
+        from drake_ivc.scenario import dump_scenario
+
+        return Task(scenario_yaml=dump_scenario(scenario), model_file=scenario.robot.model_file)
 
     @functools.cached_property
     def key(self) -> str:
-        """A digest of what decides the result: the resolved scenario, the
-        model file's bytes and the package version (so an edited scenario,
-        model or release never reuses a stale stored run)."""
-        from drake_ivc import __version__
-        from drake_ivc.scenario import dump_scenario, load_scenario
+        """provenance.run_key: changes whenever anything that decides the
+        result does (scenario, model files, simulation source, versions)."""
+        from drake_ivc.provenance import run_key
 
-        scenario = load_scenario(self.scenario, list(self.overrides))
-        text = json.dumps(
-            [dump_scenario(scenario), _file_digest(scenario.robot.model_file), __version__]
-        )
-        return hashlib.sha256(text.encode()).hexdigest()[:20]
-
-
-@functools.lru_cache(maxsize=64)
-def _file_digest(model_file: str) -> str:
-    from drake_ivc.robots.loading import SDF_DIR
-
-    prefix = "package://drake_ivc/"
-    path = (
-        SDF_DIR / model_file[len(prefix) :] if model_file.startswith(prefix) else Path(model_file)
-    )
-    return hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else "missing"
+        return run_key(self.scenario_yaml, self.model_file)
 
 
 def run_task(task: Task) -> dict:
     """Simulates one task; returns its summary (picklable, JSON-able)."""
-    from drake_ivc.scenario import load_scenario
+    from drake_ivc.scenario import scenario_from_yaml
     from drake_ivc.simulation import simulate
 
-    return simulate(load_scenario(task.scenario, list(task.overrides))).summary
+    return simulate(scenario_from_yaml(task.scenario_yaml)).summary
 
 
 def _stored(store: Path, task: Task):
@@ -94,7 +83,7 @@ def run_tasks(
     def finish(task, summary):
         write_json(
             store / f"{task.key}.json",
-            {"scenario": task.scenario, "overrides": list(task.overrides), "summary": summary},
+            {"scenario": task.scenario_yaml, "summary": summary},
         )
         results[task.key] = summary
         if bar is not None:
@@ -125,3 +114,8 @@ def _run_dask(todo, scheduler, finish):
         futures = {client.submit(run_task, task, pure=False): task for task in todo}
         for future in dask_completed(list(futures)):
             finish(futures[future], future.result())
+
+
+def run_scenarios(scenarios, *, store, **options) -> list[dict]:
+    """run_tasks for a list of Scenario objects (options as run_tasks)."""
+    return run_tasks([Task.of(s) for s in scenarios], store=store, **options)

@@ -6,17 +6,12 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_ivc.experiments.registry import TAPES
 from drake_ivc.io import write_npz
-from drake_ivc.scenario import load_scenario
 from drake_ivc.simulation import simulate
 
 # The committed tapes (package data, so that bench finds them when installed).
 TAPE_DIR = Path(__file__).resolve().parent / "tapes"
-# Tape name -> (scenario, overrides).
-TAPES = {
-    "two_dof_sine_weighted": ("two_dof_sine", ["controller.solution=weighted"]),
-    "seven_dof_two_pushes": ("seven_dof_two_pushes", []),
-}
 # Logged channels kept on a tape.
 CHANNELS = ("t", "q", "qdot", "u", "u_nom", "tau", "zmp_applied", "max_h_applied", "mode")
 # Absolute tolerances: a run is bit-identical on one machine; these allow for
@@ -34,8 +29,7 @@ TOLERANCES = {
 
 
 def record_tape(name: str, folder) -> Path:
-    scenario, overrides = TAPES[name]
-    logs = simulate(load_scenario(scenario, overrides)).logs
+    logs = simulate(TAPES[name].build()).logs
     return write_npz(Path(folder) / f"{name}.npz", {k: logs[k] for k in CHANNELS})
 
 

@@ -10,11 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from drake_ivc.io import save_figure, write_json  # noqa: E402
-from drake_ivc.scenario import load_scenario  # noqa: E402
-from drake_ivc.simulation import simulate  # noqa: E402
-
-MODE_COLOURS = {0: "tab:blue", 1: "tab:green", 2: "tab:red"}
+from drake_ivc.io import save_figure  # noqa: E402
+from drake_ivc.systems.switch import MODE_LINE, MODE_NOMINAL, MODE_POINT  # noqa: E402
 
 
 def draw_sole(ax, sole, *, ankle=(0.0, 0.0)):
@@ -33,7 +30,7 @@ def plot_zmp_path(ax, result, *, title="", show_nominal=True):
     if show_nominal:
         ax.plot(*logs["zmp_nominal"].T, color="0.6", lw=0.8, ls="--", label="nominal ZMP")
     ax.plot(*logs["zmp_applied"].T, color="tab:blue", lw=1.0, label="applied ZMP")
-    corrective = logs["mode"] != 0
+    corrective = logs["mode"] != MODE_NOMINAL
     ax.plot(*logs["zmp_applied"][corrective].T, ".", color="tab:red", ms=2, label="corrective")
     # Frame the sole: a nominal ZMP far outside would shrink it to a dot.
     v = result.balance.sole.vertices
@@ -75,7 +72,7 @@ def run_figures(result, folder) -> list[Path]:
         axes[k].plot(logs["t"], logs["zmp_nominal"][:, k], color="0.6", ls="--", lw=0.8)
     axes[2].plot(logs["t"], logs["mode"], drawstyle="steps-post")
     axes[2].set_ylabel("mode")
-    axes[2].set_yticks([0, 1, 2], ["nominal", "line", "point"])
+    axes[2].set_yticks([MODE_NOMINAL, MODE_LINE, MODE_POINT], ["nominal", "line", "point"])
     axes[2].set_xlabel("t (s)")
     written.append(save_figure(fig, folder / "zmp_time.png"))
     plt.close(fig)
@@ -90,32 +87,26 @@ def run_figures(result, folder) -> list[Path]:
     return written
 
 
-def two_dof_figures(folder, *, falling_start_deg=None) -> dict:
-    """Thesis section 4.1's figures; returns the numbers they show."""
+def two_dof_figures(results: dict, folder) -> list[Path]:
+    """Thesis section 4.1's figures, from experiments.chapter4.two_dof_runs."""
     folder = Path(folder)
-    numbers = {}
-    options = {
-        "nominal": ["controller.mode=nominal"],
-        "least_norm": ["controller.solution=least_norm"],
-        "least_deviation": ["controller.solution=least_deviation"],
-        "weighted": ["controller.solution=weighted"],
+    written = []
+    options = {name[len("sine_") :]: r for name, r in results.items() if name.startswith("sine_")}
+    weighted = {
+        name[len("weights_") :]: r for name, r in results.items() if name.startswith("weights_")
     }
-    results = {
-        name: simulate(load_scenario("two_dof_sine", sets)) for name, sets in options.items()
+    upright = {
+        name[len("upright_") :]: r for name, r in results.items() if name.startswith("upright_")
     }
-    for name, r in results.items():
-        zmp_step = np.linalg.norm(np.diff(r.logs["zmp_applied"], axis=0), axis=1)
-        numbers[f"sine_{name}"] = {**r.summary, "max_zmp_step_m": float(zmp_step.max())}
-
     fig, axes = plt.subplots(2, 2, figsize=(10, 6), sharex=True, sharey=True)
-    for ax, (name, r) in zip(axes.ravel(), results.items(), strict=True):
+    for ax, (name, r) in zip(axes.ravel(), options.items(), strict=True):
         plot_zmp_path(ax, r, title=name, show_nominal=name != "nominal")
     fig.suptitle("Sine task (4.1.1): ZMP path on the sole")
     save_figure(fig, folder / "fig_4_1_zmp_paths.png")
     plt.close(fig)
 
     fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
-    for name, r in results.items():
+    for name, r in options.items():
         plot_zmp_time(axes, r, label=name)
     axes[0].legend(fontsize=7)
     fig.suptitle("Sine task: ZMP against time")
@@ -124,56 +115,34 @@ def two_dof_figures(folder, *, falling_start_deg=None) -> dict:
 
     fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
     for name in ("least_norm", "least_deviation", "weighted"):
-        r = results[name]
+        r = options[name]
         plot_series(axes, r.logs["t"], r.logs["tau"], label=name, unit="(N·m)", name="τ")
     axes[0].legend(fontsize=7)
     fig.suptitle("Sine task: torques (option 1 jumps; 2 and 3 continuous)")
     save_figure(fig, folder / "fig_4_1_torques_options.png")
     plt.close(fig)
 
-    weightings = {
-        "W=diag(1,1)": [1.0, 1.0],
-        "W=diag(1,10)": [1.0, 10.0],
-        "W=diag(10,1)": [10.0, 1.0],
-    }
-    weighted = {}
-    for label, w in weightings.items():
-        weighted[label] = simulate(load_scenario("two_dof_sine", [f"controller.weights={w}"]))
     fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
     for label, r in weighted.items():
         plot_series(axes, r.logs["t"], r.logs["tau"], label=label, unit="(N·m)", name="τ")
-        deviation = np.abs(r.logs["u"] - r.logs["u_nom"]).max(axis=0)
-        numbers[f"weights_{label}"] = {
-            "max_abs_u_minus_u_nom": deviation.tolist(),
-            **r.summary,
-        }
     axes[0].legend(fontsize=7)
     fig.suptitle("Weighted option: raising w22 against w11 moves the correction to joint 2")
     save_figure(fig, folder / "fig_4_1_torques_weights.png")
     plt.close(fig)
 
-    falling = falling_start_deg if falling_start_deg is not None else 12.0
-    upright = {
-        "recovering (8°, 8°)": simulate(load_scenario("two_dof_upright")),
-        f"falling ({falling}°, {falling}°)": simulate(
-            load_scenario("two_dof_upright", [f"initial_q_deg=[{falling}, {falling}]"])
-        ),
-    }
     fig, axes = plt.subplots(2, 2, figsize=(10, 5), sharex="col")
     for col, (label, r) in enumerate(upright.items()):
         plot_series(axes[:, col], r.logs["t"], np.degrees(r.logs["q"]), unit="(deg)", name="q")
         axes[0, col].set_title(label)
-        numbers[f"upright_{label}"] = r.summary
     fig.suptitle("Upright task (4.1.2): joint angles")
     save_figure(fig, folder / "fig_4_1_upright_joints.png")
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(6, 3.5))
     plot_zmp_path(ax, list(upright.values())[1], title=list(upright)[1])
-    save_figure(fig, folder / "fig_4_1_upright_falling_zmp.png")
+    written.append(save_figure(fig, folder / "fig_4_1_upright_falling_zmp.png"))
     plt.close(fig)
-    write_json(folder / "numbers.json", numbers)
-    return numbers
+    return written
 
 
 # Section 4.2: the 7-DOF robot -------------------------------------------------
@@ -204,63 +173,64 @@ def _draw_ground_3d(ax, sole, half=0.5):
     ax.plot_surface(xx, yy, 0 * xx, color="0.85", alpha=0.3)
 
 
-def seven_dof_figures(folder, *, results=None) -> dict:
-    """Thesis figs 4.19-4.25 for the reconstructed 7-DOF robot."""
-    folder = Path(folder)
-    if results is None:
-        results = {
-            name: simulate(load_scenario(name))
-            for name in ("seven_dof_dance", "seven_dof_two_pushes", "seven_dof_strong_push")
-        }
-    dance, pushes, strong = (
-        results["seven_dof_dance"],
-        results["seven_dof_two_pushes"],
-        results["seven_dof_strong_push"],
-    )
-    numbers = {name: r.summary for name, r in results.items()}
-    numbers["dance_min_margin_m"] = float(-np.max(dance.logs["max_h_nominal"]))
+def seven_dof_figures(results: dict, folder) -> None:
+    """Thesis figs 4.19-4.25 for the reconstructed 7-DOF robot, from
+    experiments.chapter4.seven_dof_runs (replays included)."""
+    from drake_ivc.report.replay import write_replay
 
+    folder = Path(folder)
+    _dance_figure(results["seven_dof_dance"], folder)
+    for tag in ("two_pushes", "strong_push"):
+        _push_figures(tag, results[f"seven_dof_{tag}"], folder)
+    _collapse_figure(results["seven_dof_strong_push"], folder)
+    for name, result in results.items():
+        write_replay(result, folder.parent / f"replay_{name}.html")
+
+
+def _dance_figure(dance, folder):
+    margin_m = float(-np.max(dance.logs["max_h_nominal"]))
     fig, ax = plt.subplots(figsize=(6, 3.5))
     draw_sole(ax, dance.balance.sole)
     ax.plot(*dance.logs["zmp_nominal"].T, lw=1.0, label="nominal ZMP (dance)")
-    ax.set_title(
-        f"Dance: ZMP on the sole (min margin {1000 * numbers['dance_min_margin_m']:.1f} mm)"
-    )
+    ax.set_title(f"Dance: ZMP on the sole (min margin {1000 * margin_m:.1f} mm)")
     ax.legend(fontsize=7)
     save_figure(fig, folder / "fig_4_19_dance_zmp.png")
     plt.close(fig)
 
-    for tag, r in (("two_pushes", pushes), ("strong_push", strong)):
-        logs = r.logs
-        fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
-        plot_zmp_path(axes[0], r, title=f"{tag}: ZMP path")
-        axes[1].plot(logs["t"], 1000 * logs["max_h_applied"], lw=1.0, label="applied")
-        axes[1].plot(
-            logs["t"], 1000 * logs["max_h_nominal"], lw=0.8, ls="--", color="0.5", label="nominal"
-        )
-        axes[1].axhline(0.0, color="k", lw=0.8)
-        for push in r.scenario.pushes:
-            axes[1].axvline(push.time_s, color="tab:orange", lw=0.8)
-        axes[1].set_ylim(-60, 30)
-        axes[1].set_xlabel("t (s)")
-        axes[1].set_ylabel("max_i h_i (mm; 0 = on the edge)")
-        axes[1].legend(fontsize=7)
-        save_figure(fig, folder / f"fig_4_2x_{tag}_zmp.png")
-        plt.close(fig)
 
-        fig, ax = plt.subplots(figsize=(8, 3.5))
-        error = np.degrees(logs["q_des"] - logs["q"])
-        for k in range(error.shape[1]):
-            ax.plot(logs["t"], error[:, k], lw=0.9, label=f"q{k + 1}")
-        for push in r.scenario.pushes:
-            ax.axvline(push.time_s, color="tab:orange", lw=0.8)
-        ax.set_xlabel("t (s)")
-        ax.set_ylabel("q_des − q (deg)")
-        ax.legend(fontsize=7, ncol=7)
-        ax.set_title(f"{tag}: tracking errors")
-        save_figure(fig, folder / f"fig_4_2x_{tag}_errors.png")
-        plt.close(fig)
+def _push_figures(tag, r, folder):
+    logs = r.logs
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    plot_zmp_path(axes[0], r, title=f"{tag}: ZMP path")
+    axes[1].plot(logs["t"], 1000 * logs["max_h_applied"], lw=1.0, label="applied")
+    axes[1].plot(
+        logs["t"], 1000 * logs["max_h_nominal"], lw=0.8, ls="--", color="0.5", label="nominal"
+    )
+    axes[1].axhline(0.0, color="k", lw=0.8)
+    for push in r.scenario.pushes:
+        axes[1].axvline(push.time_s, color="tab:orange", lw=0.8)
+    axes[1].set_ylim(-60, 30)
+    axes[1].set_xlabel("t (s)")
+    axes[1].set_ylabel("max_i h_i (mm; 0 = on the edge)")
+    axes[1].legend(fontsize=7)
+    save_figure(fig, folder / f"fig_4_2x_{tag}_zmp.png")
+    plt.close(fig)
 
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    error = np.degrees(logs["q_des"] - logs["q"])
+    for k in range(error.shape[1]):
+        ax.plot(logs["t"], error[:, k], lw=0.9, label=f"q{k + 1}")
+    for push in r.scenario.pushes:
+        ax.axvline(push.time_s, color="tab:orange", lw=0.8)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("q_des − q (deg)")
+    ax.legend(fontsize=7, ncol=7)
+    ax.set_title(f"{tag}: tracking errors")
+    save_figure(fig, folder / f"fig_4_2x_{tag}_errors.png")
+    plt.close(fig)
+
+
+def _collapse_figure(strong, folder):
     fig = plt.figure(figsize=(7, 6))
     ax = fig.add_subplot(projection="3d")
     _draw_ground_3d(ax, strong.balance.sole)
@@ -288,5 +258,84 @@ def seven_dof_figures(folder, *, results=None) -> dict:
     ax.set_title("strong push: the collapse")
     save_figure(fig, folder / "fig_4_2x_collapse_3d.png")
     plt.close(fig)
-    write_json(folder / "numbers_seven_dof.json", numbers)
-    return numbers
+
+
+# Sweeps ------------------------------------------------------------------------
+
+_BASIN_COLOURS = {"nominal_ok": "tab:blue", "corrected_ok": "tab:green", "fell": "tab:red"}
+
+
+def basin_figure(basin: dict, path, *, title="Basin of balance (thesis fig. 4.17)"):
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    from drake_ivc.experiments.sweeps import BASIN_CLASSES
+
+    q1, q2 = np.array(basin["q1_deg"]), np.array(basin["q2_deg"])
+    index = np.array([[BASIN_CLASSES.index(c) for c in row] for row in basin["class"]])
+    step = (q1[1] - q1[0]) if len(q1) > 1 else 1.0
+    extent = [q1[0] - step / 2, q1[-1] + step / 2, q2[0] - step / 2, q2[-1] + step / 2]
+    fig, ax = plt.subplots(figsize=(5.5, 5))
+    cmap = ListedColormap([_BASIN_COLOURS[c] for c in BASIN_CLASSES])
+    # class[i][j] is q1[i], q2[j]: put q1 on x, q2 on y.
+    ax.imshow(index.T, origin="lower", extent=extent, cmap=cmap, vmin=-0.5, vmax=2.5)
+    if len(q1) > 1:
+        ax.contour(q1, q2, (index == 0).T.astype(float), levels=[0.5], colors="k", linewidths=1.2)
+    ax.set_xlabel("q1(0) (deg)")
+    ax.set_ylabel("q2(0) (deg)")
+    ax.set_title(title, fontsize=10)
+    ax.legend(
+        handles=[Patch(color=_BASIN_COLOURS[c], label=c) for c in BASIN_CLASSES]
+        + [Patch(facecolor="none", edgecolor="k", label="nominal-only basin")],
+        loc="upper right",
+        fontsize=7,
+    )
+    save_figure(fig, path)
+    plt.close(fig)
+
+
+def push_envelope_figure(envelope: dict, path):
+    theta = np.radians(envelope["theta_deg"] + envelope["theta_deg"][:1])
+
+    def closed(key):
+        values = [np.nan if v is None else v for v in envelope[key]]
+        return values + values[:1]
+
+    fig = plt.figure(figsize=(5.5, 5.5))
+    ax = fig.add_subplot(projection="polar")
+    ax.plot(theta, closed("invariance_Ns"), "o-", label="survived, invariance control")
+    ax.plot(theta, closed("nominal_zmp_inside_Ns"), "s-", label="ZMP inside, nominal control")
+    ax.plot(theta, closed("lip_bound_Ns"), "k--", label="LIP ankle bound m·ω·d(θ)")
+    ax.set_title("Push envelope at the torso (N·s); θ = 0 is +x", fontsize=10)
+    ax.legend(loc="lower left", fontsize=7, bbox_to_anchor=(-0.1, -0.15))
+    save_figure(fig, path)
+    plt.close(fig)
+
+
+def comparison_figure(result, path):
+    from drake_ivc.experiments.registry import COMPARISON_MODES
+
+    labels = list(result["runs"])
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    x = np.arange(len(labels))
+    for k, controller in enumerate(COMPARISON_MODES):
+        rows = [result["runs"][label][controller] for label in labels]
+        axes[0].bar(
+            x + 0.27 * (k - 1),
+            [max(r["max_torque_jump_Nm"], 1e-4) for r in rows],
+            0.27,
+            label=controller,
+        )
+        axes[1].bar(
+            x + 0.27 * (k - 1),
+            [max(r["switches_per_s"], 1e-2) for r in rows],
+            0.27,
+            label=controller,
+        )
+    for ax, title in zip(axes, ("max torque jump (N·m)", "mode/edge switches per s"), strict=True):
+        ax.set_yscale("log")
+        ax.set_xticks(x, labels, rotation=20, fontsize=7)
+        ax.set_title(title, fontsize=9)
+    axes[0].legend(fontsize=7)
+    save_figure(fig, path)
+    plt.close(fig)

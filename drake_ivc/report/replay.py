@@ -82,11 +82,7 @@ def _rigid_parts(plant):
     return parts
 
 
-def write_replay(result, path, *, frames_per_second: int = 30) -> str:
-    """Writes the replay HTML of a SimulationResult; returns the object paths."""
-    plant = result.balance.plant
-    sole = result.balance.sole
-    logs = result.logs
+def _quiet_meshcat() -> Meshcat:
     drake_log = logging.getLogger("drake")
     level = drake_log.level
     drake_log.setLevel(logging.WARNING)  # not "Meshcat listening ..." per replay
@@ -95,30 +91,53 @@ def write_replay(result, path, *, frames_per_second: int = 30) -> str:
     finally:
         drake_log.setLevel(level)
     meshcat.Delete()
-    names = []
+    return meshcat
 
-    # Ground and sole (static).
+
+def _set_scene(meshcat, sole, parts) -> list[str]:
+    """Ground, sole outline, the robot's parts, ZMP markers, push arrow."""
     meshcat.SetObject("ground", Cylinder(0.6, 0.002), Rgba(0.85, 0.85, 0.85, 1.0))
     meshcat.SetTransform("ground", RigidTransform([0.07, 0.0, -0.0015]))
     closed = np.vstack([sole.vertices, sole.vertices[:1]])
     outline = np.vstack([closed.T, np.full(len(closed), 0.0005)])
     meshcat.SetLine("sole", outline, 3.0, Rgba(0.1, 0.5, 0.1, 1.0))
-    names += ["ground", "sole"]
-
-    parts = _rigid_parts(plant)
     for body, shapes in parts:
         for name, _, shape, rgba in shapes:
             meshcat.SetObject(f"robot/{body.name()}/{name}", shape, rgba)
-    names += [f"robot/{body.name()}" for body, _ in parts]
     meshcat.SetObject("zmp", Sphere(0.008), Rgba(0.85, 0.1, 0.1, 1.0))
     meshcat.SetObject("zmp_nominal", Sphere(0.006), Rgba(0.5, 0.5, 0.5, 0.8))
     meshcat.SetObject("push", Cylinder(0.006, 0.15), Rgba(0.95, 0.55, 0.0, 1.0))
-    names += ["zmp", "zmp_nominal", "push"]
+    return ["ground", "sole", *(f"robot/{body.name()}" for body, _ in parts)] + [
+        "zmp",
+        "zmp_nominal",
+        "push",
+    ]
 
+
+def _set_push(animation, frame, plant, context, pushes, t, force) -> None:
+    """The arrow at the push acting at t (the logged force says whether one is)."""
+    acting = bool(np.linalg.norm(force) > 0)
+    if acting:
+        push = next((p for p in pushes if p.time_s <= t < p.time_s + p.duration_s), pushes[0])
+        body = plant.GetBodyByName(push.body)
+        p_W = plant.EvalBodyPoseInWorld(context, body) @ np.asarray(push.p_BoBq_B)
+        direction = force / np.linalg.norm(force)
+        X, _ = _segment_pose(p_W - 0.15 * direction, p_W)
+        animation.SetTransform(frame, "push", X)
+    animation.SetProperty(frame, "push", "visible", acting)
+
+
+def write_replay(result, path, *, frames_per_second: int = 30) -> list[str]:
+    """Writes the replay HTML of a SimulationResult; returns the object paths."""
+    plant = result.balance.plant
+    logs = result.logs
+    meshcat = _quiet_meshcat()
+    parts = _rigid_parts(plant)
+    names = _set_scene(meshcat, result.balance.sole, parts)
     animation = MeshcatAnimation(frames_per_second)
     context = plant.CreateDefaultContext()
     t = logs["t"]
-    push_bodies = {p.body: p for p in result.scenario.pushes} if result.scenario else {}
+    pushes = result.scenario.pushes if result.scenario else []
     frame_times = np.arange(0.0, t[-1] if len(t) else 0.0, 1.0 / frames_per_second)
     for frame, time_s in enumerate(frame_times):
         k = min(int(np.searchsorted(t, time_s)), len(t) - 1)
@@ -131,16 +150,10 @@ def write_replay(result, path, *, frames_per_second: int = 30) -> str:
         animation.SetTransform(
             frame, "zmp_nominal", RigidTransform([*logs["zmp_nominal"][k], 0.001])
         )
-        force = logs["push_force"][k]
-        acting = bool(np.linalg.norm(force) > 0)
-        if acting:
-            push = next(iter(push_bodies.values()))
-            body = plant.GetBodyByName(push.body)
-            p_W = plant.EvalBodyPoseInWorld(context, body) @ np.asarray(push.p_BoBq_B)
-            direction = force / np.linalg.norm(force)
-            X, _ = _segment_pose(p_W - 0.15 * direction, p_W)
-            animation.SetTransform(frame, "push", X)
-        animation.SetProperty(frame, "push", "visible", acting)
+        if pushes:
+            _set_push(animation, frame, plant, context, pushes, t[k], logs["push_force"][k])
+        else:
+            animation.SetProperty(frame, "push", "visible", False)
     meshcat.SetAnimation(animation)
     meshcat.SetCameraPose(camera_in_world=[1.3, -1.6, 0.9], target_in_world=[0.05, 0.0, 0.35])
     write_text(path, meshcat.StaticHtml())

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from pydrake.multibody.parsing import Parser
+from pydrake.multibody.parsing import PackageMap, Parser
 
 from drake_ivc.errors import ModelError
 
@@ -22,11 +22,31 @@ def _sdf_dir() -> Path:
 SDF_DIR = _sdf_dir()
 
 
+def make_package_map() -> PackageMap:
+    """Drake's default packages and package://drake_ivc (the sdf/ folder)."""
+    packages = PackageMap()
+    packages.AddPackageXml(str(SDF_DIR / "package.xml"))
+    return packages
+
+
 def make_parser(plant) -> Parser:
     """A Parser that resolves package://drake_ivc/<file> to sdf/<file>."""
     parser = Parser(plant)
     parser.package_map().AddPackageXml(str(SDF_DIR / "package.xml"))
     return parser
+
+
+def resolve_model_path(model_file: str) -> Path | None:
+    """The file behind a scenario's robot.model_file (None for a URL of
+    another package: Drake's parser resolves those)."""
+    prefix = "package://drake_ivc/"
+    if model_file.startswith(prefix):
+        return SDF_DIR / model_file[len(prefix) :]
+    if "://" in model_file:
+        packages = PackageMap()
+        name, _, rest = model_file.partition("://")[2].partition("/")
+        return Path(packages.GetPath(name)) / rest if packages.Contains(name) else None
+    return Path(model_file)
 
 
 def parse_robot(plant, *, model_file: str, stance_foot_body: str):

@@ -1,4 +1,5 @@
-"""The sole polygon (the safe area for the ZMP) as outward half-planes.
+"""The sole polygon (the safe area for the ZMP) as outward half-planes
+(docs/method.md §3).
 
 Edge i runs from hull vertex i to vertex i+1 in counter-clockwise order
 (seen from above, z up); its outward unit normal n_i and offset d_i describe
@@ -39,6 +40,55 @@ def _convex_hull_indices(points: np.ndarray) -> list[int]:
     return lower[:-1] + upper[:-1]
 
 
+def _checked_points(vertices) -> np.ndarray:
+    """The vertices as a (k, 2) array of distinct finite numbers, k ≥ 3."""
+    try:
+        points = np.array(vertices, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise PolygonError(f"sole polygon: vertices must be numbers ({e})") from None
+    if points.ndim != 2 or points.shape[1] != 2:
+        raise PolygonError(
+            f"sole polygon: expected a list of [x, y] vertices, got shape {points.shape}"
+        )
+    if len(points) < 3:
+        raise PolygonError(f"sole polygon: needs at least 3 vertices, got {len(points)}")
+    if not np.all(np.isfinite(points)):
+        raise PolygonError("sole polygon: vertices must be finite numbers")
+    k = len(points)
+    for i in range(k):
+        for j in range(i + 1, k):
+            if np.allclose(points[i], points[j], rtol=0.0, atol=1e-12):
+                raise PolygonError(
+                    f"sole polygon: vertices {i} and {j} repeat the point {points[i].tolist()}"
+                )
+    return points
+
+
+def _counter_clockwise_hull(points) -> list[int]:
+    """The vertex indices in counter-clockwise order from vertex 0, if the
+    polygon is strictly convex and listed in order around its boundary."""
+    k = len(points)
+    hull = _convex_hull_indices(points)
+    if len(hull) != k:
+        missing = sorted(set(range(k)) - set(hull))
+        raise PolygonError(
+            "sole polygon is not convex: vertices "
+            + ", ".join(f"{i} {points[i].tolist()}" for i in missing)
+            + " are not corners of its convex hull"
+        )
+    # The listed order must trace the hull (either direction); otherwise the
+    # listed polygon is self-intersecting.
+    start = hull.index(0)
+    ccw = hull[start:] + hull[:start]
+    cw = [ccw[0]] + ccw[:0:-1]
+    if list(range(k)) not in (ccw, cw):
+        raise PolygonError(
+            "sole polygon is not convex: its vertices, in the order given, "
+            "do not trace the boundary of their convex hull (self-intersecting)"
+        )
+    return ccw
+
+
 class SolePolygon:
     """A strictly convex sole polygon in the ground (world) xy plane.
 
@@ -50,43 +100,8 @@ class SolePolygon:
     """
 
     def __init__(self, *, vertices, p_WAnkle_xy=None):
-        try:
-            points = np.array(vertices, dtype=float)
-        except (TypeError, ValueError) as e:
-            raise PolygonError(f"sole polygon: vertices must be numbers ({e})") from None
-        if points.ndim != 2 or points.shape[1] != 2:
-            raise PolygonError(
-                f"sole polygon: expected a list of [x, y] vertices, got shape {points.shape}"
-            )
-        if len(points) < 3:
-            raise PolygonError(f"sole polygon: needs at least 3 vertices, got {len(points)}")
-        if not np.all(np.isfinite(points)):
-            raise PolygonError("sole polygon: vertices must be finite numbers")
-        k = len(points)
-        for i in range(k):
-            for j in range(i + 1, k):
-                if np.allclose(points[i], points[j], rtol=0.0, atol=1e-12):
-                    raise PolygonError(
-                        f"sole polygon: vertices {i} and {j} repeat the point {points[i].tolist()}"
-                    )
-        hull = _convex_hull_indices(points)
-        if len(hull) != k:
-            missing = sorted(set(range(k)) - set(hull))
-            raise PolygonError(
-                "sole polygon is not convex: vertices "
-                + ", ".join(f"{i} {points[i].tolist()}" for i in missing)
-                + " are not corners of its convex hull"
-            )
-        # The listed order must trace the hull (either direction); otherwise the
-        # listed polygon is self-intersecting.
-        start = hull.index(0)
-        ccw = hull[start:] + hull[:start]
-        cw = [ccw[0]] + ccw[:0:-1]
-        if list(range(k)) not in (ccw, cw):
-            raise PolygonError(
-                "sole polygon is not convex: its vertices, in the order given, "
-                "do not trace the boundary of their convex hull (self-intersecting)"
-            )
+        points = _checked_points(vertices)
+        ccw = _counter_clockwise_hull(points)
         #: (k, 2) vertices in counter-clockwise order, starting at the first given.
         self.vertices = points[ccw]
         #: Indices into the given vertex list, matching ``vertices``.
@@ -99,7 +114,7 @@ class SolePolygon:
         self.offsets = np.einsum("ij,ij->i", self.normals, self.vertices)
         self._corners: dict[tuple[int, int], tuple[int, bool]] = {}
         #: (k + 1, 3): rows (n_i, −d_i), then (0, 0, 1). Applied to the ZMP's
-        #: stacked (N, D) they give D·h_i and D (invariance_switch.decide).
+        #: stacked (N, D) they give D·h_i and D (the switch's decide).
         self.edge_rows = np.vstack(
             [np.column_stack([self.normals, -self.offsets]), [0.0, 0.0, 1.0]]
         )

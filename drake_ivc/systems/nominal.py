@@ -1,4 +1,4 @@
-"""The nominal controller's PD law on the auxiliary input (thesis-spec §2):
+"""The nominal controller's PD law on the auxiliary input (docs/method.md §2):
 
     u_nom = q̈_des + K_D (q̇_des − q̇) + K_P (q_des − q)
 

@@ -1,4 +1,5 @@
-"""Pushes: short constant-force pulses on a body, as spatial forces.
+"""Pushes: short constant-force pulses on a body, as spatial forces
+(docs/method.md §7).
 
 A push delivers the impulse J (N·s, world frame) as F = J / duration over
 [time_s, time_s + duration_s). The force is discrete state changed only by
@@ -15,7 +16,6 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
 from pydrake.systems.framework import LeafSystem
 
-from drake_ivc.errors import ScenarioError
 
 # Each edge is a periodic event whose first firing is the edge; this period
 # pushes the second firing beyond any simulation (s).
@@ -37,37 +37,19 @@ class Pusher(LeafSystem):
 
     Args:
         plant: the finalized MultibodyPlant.
-        pushes: a list of scenario.PushConfig.
+        pushes: a list of scenario.PushConfig, checked by scenario.check
+            and scenario.bind.
     """
 
     def __init__(self, *, plant, pushes):
         super().__init__()
         self._pushes = []
-        for k, push in enumerate(pushes):
-            J = np.asarray(push.impulse_Ns, dtype=float)
-            p = np.asarray(push.p_BoBq_B, dtype=float)
-            if J.shape != (3,) or p.shape != (3,):
-                raise ScenarioError(f"pushes[{k}]: impulse_Ns and p_BoBq_B must be 3-vectors")
-            if not (np.all(np.isfinite(J)) and np.all(np.isfinite(p))):
-                raise ScenarioError(f"pushes[{k}]: impulse_Ns and p_BoBq_B must be finite")
-            if not (np.isfinite(push.duration_s) and push.duration_s > 0):
-                raise ScenarioError(f"pushes[{k}]: duration_s must be > 0")
-            if not (np.isfinite(push.time_s) and push.time_s >= 0):
-                raise ScenarioError(f"pushes[{k}]: time_s must be >= 0")
-            if not plant.HasBodyNamed(push.body):
-                raise ScenarioError(f"pushes[{k}]: the model has no body named {push.body!r}")
-            body = plant.GetBodyByName(push.body)
-            if plant.IsAnchored(body):
-                raise ScenarioError(
-                    f"pushes[{k}]: body {push.body!r} is welded to the world; a push there "
-                    "would do nothing"
-                )
-            body_index = body.index()
-            with np.errstate(over="ignore"):
-                F_W = J / push.duration_s
-            if not np.all(np.isfinite(F_W)):
-                raise ScenarioError(f"pushes[{k}]: impulse_Ns / duration_s overflows")
-            self._pushes.append((push.time_s, push.duration_s, F_W, body_index, p))
+        for push in pushes:
+            # Checked by scenario.check and scenario.bind.
+            F_W = np.asarray(push.impulse_Ns, dtype=float) / push.duration_s
+            body_index = plant.GetBodyByName(push.body).index()
+            p_BoBq_B = np.asarray(push.p_BoBq_B, dtype=float)
+            self._pushes.append((push.time_s, push.duration_s, F_W, body_index, p_BoBq_B))
         # Which pushes act now (1/0 each); changed only at the pulse edges.
         self._active_state = self.DeclareDiscreteState(max(len(self._pushes), 1))
         for start, duration, *_ in self._pushes:

@@ -1,4 +1,5 @@
-"""The QP safety filter (beyond the thesis): every edge at once.
+"""The QP safety filter (beyond the thesis): every edge at once
+(docs/method.md §6).
 
 Each control step: minimise ‖W⁻¹(u − u_nom)‖² subject to h_i(u) ≤ −margin for
 every edge i, written linearly by multiplying with the positive denominator,

@@ -1,0 +1,148 @@
+"""Every experiment the project runs, declared once, as data: the named runs
+(built-in scenarios with typed changes), the reference tapes, the sweeps'
+scenarios, the controller comparison's cases, and the report's experiments
+with their presets. The report, figures, tapes, bench, sweeps and
+``reproduce`` all read this module."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from drake_ivc.scenario import Scenario, load_scenario, vary
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A built-in scenario with typed changes at dotted keys."""
+
+    scenario: str
+    changes: dict = field(default_factory=dict)
+
+    def build(self, more: dict | None = None) -> Scenario:
+        """The checked Scenario, with ``more`` changes on top."""
+        return vary(load_scenario(self.scenario), {**self.changes, **(more or {})})
+
+
+# Thesis 4.1.1: the sine task under each solution option and weighting.
+SINE_OPTIONS = {
+    "nominal": Variant("two_dof_sine", {"controller.mode": "nominal"}),
+    "least_norm": Variant("two_dof_sine", {"controller.solution": "least_norm"}),
+    "least_deviation": Variant("two_dof_sine", {"controller.solution": "least_deviation"}),
+    "weighted": Variant("two_dof_sine", {"controller.solution": "weighted"}),
+}
+SINE_WEIGHTS = {
+    "W=diag(1,1)": Variant("two_dof_sine", {"controller.weights": [1.0, 1.0]}),
+    "W=diag(1,10)": Variant("two_dof_sine", {"controller.weights": [1.0, 10.0]}),
+    "W=diag(10,1)": Variant("two_dof_sine", {"controller.weights": [10.0, 1.0]}),
+}
+# Thesis 4.1.2: upright from rest at (a, a); the scenario's own start is (8°, 8°).
+UPRIGHT = Variant("two_dof_upright")
+# Thesis 4.2: the reconstructed 7-DOF robot.
+SEVEN_DOF = {
+    name: Variant(name)
+    for name in ("seven_dof_dance", "seven_dof_two_pushes", "seven_dof_strong_push")
+}
+# Fall only by the thesis's rules (the foot may need to pull on the ground).
+THESIS_FALL_RULE = {"robot.stop_on_foot_unloaded": False}
+
+# Reference tapes: name -> the run they record.
+TAPES = {
+    "two_dof_sine_weighted": SINE_OPTIONS["weighted"],
+    "seven_dof_two_pushes": SEVEN_DOF["seven_dof_two_pushes"],
+}
+# What bench times, per robot, and the uncorrected dance.
+BENCH = {"two_dof": Variant("two_dof_sine"), "seven_dof": SEVEN_DOF["seven_dof_two_pushes"]}
+BENCH_DANCE = SEVEN_DOF["seven_dof_dance"]
+
+# The sweeps' base scenarios, per robot.
+BASIN = {"two_dof": Variant("two_dof_upright")}
+PUSH_ENVELOPE = {"seven_dof": SEVEN_DOF["seven_dof_strong_push"]}
+# Basin runs stop once settled this close (deg, deg/s) with the ZMP 10 mm
+# inside: the class is decided by then (tests/test_sweeps.py checks it).
+BASIN_SETTLED_DEG = 0.5
+
+# Algorithm 1, Algorithm 2 and the QP side by side: (label, run).
+COMPARISON_MODES = ("basic", "invariance", "qp")
+COMPARISON_CASES = (
+    ("two_dof_sine", Variant("two_dof_sine")),
+    ("upright (8, 8)", Variant("two_dof_upright", {"initial_q_deg": [8.0, 8.0]})),
+    ("upright (-7, -3)", Variant("two_dof_upright", {"initial_q_deg": [-7.0, -3.0]})),
+    ("upright (5, -8), corner", Variant("two_dof_upright", {"initial_q_deg": [5.0, -8.0]})),
+    ("seven_dof_two_pushes", SEVEN_DOF["seven_dof_two_pushes"]),
+)
+
+
+@dataclass(frozen=True)
+class Preset:
+    """How fine the report's sweeps are."""
+
+    basin_grid: int
+    comparison_grid: int
+    push_directions: int
+    upright_tolerance_deg: float
+    push_tolerance_Ns: float
+
+
+PRESETS = {
+    "full": Preset(41, 21, 16, 0.01, 0.05),
+    "default": Preset(21, 11, 8, 0.01, 0.05),
+    # For the browser test of the page: every experiment, coarsely.
+    "quick": Preset(3, 3, 2, 1.0, 0.5),
+}
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One entry of the report: ``compute`` names a function of
+    experiments.chapter4, called with ``settings(preset, numbers so far)``
+    (plus ``store`` and ``workers`` when it sweeps); ``scenarios`` are the
+    built-in scenarios it varies (their resolved contents key its cache)."""
+
+    name: str  # report/data/<name>.json; the claims read it by this name
+    compute: str
+    settings: object  # (Preset, dict of earlier numbers) -> dict of keyword arguments
+    scenarios: tuple[str, ...]
+    sweeps: bool = False
+
+
+def _falling_start(numbers) -> float:
+    # Just past the bisected limit: a start that falls (4.1.2's figure).
+    return round(numbers["upright_limit"]["smallest_falling_a_deg"] + 0.5, 2)
+
+
+EXPERIMENTS = (
+    Experiment(
+        "upright_limit",
+        "upright_limit",
+        lambda p, n: {"tolerance_deg": p.upright_tolerance_deg},
+        ("two_dof_upright", "two_dof_sine"),
+    ),
+    Experiment(
+        "two_dof_runs",
+        "two_dof_runs",
+        lambda p, n: {"falling_start_deg": _falling_start(n)},
+        ("two_dof_sine", "two_dof_upright"),
+    ),
+    Experiment(
+        "basin",
+        "basin",
+        lambda p, n: {"grid": p.basin_grid, "range_deg": 20.0},
+        ("two_dof_upright",),
+        sweeps=True,
+    ),
+    Experiment("seven_dof_runs", "seven_dof_runs", lambda p, n: {}, tuple(SEVEN_DOF)),
+    Experiment(
+        "envelope",
+        "envelope",
+        lambda p, n: {"directions": p.push_directions, "tolerance_Ns": p.push_tolerance_Ns},
+        ("seven_dof_strong_push",),
+        sweeps=True,
+    ),
+    Experiment(
+        "controllers",
+        "controllers",
+        lambda p, n: {"grid": p.comparison_grid},
+        ("two_dof_sine", "two_dof_upright", "seven_dof_two_pushes"),
+        sweeps=True,
+    ),
+)

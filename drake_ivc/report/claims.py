@@ -1,0 +1,358 @@
+"""The report's claims: for each claim of the thesis (and each finding
+beyond it), which experiments' numbers it reads, the numbers it shows, and
+the rule that gives its verdict."""
+
+from __future__ import annotations
+
+import statistics
+from dataclasses import dataclass
+
+from drake_ivc.simulation import ZMP_EXIT_TOLERANCE_M
+
+
+@dataclass
+class Claim:
+    section: str
+    claim: str  # the thesis's claim, one line
+    numbers: dict  # ours
+    figures: list  # paths relative to the report folder
+    verdict: str  # "reproduced" | "differs" | "new" (beyond the thesis)
+    how: str = ""  # how it differs, or what supports it
+
+
+def _claims_4_1_1_options(n: dict) -> list[Claim]:
+    fig = "fig/"
+    nom, opt1 = n["sine_nominal"], n["sine_least_norm"]
+    opt2, opt3 = n["sine_least_deviation"], n["sine_weighted"]
+    claims = [
+        Claim(
+            "4.1.1",
+            "Nominal control alone: the ZMP leaves the sole within the first second.",
+            {
+                "first_zmp_exit_s": nom["first_zmp_exit_s"],
+                "max_zmp_violation_m": nom["max_zmp_violation_m"],
+            },
+            [fig + "fig_4_1_zmp_paths.png", fig + "fig_4_1_zmp_time.png"],
+            "reproduced" if nom["zmp_left_sole"] and nom["first_zmp_exit_s"] < 1.0 else "differs",
+        )
+    ]
+    continuous_jump = max(opt2["max_torque_jump_Nm"], opt3["max_torque_jump_Nm"])
+    ok1 = (
+        opt1["max_zmp_violation_m"] <= ZMP_EXIT_TOLERANCE_M
+        and opt1["max_torque_jump_Nm"] > 5 * continuous_jump
+    )
+    claims.append(
+        Claim(
+            "4.1.1",
+            "Option 1 (least norm) holds the ZMP on the boundary, but the ZMP and the torques "
+            "jump.",
+            {
+                "max_zmp_violation_m": opt1["max_zmp_violation_m"],
+                "max_torque_jump_Nm": opt1["max_torque_jump_Nm"],
+                "max_zmp_step_m": opt1["max_zmp_step_m"],
+                "continuous_options_max_torque_jump_Nm": continuous_jump,
+            },
+            [fig + "fig_4_1_torques_options.png"],
+            "reproduced" if ok1 else "differs",
+            "torque jump compared with options 2/3, whose largest step change is the 1 ms "
+            "sampling of a continuous torque",
+        )
+    )
+    return claims
+
+
+def _claims_4_1_1_continuous(n: dict) -> list[Claim]:
+    fig = "fig/"
+    nom, opt2, opt3 = n["sine_nominal"], n["sine_least_deviation"], n["sine_weighted"]
+    claims = []
+    nominal_jump = nom["max_torque_jump_Nm"]
+    ok23 = all(
+        o["max_zmp_violation_m"] <= ZMP_EXIT_TOLERANCE_M
+        and o["max_torque_jump_Nm"] <= 1.5 * nominal_jump
+        for o in (opt2, opt3)
+    )
+    claims.append(
+        Claim(
+            "4.1.1",
+            "Options 2 and 3 keep the ZMP on the sole with a continuous ZMP path and torques.",
+            {
+                "least_deviation_max_torque_jump_Nm": opt2["max_torque_jump_Nm"],
+                "weighted_max_torque_jump_Nm": opt3["max_torque_jump_Nm"],
+                "nominal_max_torque_jump_Nm": nominal_jump,
+                "least_deviation_max_zmp_step_m": opt2["max_zmp_step_m"],
+                "weighted_max_zmp_step_m": opt3["max_zmp_step_m"],
+            },
+            [fig + "fig_4_1_torques_options.png", fig + "fig_4_1_zmp_paths.png"],
+            "reproduced" if ok23 else "differs",
+            "a torque step no larger than 1.5x the nominal run's 1 ms sampling step counts "
+            "as continuous",
+        )
+    )
+    w11 = n["weights_W=diag(1,1)"]["max_abs_u_minus_u_nom"]
+    w110 = n["weights_W=diag(1,10)"]["max_abs_u_minus_u_nom"]
+    ratio_equal, ratio_raised = w11[1] / w11[0], w110[1] / w110[0]
+    claims.append(
+        Claim(
+            "4.1.1",
+            "Option 3: raising w22 against w11 shifts the corrective effort from joint 1 to "
+            "joint 2 (equal weights = option 2).",
+            {
+                "W=diag(1,1) max|u-u_nom| per joint": w11,
+                "W=diag(1,10) max|u-u_nom| per joint": w110,
+                "joint2/joint1 ratio, equal weights": ratio_equal,
+                "joint2/joint1 ratio, w22=10": ratio_raised,
+                "weighted equals least_deviation (torque jump)": opt3["max_torque_jump_Nm"]
+                == opt2["max_torque_jump_Nm"],
+            },
+            [fig + "fig_4_1_torques_weights.png"],
+            "reproduced" if ratio_raised > 10 * ratio_equal else "differs",
+        )
+    )
+    return claims
+
+
+def _claims_4_1_2(limit: dict, n: dict) -> list[Claim]:
+    rec, fall = limit["recovering"], limit["falling"]
+    ok = (
+        rec["corrective_steps"] > 0
+        and rec["outcome"] == "balanced"
+        and fall["outcome"] == "fell"
+        and not fall["zmp_left_sole"]
+    )
+    return [
+        Claim(
+            "4.1.2",
+            "Upright from rest at (a, a), W = I: a small a recovers with the corrective "
+            "controller used; a slightly larger a falls although the ZMP never leaves the sole.",
+            {
+                "largest_recovering_a_deg": limit["largest_recovering_a_deg"],
+                "smallest_falling_a_deg": limit["smallest_falling_a_deg"],
+                "recovering_corrective_steps": rec["corrective_steps"],
+                "falling_fall_reason": fall["fall_reason"],
+                "falling_fall_time_s": fall["fall_time_s"],
+                "falling_max_zmp_violation_m": fall["max_zmp_violation_m"],
+            },
+            ["fig/fig_4_1_upright_joints.png", "fig/fig_4_1_upright_falling_zmp.png"],
+            "reproduced" if ok else "differs",
+            "bisection to 0.01 deg; a fall is a joint beyond 90 deg or the foot unloaded "
+            "(D(u) <= 0, the ground would have to pull)",
+        )
+    ]
+
+
+def _claims_basin(basin: dict) -> list[Claim]:
+    classes = basin["class"]
+    g = len(classes)
+    q1_mismatch = sum(classes[i][j] != classes[g - 1 - i][j] for i in range(g) for j in range(g))
+    q2_mismatch = sum(classes[i][j] != classes[i][g - 1 - j] for i in range(g) for j in range(g))
+    ok = q1_mismatch == 0 and q2_mismatch > 0 and basin["counts"]["corrected_ok"] > 0
+    return [
+        Claim(
+            "4.1.2",
+            "Basin map (fig. 4.17): blue/green/red starts; symmetric under q1 -> -q1, "
+            "asymmetric under q2 -> -q2; invariance control enlarges the balanced region.",
+            {
+                "grid": f"{g}x{g}, q in [{basin['q1_deg'][0]}, {basin['q1_deg'][-1]}] deg",
+                "counts": basin["counts"],
+                "cells differing from their q1 mirror": q1_mismatch,
+                "cells differing from their q2 mirror": q2_mismatch,
+                "sweep wall time (s)": basin["wall_s"],
+            },
+            ["fig/fig_4_17_basin.png"],
+            "reproduced" if ok else "differs",
+        )
+    ]
+
+
+def _claims_seven_dof_dance_and_pushes(n: dict) -> list[Claim]:
+    dance, two = n["seven_dof_dance"], n["seven_dof_two_pushes"]
+    e2 = n["extra"]["seven_dof_two_pushes"]
+    margin = n["dance_min_margin_m"]
+    claims = [
+        Claim(
+            "4.2",
+            "Dance on one foot: the nominal ZMP stays inside the sole, along an arc.",
+            {"smallest margin (mm)": 1000 * margin, "corrective_steps": dance["corrective_steps"]},
+            ["fig/fig_4_19_dance_zmp.png", "replay_seven_dof_dance.html"],
+            "reproduced" if margin > 0 else "differs",
+            "the reconstructed model was chosen for this (sdf/README.md): not independent",
+        )
+    ]
+    survived = (
+        two["outcome"] == "balanced"
+        and len(e2["corrective_episode_starts_s"]) >= 2
+        and two["final_tracking_error_deg"] < 1.0
+    )
+    claims.append(
+        Claim(
+            "4.2",
+            "Two pushes (2.6 N·s along x at 1 s, 2.3 N·s along y at 3 s) under invariance "
+            "control: the ZMP reaches the boundary twice, is held there, and the tracking "
+            "errors die out.",
+            {
+                "outcome": two["outcome"],
+                "fall_reason": two["fall_reason"],
+                "fall_time_s": two["fall_time_s"],
+                "corrective episodes start at (s)": e2["corrective_episode_starts_s"],
+                "final_tracking_error_deg": two["final_tracking_error_deg"],
+                "max_zmp_violation_m": two["max_zmp_violation_m"],
+                "thesis fall rule only: outcome": e2["thesis_rule"]["outcome"],
+                "thesis fall rule only: fall_reason": e2["thesis_rule"]["fall_reason"],
+                "thesis fall rule only: fall_time_s": e2["thesis_rule"]["fall_time_s"],
+                "foot would unload at (s)": e2["thesis_rule"]["foot_unloaded_s"],
+            },
+            [
+                "fig/fig_4_2x_two_pushes_zmp.png",
+                "fig/fig_4_2x_two_pushes_errors.png",
+                "replay_seven_dof_two_pushes.html",
+            ],
+            "reproduced" if survived else "differs",
+            "outcomes were a secondary criterion of the model choice (sdf/README.md)",
+        )
+    )
+    return claims
+
+
+def _claims_seven_dof_nominal_and_collapse(n: dict) -> list[Claim]:
+    strong = n["seven_dof_strong_push"]
+    e2, es = n["extra"]["seven_dof_two_pushes"], n["extra"]["seven_dof_strong_push"]
+    claims = []
+    claims.append(
+        Claim(
+            "4.2",
+            "Under the same pushes the nominal controller alone lets the ZMP leave the sole.",
+            {
+                "nominal zmp_left_sole": e2["nominal"]["zmp_left_sole"],
+                "nominal first_zmp_exit_s": e2["nominal"]["first_zmp_exit_s"],
+                "nominal max_zmp_violation_m": e2["nominal"]["max_zmp_violation_m"],
+            },
+            [],
+            "reproduced" if e2["nominal"]["zmp_left_sole"] else "differs",
+        )
+    )
+    thesis_strong = es["thesis_rule"]
+    collapse = (
+        strong["outcome"] == "fell"
+        and not strong["zmp_left_sole"]
+        and thesis_strong["fall_reason"] == "link_below_ground"
+    )
+    claims.append(
+        Claim(
+            "4.2",
+            "One 3.0 N·s push along x at 1 s: the robot collapses (a link reaches the ground, "
+            "about 1.7 s after the push) although the ZMP never leaves the sole.",
+            {
+                "outcome": strong["outcome"],
+                "fall_reason": strong["fall_reason"],
+                "fall_time_s": strong["fall_time_s"],
+                "zmp_left_sole": strong["zmp_left_sole"],
+                "thesis fall rule only: fall_reason": thesis_strong["fall_reason"],
+                "thesis fall rule only: fall_time_s": thesis_strong["fall_time_s"],
+                "foot would unload at (s)": thesis_strong["foot_unloaded_s"],
+            },
+            [
+                "fig/fig_4_2x_collapse_3d.png",
+                "fig/fig_4_2x_strong_push_zmp.png",
+                "fig/fig_4_2x_strong_push_errors.png",
+                "replay_seven_dof_strong_push.html",
+            ],
+            "reproduced" if collapse else "differs",
+        )
+    )
+    return claims
+
+
+def _claims_envelope(env: dict) -> list[Claim]:
+    theta = env["theta_deg"]
+
+    def along(key, angle):
+        return env[key][theta.index(angle)] if angle in theta else None
+
+    jx = along("invariance_Ns", 0.0)
+    consistent = jx is not None and 2.6 <= jx < 3.0
+    return [
+        Claim(
+            "4.2",
+            "Implied by the thesis: the largest x-push survived with invariance control lies "
+            "in [2.6, 3.0) N·s (2.6 survived, 3.0 collapses).",
+            {
+                "x: survived, invariance (N·s)": jx,
+                "x: ZMP inside, nominal (N·s)": along("nominal_zmp_inside_Ns", 0.0),
+                "y: survived, invariance (N·s)": along("invariance_Ns", 90.0),
+                "y: ZMP inside, nominal (N·s)": along("nominal_zmp_inside_Ns", 90.0),
+                "-x: survived, invariance (N·s)": along("invariance_Ns", 180.0),
+                "bisection tolerance (N·s)": env["tolerance_Ns"],
+            },
+            ["fig/fig_push_envelope.png"],
+            "reproduced" if consistent else "differs",
+            "push at the torso point at t = 1 s, 10 ms pulse; bisection over [0, "
+            f"{env['upper_limit_Ns']}] N·s per direction",
+        ),
+        Claim(
+            "beyond",
+            "Push envelope: impulse survived per direction against the linear-inverted-"
+            "pendulum ankle bound m·ω·d(θ).",
+            {
+                "directions": len(theta),
+                "invariance / LIP bound, median": _median_ratio(env),
+                "sweep wall time (s)": env["wall_s"],
+            },
+            ["fig/fig_push_envelope.png"],
+            "new",
+        ),
+    ]
+
+
+def _median_ratio(env) -> float | None:
+    ratios = [
+        a / b
+        for a, b in zip(env["invariance_Ns"], env["lip_bound_Ns"], strict=True)
+        if a is not None and b
+    ]
+    return statistics.median(ratios) if ratios else None
+
+
+def _claims_comparison(c: dict) -> list[Claim]:
+    numbers = {}
+    for label, rows in c["runs"].items():
+        for controller, r in rows.items():
+            numbers[f"{label} / {controller}"] = (
+                f"{r['outcome']}, violation {r['max_zmp_violation_m']:.2g} m, "
+                f"jump {r['max_torque_jump_Nm']:.3g} N·m, {r['switches_per_s']:.3g} switches/s, "
+                f"corrective {r['corrective_time_s']:.3g} s"
+            )
+    for controller, counts in c["basin_counts"].items():
+        numbers[f"2-DOF basin {c['basin_grid']}x{c['basin_grid']} / {controller}"] = counts
+    return [
+        Claim(
+            "beyond",
+            "Algorithm 1, Algorithm 2 and the QP filter over all edges: where the QP helps "
+            "(corners: no chattering, smooth torques) and where it cannot (the ZMP inside is "
+            "not sufficient to stay upright).",
+            numbers,
+            ["fig/fig_controllers.png"],
+            "new",
+        )
+    ]
+
+
+# Each claim builder with the experiments (report/data/<name>.json) it reads,
+# in the report's order.
+CLAIMS = (
+    (_claims_4_1_1_options, ("two_dof_runs",)),
+    (_claims_4_1_1_continuous, ("two_dof_runs",)),
+    (_claims_4_1_2, ("upright_limit", "two_dof_runs")),
+    (_claims_basin, ("basin",)),
+    (_claims_seven_dof_dance_and_pushes, ("seven_dof_runs",)),
+    (_claims_seven_dof_nominal_and_collapse, ("seven_dof_runs",)),
+    (_claims_envelope, ("envelope",)),
+    (_claims_comparison, ("controllers",)),
+)
+
+
+def all_claims(numbers: dict) -> list[Claim]:
+    """Every claim, from the experiments' numbers by experiment name."""
+    claims = []
+    for build, names in CLAIMS:
+        claims += build(*(numbers[name] for name in names))
+    return claims

@@ -1,0 +1,117 @@
+"""Caches keyed by what determines a result: an edit to the controller
+changes every key that depends on it, an edit to the report changes none."""
+
+import shutil
+
+import pytest
+
+from drake_ivc import provenance
+from drake_ivc.experiments.registry import EXPERIMENTS, PRESETS
+from drake_ivc.report import reproduce
+
+
+@pytest.fixture
+def package_copy(tmp_path):
+    root = tmp_path / "drake_ivc"
+    shutil.copytree(provenance.PACKAGE_DIR, root, ignore=shutil.ignore_patterns("__pycache__"))
+    return root
+
+
+def _edit(path, old, new):
+    text = path.read_text()
+    assert old in text, f"{old!r} not in {path}"
+    path.write_text(text.replace(old, new, 1))
+
+
+def test_simulation_closure_has_the_systems_and_not_the_report():
+    closure = provenance.import_closure(provenance.SIMULATION_MODULE)
+    assert {"drake_ivc.systems.switch", "drake_ivc.robots.zmp_model", "drake_ivc.scenario"} <= set(
+        closure
+    )
+    assert not any(name.startswith("drake_ivc.report") for name in closure)
+    assert "drake_ivc.cli" not in closure
+
+
+def test_a_controller_constant_changes_the_keys_a_report_edit_does_not(package_copy, monkeypatch):
+    experiments = "drake_ivc.experiments.chapter4"
+    before = {
+        m: provenance.source_digest(m, root=package_copy)
+        for m in ("drake_ivc.simulation", experiments)
+    }
+    assert before["drake_ivc.simulation"] == provenance.source_digest("drake_ivc.simulation")
+    _edit(package_copy / "report" / "page.py", "def page(", "# an edit\ndef page(")
+    _edit(package_copy / "report" / "figures.py", "def draw_sole(", "# an edit\ndef draw_sole(")
+    after_report = {m: provenance.source_digest(m, root=package_copy) for m in before}
+    assert after_report == before
+    _edit(
+        package_copy / "systems" / "fall_monitor.py",
+        "SETTLED_ZMP_MARGIN_M = 0.01",
+        "SETTLED_ZMP_MARGIN_M = 0.02",
+    )
+    after_controller = {m: provenance.source_digest(m, root=package_copy) for m in before}
+    assert all(after_controller[m] != before[m] for m in before)
+    # Every report experiment's key follows (reproduce reads them).
+    settings = {"tolerance_deg": 0.01}
+    keys = {}
+    for root in (None, package_copy):
+        monkeypatch.setattr(provenance, "PACKAGE_DIR", root or provenance.PACKAGE_DIR)
+        keys[root] = reproduce.experiment_key(EXPERIMENTS[0], settings)
+    assert keys[None] != keys[package_copy]
+
+
+def test_the_run_key_follows_the_simulation_source(monkeypatch):
+    key = provenance.run_key("name: x\n", "package://drake_ivc/two_dof_pendulum.sdf")
+    assert key == provenance.run_key("name: x\n", "package://drake_ivc/two_dof_pendulum.sdf")
+    assert key != provenance.run_key("name: y\n", "package://drake_ivc/two_dof_pendulum.sdf")
+    monkeypatch.setattr(provenance, "_cached_source_digest", lambda module: "edited")
+    assert key != provenance.run_key("name: x\n", "package://drake_ivc/two_dof_pendulum.sdf")
+
+
+def test_cached_experiments_recompute_only_when_their_key_changes(tmp_path):
+    calls = []
+
+    def compute():
+        calls.append(1)
+        return {"value": len(calls)}
+
+    def log(message):
+        pass
+
+    first = reproduce.cached(tmp_path, "x", "key-1", compute, log=log)
+    again = reproduce.cached(tmp_path, "x", "key-1", compute, log=log)
+    changed = reproduce.cached(tmp_path, "x", "key-2", compute, log=log)
+    assert (first["value"], again["value"], changed["value"]) == (1, 1, 2)
+    assert len(calls) == 2
+
+
+def test_the_model_digest_covers_referenced_meshes_and_packages(tmp_path):
+    (tmp_path / "package.xml").write_text(
+        "<package format='2'><name>my_robot</name><version>0.0.0</version>"
+        "<description>x</description><maintainer email='a@b.c'>a</maintainer>"
+        "<license>BSD</license></package>"
+    )
+    (tmp_path / "meshes").mkdir()
+    (tmp_path / "meshes" / "foot.obj").write_text("v 0 0 0\n")
+    (tmp_path / "meshes" / "shin.obj").write_text("v 0 0 1\n")
+    model = tmp_path / "robot.sdf"
+    model.write_text(
+        "<sdf version='1.9'><model name='r'><link name='foot'><visual name='v'><geometry>"
+        "<mesh><uri>meshes/foot.obj</uri></mesh></geometry></visual>"
+        "<collision name='c'><geometry><mesh><uri>package://my_robot/meshes/shin.obj</uri>"
+        "</mesh></geometry></collision></link></model></sdf>"
+    )
+    digest = provenance.model_digest(str(model))
+    (tmp_path / "meshes" / "foot.obj").write_text("v 0 0 0.5\n")
+    relative_edit = provenance.model_digest(str(model))
+    (tmp_path / "meshes" / "shin.obj").write_text("v 0 0 2\n")
+    package_edit = provenance.model_digest(str(model))
+    assert len({digest, relative_edit, package_edit}) == 3
+    assert provenance.model_digest(str(model)) == package_edit
+    assert provenance.model_digest(str(tmp_path / "missing.sdf")) != package_edit
+
+
+def test_presets_are_all_keyed():
+    # Each preset's settings give distinct keys for the sweeps.
+    basin = next(e for e in EXPERIMENTS if e.name == "basin")
+    keys = {reproduce.experiment_key(basin, basin.settings(p, {})) for p in PRESETS.values()}
+    assert len(keys) == len(PRESETS)
