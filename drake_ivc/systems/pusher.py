@@ -16,7 +16,6 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
 from pydrake.systems.framework import LeafSystem
 
-
 # Each edge is a periodic event whose first firing is the edge; this period
 # pushes the second firing beyond any simulation (s).
 _NEVER_AGAIN_S = 1e9
