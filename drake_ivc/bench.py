@@ -157,12 +157,70 @@ def run_benchmark(*, repeats: int = 3, basin: bool = True, log=print) -> dict:
     out["memory_per_simulated_s_kb"] = (_rss_bytes() - rss_before) / 40.0 / 1024
     del long_run
     if basin:
-        from drake_ivc.experiments.sweeps import basin_map
-
-        with tempfile.TemporaryDirectory() as folder:
-            start = time.perf_counter()
-            basin_map(grid=41, range_deg=20.0, store=folder, progress=False)
-            out["basin_41x41_wall_s"] = time.perf_counter() - start
-        out["basin_workers"] = os.cpu_count()
+        out.update(sweep_benchmark(log=log))
     out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return out
+
+
+def _timed_basin(grid: int, *, reuse: bool, max_tasks_per_child) -> dict:
+    """A basin sweep from scratch on every core: wall time, the CPU of the
+    parent (task preparation included) and of its workers, the runs' own
+    AdvanceTo CPU, and each worker's RSS after every run."""
+    from drake_ivc.experiments.runner import Task, run_tasks
+    from drake_ivc.experiments.sweeps import basin_scenarios
+
+    stats: dict = {}
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    parent = time.process_time()
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory() as folder:
+        _, scenarios = basin_scenarios(grid=grid, range_deg=20.0)
+        tasks = [Task.of(s) for s in scenarios]
+        run_tasks(
+            tasks,
+            store=folder,
+            progress=False,
+            stats=stats,
+            reuse=reuse,
+            max_tasks_per_child=max_tasks_per_child,
+        )
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    workers_cpu = (after.ru_utime - children.ru_utime) + (after.ru_stime - children.ru_stime)
+    return {
+        "wall_s": time.perf_counter() - start,
+        "cpu_s": workers_cpu + time.process_time() - parent,
+        "advance_cpu_s": sum(r["advance_cpu_s"] for r in stats["runs"]),
+        "runs": stats["runs"],
+    }
+
+
+def _rss_growth_mb_per_run(runs, skip: int = 20) -> float:
+    """The largest per-worker RSS growth per run, after its first runs."""
+    rates = []
+    for pid in {r["pid"] for r in runs}:
+        rss = [r["rss_mb"] for r in runs if r["pid"] == pid][skip:]
+        if len(rss) > 20:
+            rates.append((rss[-1] - rss[0]) / (len(rss) - 1))
+    return max(rates)
+
+
+def sweep_benchmark(*, log=print, old_way: bool = True) -> dict:
+    """Sweeps at scale, in one run: the 41×41 basin with diagram reuse
+    (recycling off, so that any leak shows), and the old way (a diagram
+    built per run) for its wall time and memory."""
+    out = {}
+    new = _timed_basin(41, reuse=True, max_tasks_per_child=None)
+    out["basin_41x41_wall_s"] = new["wall_s"]
+    out["basin_workers"] = os.cpu_count()
+    out["basin_worker_max_rss_mb"] = max(r["rss_mb"] for r in new["runs"])
+    out["sweep_rss_growth_mb_per_1000_runs"] = 1000 * _rss_growth_mb_per_run(new["runs"])
+    out["sweep_overhead_ratio"] = new["cpu_s"] / new["advance_cpu_s"]
+    log(f"basin 41x41 with reuse: {new['wall_s']:.1f} s")
+    if old_way:
+        old = _timed_basin(41, reuse=False, max_tasks_per_child=None)
+        out["basin_41x41_rebuild_wall_s"] = old["wall_s"]
+        out["basin_rebuild_worker_max_rss_mb"] = max(r["rss_mb"] for r in old["runs"])
+        out["sweep_rebuild_overhead_ratio"] = old["cpu_s"] / old["advance_cpu_s"]
+        out["basin_speedup_from_reuse"] = old["wall_s"] / new["wall_s"]
+        log(f"basin 41x41 rebuilding per run: {old['wall_s']:.1f} s")
     return out

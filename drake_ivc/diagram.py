@@ -9,40 +9,40 @@ scenario is checked when loaded and bound to the robot here (scenario.bind).
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import (
-    Adder,
-    ConstantVectorSource,
-    LogVectorOutput,
-    MatrixGain,
-    Multiplexer,
-    Sine,
-)
+from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Multiplexer
 
 from drake_ivc.robots.builder import Robot, add_robot
 from drake_ivc.robots.sole import SolePolygon
 from drake_ivc.scenario import JointVectors, Scenario, bind
 from drake_ivc.systems.nominal import NominalController
 from drake_ivc.systems.pusher import Pusher
+from drake_ivc.systems.reference import SineReference
 from drake_ivc.systems.switch import InvarianceSwitch, SwitchConfig
 from drake_ivc.systems.zmp import ZmpEstimator
 
 
 @dataclass
 class BalanceDiagram:
-    """The built diagram and handles to the parts a caller needs."""
+    """The built diagram and handles to the parts a caller needs. One
+    BalanceDiagram serves every scenario of its structure_key(): configure()
+    writes a scenario's values into a fresh context."""
 
     diagram: object
     robot: Robot
+    reference: SineReference
+    nominal: NominalController
     switch: InvarianceSwitch
+    pusher: Pusher
     # Logger name -> (logger, {signal name: slice of its input}).
     loggers: dict
-    joints: JointVectors
+    structure: str  # structure_key() of the scenarios it serves
 
     @property
     def plant(self):
@@ -52,34 +52,75 @@ class BalanceDiagram:
     def sole(self) -> SolePolygon:
         return self.robot.sole
 
-    @property
-    def q0(self) -> np.ndarray:
-        return self.joints.q0
+    def configure(self, root_context, scenario: Scenario) -> JointVectors:
+        """Writes the scenario's initial state and parameters (gains,
+        reference, switch settings, push forces) into a context of this
+        diagram; returns the scenario's joint vectors."""
+        if structure_key(scenario) != self.structure:
+            raise ValueError("configure: the scenario's structure differs from the diagram's")
+        joints = bind(scenario, self.plant)
+        c = scenario.controller
 
-    @property
-    def v0(self) -> np.ndarray:
-        return self.joints.v0
+        def mine(system):
+            return system.GetMyMutableContextFromRoot(root_context)
 
-    @property
-    def q_target(self) -> np.ndarray | None:
-        return self.joints.q_target
+        self.reference.set_reference(
+            mine(self.reference),
+            amplitude=joints.amplitude,
+            angular_frequency=2 * math.pi * joints.frequency_hz,
+            offset=joints.offset,
+        )
+        nv = self.plant.num_velocities()
+        self.nominal.set_gains(mine(self.nominal), kp=np.full(nv, c.kp), kd=np.full(nv, c.kd))
+        self.switch.set_config(mine(self.switch), _switch_config(c, joints))
+        self.pusher.set_pushes(mine(self.pusher), scenario.pushes)
+        plant_context = mine(self.plant)
+        self.plant.SetPositions(plant_context, joints.q0)
+        self.plant.SetVelocities(plant_context, joints.v0)
+        return joints
 
 
-def _add_reference(builder, joints: JointVectors):
-    """q_des = A sin(ωt) + c, with q̇_des and q̈_des (Drake's Sine)."""
-    nv = len(joints.offset)
-    sine = builder.AddNamedSystem(
-        "reference_sine",
-        Sine(joints.amplitude, 2 * math.pi * joints.frequency_hz, np.zeros(nv)),
+def structure_key(scenario: Scenario) -> str:
+    """What a built diagram fixes: the model and its sole, gravity, the
+    controller's mode, solution and period, the ZMP method, and each push's
+    body and pulse times (events). Everything else is set per run."""
+    r, c = scenario.robot, scenario.controller
+    return json.dumps(
+        [
+            r.model_file,
+            r.stance_foot_body,
+            r.sole_polygon,
+            scenario.gravity,
+            c.mode,
+            c.solution,
+            c.period_s,
+            scenario.zmp.method,
+            [(p.body, p.time_s, p.duration_s) for p in scenario.pushes],
+        ]
     )
-    offset = builder.AddNamedSystem("reference_offset", ConstantVectorSource(joints.offset))
-    q_des = builder.AddNamedSystem("q_des", Adder(2, nv))
-    builder.Connect(sine.get_output_port(0), q_des.get_input_port(0))
-    builder.Connect(offset.get_output_port(), q_des.get_input_port(1))
-    desired_state = builder.AddNamedSystem("desired_state", Multiplexer([nv, nv]))
-    builder.Connect(q_des.get_output_port(), desired_state.get_input_port(0))
-    builder.Connect(sine.get_output_port(1), desired_state.get_input_port(1))
-    return q_des, desired_state, sine
+
+
+def _switch_config(c, joints: JointVectors) -> SwitchConfig:
+    return SwitchConfig(
+        mode=c.mode,
+        solution=c.solution,
+        weights=joints.weights,
+        tolerance_m=c.tolerance_m,
+        margin_m=c.margin_m,
+        min_normal_force_N=c.min_normal_force_N,
+    )
+
+
+def _add_reference(builder, joints: JointVectors) -> SineReference:
+    """q_des = A sin(ωt) + c, with q̇_des and q̈_des."""
+    return builder.AddNamedSystem(
+        "reference",
+        SineReference(
+            amplitude=joints.amplitude,
+            angular_frequency=2 * math.pi * joints.frequency_hz,
+            offset=joints.offset,
+        ),
+    )
 
 
 def _add_computed_torque(builder, plant, u_port):
@@ -115,29 +156,25 @@ def _add_loggers(builder, groups: dict, period_s: float) -> dict:
     return loggers
 
 
-def _add_controller(builder, robot: Robot, joints: JointVectors, scenario, desired_state, sine):
+def _add_controller(builder, robot: Robot, joints: JointVectors, scenario, reference):
     """The nominal controller, the ZMP estimator and the invariance switch."""
     plant, nv, c = robot.plant, robot.plant.num_velocities(), scenario.controller
     nominal = builder.AddNamedSystem(
         "nominal_controller", NominalController(kp=np.full(nv, c.kp), kd=np.full(nv, c.kd))
     )
     builder.Connect(plant.get_state_output_port(), nominal.GetInputPort("estimated_state"))
-    builder.Connect(desired_state.get_output_port(), nominal.GetInputPort("desired_state"))
-    builder.Connect(sine.get_output_port(2), nominal.GetInputPort("desired_acceleration"))
+    builder.Connect(reference.GetOutputPort("desired_state"), nominal.GetInputPort("desired_state"))
+    builder.Connect(
+        reference.GetOutputPort("desired_acceleration"),
+        nominal.GetInputPort("desired_acceleration"),
+    )
 
     zmp_estimator = builder.AddNamedSystem(
         "zmp_estimator", ZmpEstimator(zmp_model=robot.zmp_model(scenario.zmp.method), nv=nv)
     )
     builder.Connect(plant.get_state_output_port(), zmp_estimator.GetInputPort("estimated_state"))
 
-    config = SwitchConfig(
-        mode=c.mode,
-        solution=c.solution,
-        weights=joints.weights,
-        tolerance_m=c.tolerance_m,
-        margin_m=c.margin_m,
-        min_normal_force_N=c.min_normal_force_N,
-    )
+    config = _switch_config(c, joints)
     switch = builder.AddNamedSystem(
         "invariance_switch",
         InvarianceSwitch(sole=robot.sole, nv=nv, config=config, period_s=c.period_s),
@@ -156,9 +193,8 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
     robot = add_robot(builder, robot=scenario.robot, gravity=scenario.gravity)
     plant = robot.plant
     joints = bind(scenario, plant)
-    q_des, desired_state, sine = _add_reference(builder, joints)
-
-    nominal, switch = _add_controller(builder, robot, joints, scenario, desired_state, sine)
+    reference = _add_reference(builder, joints)
+    nominal, switch = _add_controller(builder, robot, joints, scenario, reference)
     tau_port = _add_computed_torque(builder, plant, switch.GetOutputPort("u"))
 
     pusher = builder.AddNamedSystem("pusher", Pusher(plant=plant, pushes=scenario.pushes))
@@ -171,7 +207,7 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
     groups = {
         "state_side": {
             "x": plant.get_state_output_port(),
-            "q_des": q_des.get_output_port(),
+            "q_des": reference.GetOutputPort("q_des"),
             "u_nom": nominal.GetOutputPort("u_nom"),
         },
         "decision_side": {
@@ -187,5 +223,12 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
     diagram = builder.Build()
     diagram.set_name("invariance_controlled_balance")
     return BalanceDiagram(
-        diagram=diagram, robot=robot, switch=switch, loggers=loggers, joints=joints
+        diagram=diagram,
+        robot=robot,
+        reference=reference,
+        nominal=nominal,
+        switch=switch,
+        pusher=pusher,
+        loggers=loggers,
+        structure=structure_key(scenario),
     )

@@ -12,7 +12,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from drake_ivc.diagram import BalanceDiagram, build_diagram
 from drake_ivc.errors import ScenarioError
-from drake_ivc.scenario import Scenario
+from drake_ivc.scenario import JointVectors, Scenario
 from drake_ivc.systems.fall_monitor import FallMonitor, Outcome, SettleRule
 from drake_ivc.systems.switch import MODE_NOMINAL, MODE_POINT, Diagnostics
 
@@ -65,30 +65,33 @@ class SimulationResult:
     # Facts beyond the fixed summary keys (e.g. when a joint first passed 90°
     # under a fall rule that does not stop on it).
     details: dict
+    joints: JointVectors  # the scenario's per-joint values (q0, v0, …)
 
 
-def _fall_monitor(balance: BalanceDiagram, scenario: Scenario) -> FallMonitor:
+def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, joints) -> FallMonitor:
     settle_tol = math.radians(scenario.stop_when_settled_deg)
     settle = None
-    if settle_tol > 0 and balance.q_target is not None:
+    if settle_tol > 0 and joints.q_target is not None:
         # Every push over first: the classification cannot change after.
         after = max((p.time_s + p.duration_s for p in scenario.pushes), default=0.0)
-        settle = SettleRule(q_target=balance.q_target, tolerance_rad=settle_tol, after_s=after)
+        settle = SettleRule(q_target=joints.q_target, tolerance_rad=settle_tol, after_s=after)
     below_ground = scenario.robot.fall_rule == "link_below_ground"
     return FallMonitor(
         diagram=balance.diagram,
         plant=balance.plant,
         switch=balance.switch,
         clearance=balance.robot.ground_clearance() if below_ground else None,
-        q0=balance.q0,
+        q0=joints.q0,
         settle=settle,
         stop_on_unloaded=scenario.robot.stop_on_foot_unloaded,
     )
 
 
-def simulate(scenario: Scenario) -> SimulationResult:
-    """Runs the scenario to its duration or to the first fall."""
-    balance = build_diagram(scenario)
+def simulate(scenario: Scenario, *, balance: BalanceDiagram | None = None) -> SimulationResult:
+    """Runs the scenario to its duration or to the first fall, on a fresh
+    context of ``balance`` (a diagram built for the same structure_key: sweeps
+    reuse one) or of a diagram built here."""
+    balance = balance if balance is not None else build_diagram(scenario)
     simulator = Simulator(balance.diagram)
     try:
         ApplySimulatorConfig(scenario.simulator_config, simulator)
@@ -97,13 +100,11 @@ def simulate(scenario: Scenario) -> SimulationResult:
     # Steps never straddle a control update (events bound them), so the held u
     # is piecewise constant on every step.
     context = simulator.get_mutable_context()
-    plant_context = balance.plant.GetMyMutableContextFromRoot(context)
-    balance.plant.SetPositions(plant_context, balance.q0)
-    balance.plant.SetVelocities(plant_context, balance.v0)
-    monitor = _fall_monitor(balance, scenario)
+    joints = balance.configure(context, scenario)
+    monitor = _fall_monitor(balance, scenario, joints)
     outcome = monitor.outcome
     simulator.set_monitor(monitor)
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     message = None
     try:
         simulator.Initialize()
@@ -115,6 +116,7 @@ def simulate(scenario: Scenario) -> SimulationResult:
         outcome.fall_reason = "numerical_failure"
         outcome.fall_time_s = context.get_time()
     wall_s = time.perf_counter() - start
+    cpu_s = time.process_time() - cpu_start
     logs = _aligned_logs(balance, context)
     summary = summarize(
         scenario=scenario,
@@ -128,9 +130,16 @@ def simulate(scenario: Scenario) -> SimulationResult:
         "settled_s": outcome.settled_s,
         "foot_unloaded_s": outcome.foot_unloaded_s,
         "message": message,
+        # CPU time of Initialize and AdvanceTo alone (the sweeps' overhead ratio).
+        "advance_cpu_s": cpu_s,
     }
     return SimulationResult(
-        logs=logs, summary=summary, balance=balance, scenario=scenario, details=details
+        logs=logs,
+        summary=summary,
+        balance=balance,
+        scenario=scenario,
+        details=details,
+        joints=joints,
     )
 
 

@@ -6,7 +6,7 @@ from drake_ivc.cli import main
 
 EXPECTED = (
     "plant",
-    "reference_sine",
+    "reference",
     "pusher",
     "nominal_controller",
     "zmp_estimator",

@@ -78,7 +78,7 @@ def test_example_sweep_matches_simulate_and_resumes(tmp_path, capsys, monkeypatc
     def no_runs(task):
         raise AssertionError("a stored run was simulated again")
 
-    monkeypatch.setattr(runner, "run_task", no_runs)
+    monkeypatch.setattr(runner, "run_task_measured", no_runs)
     assert example.main(argv) == 0
     assert sweep_table(capsys) == table
     assert {p.name: p.stat().st_mtime_ns for p in store.iterdir()} == files

@@ -1,17 +1,33 @@
 """Running many simulations: a local process pool (default) or a Dask
 cluster, each finished run stored at once (atomic write) so that rerunning
-the same command resumes without repeating finished runs."""
+the same command resumes without repeating finished runs.
+
+Memory stays flat: a worker builds one diagram per scenario structure
+(diagram.structure_key) and runs every task of that structure on a fresh
+context of it, instead of building (and, through Drake's Python systems,
+leaking about 1.5 MB) per run; and pool workers are recycled after
+``max_tasks_per_child`` tasks, so that whatever still leaks stays bounded.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
+import multiprocessing
 import os
+import threading
+import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
 from drake_ivc.io import write_json
+
+# Pool workers are replaced after this many tasks (None: never).
+MAX_TASKS_PER_CHILD = 400
+# BLAS/OpenMP threads per worker: one task at a time, one thread each.
+_ONE_THREAD = {v: "1" for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
 
 
 @dataclass(frozen=True)
@@ -37,12 +53,59 @@ class Task:
         return run_key(self.scenario_yaml, self.model_file)
 
 
-def run_task(task: Task) -> dict:
-    """Simulates one task; returns its summary (picklable, JSON-able)."""
+class _WorkerDiagrams:
+    """A worker's built diagrams by structure_key (a few, oldest dropped);
+    the lock makes a multi-threaded Dask worker run one task at a time."""
+
+    def __init__(self, size: int = 4):
+        self._size = size
+        self._built: dict[str, object] = {}
+        self.lock = threading.Lock()
+
+    def get(self, scenario):
+        from drake_ivc.diagram import build_diagram, structure_key
+
+        key = structure_key(scenario)
+        if key not in self._built:
+            if len(self._built) >= self._size:
+                self._built.pop(next(iter(self._built)))
+            self._built[key] = build_diagram(scenario)
+        return self._built[key]
+
+    def clear(self) -> None:
+        self._built.clear()
+
+
+_DIAGRAMS = _WorkerDiagrams()
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def run_task_measured(task: Task, *, reuse: bool = True) -> dict:
+    """Simulates one task on this worker's diagram of its structure (or a
+    fresh one, ``reuse=False``): its summary, the CPU time of the run's own
+    Initialize + AdvanceTo, and the worker's pid and RSS after it."""
     from drake_ivc.scenario import scenario_from_yaml
     from drake_ivc.simulation import simulate
 
-    return simulate(scenario_from_yaml(task.scenario_yaml)).summary
+    scenario = scenario_from_yaml(task.scenario_yaml)
+    with _DIAGRAMS.lock:
+        balance = _DIAGRAMS.get(scenario) if reuse else None
+        result = simulate(scenario, balance=balance)
+    return {
+        "summary": result.summary,
+        "advance_cpu_s": result.details["advance_cpu_s"],
+        "pid": os.getpid(),
+        "rss_mb": _rss_mb(),
+    }
+
+
+def run_task(task: Task) -> dict:
+    """Simulates one task; returns its summary (picklable, JSON-able)."""
+    return run_task_measured(task)["summary"]
 
 
 def _stored(store: Path, task: Task):
@@ -50,6 +113,36 @@ def _stored(store: Path, task: Task):
     if path.is_file():
         return json.loads(path.read_text())["summary"]
     return None
+
+
+@contextlib.contextmanager
+def _one_thread_env():
+    """Workers spawned meanwhile inherit one BLAS/OpenMP thread each."""
+    saved = {k: os.environ.get(k) for k in _ONE_THREAD}
+    os.environ.update(_ONE_THREAD)
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _run_pool(todo, workers, finish, max_tasks_per_child, reuse):
+    # Spawned workers (recycling needs them; the parent's state is not copied).
+    context = multiprocessing.get_context("spawn")
+    with (
+        _one_thread_env(),
+        ProcessPoolExecutor(
+            max_workers=workers, mp_context=context, max_tasks_per_child=max_tasks_per_child
+        ) as pool,
+    ):
+        run = functools.partial(run_task_measured, reuse=reuse)
+        futures = {pool.submit(run, task): task for task in todo}
+        for future in as_completed(futures):
+            finish(futures[future], future.result())
 
 
 def run_tasks(
@@ -60,9 +153,18 @@ def run_tasks(
     scheduler: str | None = None,
     progress: bool = True,
     description: str = "runs",
+    max_tasks_per_child: int | None = MAX_TASKS_PER_CHILD,
+    stats: dict | None = None,
+    reuse: bool = True,
 ) -> list[dict]:
     """Summaries of every task, in order; finished ones are read from
-    ``store`` (a folder), the rest run and are stored as they finish."""
+    ``store`` (a folder), the rest run and are stored as they finish.
+
+    ``workers=1`` runs in this process; more use a pool of spawned
+    processes, each recycled after ``max_tasks_per_child`` tasks. ``stats``,
+    if given, receives per-run measurements (bench uses them); ``reuse=False``
+    builds a diagram per run (the old way, for comparison).
+    """
     store = Path(store)
     store.mkdir(parents=True, exist_ok=True)
     results: dict[str, dict] = {}
@@ -79,39 +181,46 @@ def run_tasks(
         from tqdm import tqdm
 
         bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc=description, unit="run")
+    runs = stats.setdefault("runs", []) if stats is not None else None
 
-    def finish(task, summary):
-        write_json(
-            store / f"{task.key}.json",
-            {"scenario": task.scenario_yaml, "summary": summary},
-        )
+    def finish(task, measured):
+        summary = measured["summary"]
+        write_json(store / f"{task.key}.json", {"scenario": task.scenario_yaml, "summary": summary})
         results[task.key] = summary
+        if runs is not None:
+            runs.append({k: v for k, v in measured.items() if k != "summary"})
         if bar is not None:
             bar.update(1)
 
+    start = time.perf_counter()
     if scheduler:
         _run_dask(todo, scheduler, finish)
     elif todo:
         workers = workers or os.cpu_count() or 1
         if workers == 1:
             for task in todo:
-                finish(task, run_task(task))
+                finish(task, run_task_measured(task, reuse=reuse))
         else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
-                futures = {pool.submit(run_task, task): task for task in todo}
-                for future in as_completed(futures):
-                    finish(futures[future], future.result())
+            _run_pool(todo, workers, finish, max_tasks_per_child, reuse)
+    if stats is not None:
+        stats["wall_s"] = stats.get("wall_s", 0.0) + time.perf_counter() - start
     if bar is not None:
         bar.close()
     return [results[task.key] for task in tasks]
 
 
 def _run_dask(todo, scheduler, finish):
+    """On a Dask cluster. Start its workers with ``--nthreads 1`` (one task
+    at a time each) and, to bound memory, ``--lifetime`` with
+    ``--lifetime-restart``: a retiring worker hands its tasks back to the
+    scheduler, and ``retries`` covers a worker that dies."""
     from dask.distributed import Client
     from dask.distributed import as_completed as dask_completed
 
     with Client(scheduler) as client:
-        futures = {client.submit(run_task, task, pure=False): task for task in todo}
+        futures = {
+            client.submit(run_task_measured, task, pure=False, retries=2): task for task in todo
+        }
         for future in dask_completed(list(futures)):
             finish(futures[future], future.result())
 

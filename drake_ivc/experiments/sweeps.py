@@ -11,7 +11,7 @@ import numpy as np
 
 from drake_ivc.experiments import registry
 from drake_ivc.experiments.runner import run_scenarios
-from drake_ivc.scenario import PushConfig, Scenario, vary
+from drake_ivc.scenario import PushConfig, Scenario, bind, vary
 from drake_ivc.simulation import ZMP_EXIT_TOLERANCE_M, simulate
 
 
@@ -172,7 +172,7 @@ def _lip_bounds(base, thetas) -> list[float]:
     balance = build_diagram(base)
     plant = balance.plant
     context = plant.CreateDefaultContext()
-    plant.SetPositions(context, balance.q0)
+    plant.SetPositions(context, bind(base, plant).q0)
     p_com = plant.CalcCenterOfMassPositionInWorld(context)
     mass = plant.CalcTotalMass(context)
     g = -float(plant.gravity_field().gravity_vector()[2])

@@ -6,7 +6,7 @@ product of the same parse."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
@@ -27,13 +27,21 @@ class Robot:
     stance_foot_body: str
     sole: SolePolygon  # in the world (ground) frame
     p_WAnkle: np.ndarray
+    _clearance: GroundClearance | None = field(default=None, repr=False)
 
     def zmp_model(self, method: str) -> ZmpModel:
         """The controller's ZMP map (a copy of the tree with the foot free)."""
         return ZmpModel(plant=self.plant, stance_foot_body=self.stance_foot_body, method=method)
 
     def ground_clearance(self) -> GroundClearance:
-        return GroundClearance(plant=self.plant, stance_foot_body=self.stance_foot_body)
+        """The link_below_ground check, made once per robot and reset for
+        each run (its skip bound remembers the last exact check)."""
+        if self._clearance is None:
+            self._clearance = GroundClearance(
+                plant=self.plant, stance_foot_body=self.stance_foot_body
+            )
+        self._clearance.reset()
+        return self._clearance
 
 
 def sole_in_world(plant, stance_foot_body: str, vertices_F) -> np.ndarray:

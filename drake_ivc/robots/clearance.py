@@ -60,6 +60,10 @@ class GroundClearance:
             if moving.any():
                 self._frames.append((frame, p_BQ[:, moving]))
         self._reach = self._reach_bound(plant)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forgets the last exact check (a new run starts)."""
         self._q_ref = None
         self._z_ref = 0.0
 

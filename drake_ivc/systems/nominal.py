@@ -26,6 +26,9 @@ class NominalController(LeafSystem):
         output_ports:
         - u_nom
 
+    The gains are a numeric parameter (K_P and K_D diagonals), so one built
+    diagram serves runs with other gains (set_gains()).
+
     Args:
         kp: diagonal of K_P (1/s²), length n.
         kd: diagonal of K_D (1/s), length n.
@@ -33,19 +36,24 @@ class NominalController(LeafSystem):
 
     def __init__(self, *, kp, kd):
         super().__init__()
-        kp, kd = np.asarray(kp, dtype=float), np.asarray(kd, dtype=float)
         n = len(kp)
-        self._k = np.concatenate([kp, kd])  # gains on the (q, q̇) errors
         self._n = n
+        # Gains on the (q, q̇) errors.
+        self._gains = self.DeclareNumericParameter(BasicVector(np.concatenate([kp, kd])))
         self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * n)
         self._desired_state_port = self.DeclareVectorInputPort("desired_state", 2 * n)
         self._desired_acceleration_port = self.DeclareVectorInputPort("desired_acceleration", n)
         self._u_nom_port = self.DeclareVectorOutputPort("u_nom", n, self._CalcUNom)
+
+    def set_gains(self, context, *, kp, kd) -> None:
+        """Writes K_P and K_D's diagonals into this system's context."""
+        context.get_mutable_numeric_parameter(self._gains).SetFromVector(np.concatenate([kp, kd]))
 
     def _CalcUNom(self, context, output: BasicVector):
         x = self._state_port.Eval(context)
         x_des = self._desired_state_port.Eval(context)
         qdd_des = self._desired_acceleration_port.Eval(context)
         n = self._n
-        k_e = self._k * (x_des - x)  # (K_P (q_des − q), K_D (q̇_des − q̇))
+        # (K_P (q_des − q), K_D (q̇_des − q̇))
+        k_e = context.get_numeric_parameter(self._gains).get_value() * (x_des - x)
         output.SetFromVector(qdd_des + k_e[n:] + k_e[:n])

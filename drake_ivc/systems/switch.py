@@ -22,7 +22,7 @@ from operator import attrgetter
 
 import numpy as np
 from pydrake.common.containers import namedview
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_ivc.systems.corrective import SingularConstraint, line_gram, point_gram_solve
 from drake_ivc.systems.qp import qp_filter
@@ -94,9 +94,11 @@ def zmp_distances(zmp_map: ZmpAffineMap, sole, u) -> tuple[np.ndarray, np.ndarra
     return p, p @ sole.normals.T - sole.offsets
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class SwitchConfig:
-    """What decide() needs besides the state (the scenario's controller keys)."""
+    """What decide() needs besides the state (the scenario's controller keys).
+    In the InvarianceSwitch, mode and solution are fixed when it is built and
+    the rest is a numeric parameter of its context (set_config())."""
 
     mode: str  # one of MODES
     solution: str  # one of corrective.SOLUTIONS
@@ -267,7 +269,8 @@ class InvarianceSwitch(LeafSystem):
     Args:
         sole: the SolePolygon.
         nv: number of generalised velocities (the size of u).
-        config: a SwitchConfig.
+        config: a SwitchConfig (its mode and solution fixed, the rest the
+            default of the parameter).
         period_s: control period (s).
     """
 
@@ -275,7 +278,8 @@ class InvarianceSwitch(LeafSystem):
         super().__init__()
         self._sole = sole
         self._nv = nv
-        self._config = config
+        self._mode, self._solution = config.mode, config.solution
+        self._parameters = self.DeclareNumericParameter(BasicVector(self._parameter_vector(config)))
         self._u_nom_port = self.DeclareVectorInputPort("u_nom", nv)
         # The map as ZmpAffineMap.to_vector() lays it out.
         self._map_port = self.DeclareVectorInputPort("zmp_affine_map", 3 * (nv + 1))
@@ -292,6 +296,26 @@ class InvarianceSwitch(LeafSystem):
         self._mode_port = self.DeclareStateOutputPort("mode", self._mode_state)
         self._edges_port = self.DeclareStateOutputPort("active_edges", self._edges_state)
         self._diagnostics_port = self.DeclareStateOutputPort("diagnostics", self._diagnostics_state)
+
+    @staticmethod
+    def _parameter_vector(config: SwitchConfig) -> np.ndarray:
+        return np.concatenate(
+            [config.weights, [config.tolerance_m, config.margin_m, config.min_normal_force_N]]
+        )
+
+    def set_config(self, context, config: SwitchConfig) -> None:
+        """Writes config's weights, tolerance, margin and load bound into this
+        system's context; its mode and solution must be the built ones."""
+        if (config.mode, config.solution) != (self._mode, self._solution):
+            raise ValueError("set_config: mode and solution are fixed when the switch is built")
+        context.get_mutable_numeric_parameter(self._parameters).SetFromVector(
+            self._parameter_vector(config)
+        )
+
+    def _config(self, context) -> SwitchConfig:
+        p = context.get_numeric_parameter(self._parameters).get_value()
+        nv = self._nv
+        return SwitchConfig(self._mode, self._solution, p[:nv], p[nv], p[nv + 1], p[nv + 2])
 
     @property
     def diagnostics_state_index(self):
@@ -313,7 +337,8 @@ class InvarianceSwitch(LeafSystem):
             view.corner_vertex = -1
             view.nonfinite = 1
             return
-        d = decide(zmp_map=zmp_map, sole=self._sole, u_nom=u_nom, u_cur=u_cur, config=self._config)
+        config = self._config(context)
+        d = decide(zmp_map=zmp_map, sole=self._sole, u_nom=u_nom, u_cur=u_cur, config=config)
         discrete_state.set_value(self._u_state, d.u)
         discrete_state.set_value(self._mode_state, (d.mode,))
         discrete_state.set_value(self._edges_state, d.active_edges)
