@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Multiplexer
+from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, MatrixGain, Multiplexer
 
 from drake_ivc.robots.builder import Robot, add_robot
 from drake_ivc.robots.sole import SolePolygon
@@ -111,9 +111,11 @@ def _switch_config(c, joints: JointVectors) -> SwitchConfig:
     )
 
 
-def _add_reference(builder, joints: JointVectors) -> SineReference:
-    """q_des = A sin(ωt) + c, with q̇_des and q̈_des."""
-    return builder.AddNamedSystem(
+def _add_reference(builder, joints: JointVectors):
+    """q_des = A sin(ωt) + c, with q̇_des and q̈_des, and a C++ split of it
+    into (q_des, q̇_des) and q̈_des."""
+    n = len(joints.offset)
+    reference = builder.AddNamedSystem(
         "reference",
         SineReference(
             amplitude=joints.amplitude,
@@ -121,6 +123,9 @@ def _add_reference(builder, joints: JointVectors) -> SineReference:
             offset=joints.offset,
         ),
     )
+    split = builder.AddNamedSystem("desired_state_and_acceleration", Demultiplexer([2 * n, n]))
+    builder.Connect(reference.GetOutputPort("reference"), split.get_input_port())
+    return reference, split
 
 
 def _add_computed_torque(builder, plant, u_port):
@@ -156,18 +161,15 @@ def _add_loggers(builder, groups: dict, period_s: float) -> dict:
     return loggers
 
 
-def _add_controller(builder, robot: Robot, joints: JointVectors, scenario, reference):
+def _add_controller(builder, robot: Robot, joints: JointVectors, scenario, split):
     """The nominal controller, the ZMP estimator and the invariance switch."""
     plant, nv, c = robot.plant, robot.plant.num_velocities(), scenario.controller
     nominal = builder.AddNamedSystem(
         "nominal_controller", NominalController(kp=np.full(nv, c.kp), kd=np.full(nv, c.kd))
     )
     builder.Connect(plant.get_state_output_port(), nominal.GetInputPort("estimated_state"))
-    builder.Connect(reference.GetOutputPort("desired_state"), nominal.GetInputPort("desired_state"))
-    builder.Connect(
-        reference.GetOutputPort("desired_acceleration"),
-        nominal.GetInputPort("desired_acceleration"),
-    )
+    builder.Connect(split.get_output_port(0), nominal.GetInputPort("desired_state"))
+    builder.Connect(split.get_output_port(1), nominal.GetInputPort("desired_acceleration"))
 
     zmp_estimator = builder.AddNamedSystem(
         "zmp_estimator", ZmpEstimator(zmp_model=robot.zmp_model(scenario.zmp.method), nv=nv)
@@ -193,8 +195,8 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
     robot = add_robot(builder, robot=scenario.robot, gravity=scenario.gravity)
     plant = robot.plant
     joints = bind(scenario, plant)
-    reference = _add_reference(builder, joints)
-    nominal, switch = _add_controller(builder, robot, joints, scenario, reference)
+    reference, split = _add_reference(builder, joints)
+    nominal, switch = _add_controller(builder, robot, joints, scenario, split)
     tau_port = _add_computed_torque(builder, plant, switch.GetOutputPort("u"))
 
     pusher = builder.AddNamedSystem("pusher", Pusher(plant=plant, pushes=scenario.pushes))
@@ -207,7 +209,7 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
     groups = {
         "state_side": {
             "x": plant.get_state_output_port(),
-            "q_des": reference.GetOutputPort("q_des"),
+            "reference": reference.GetOutputPort("reference"),
             "u_nom": nominal.GetOutputPort("u_nom"),
         },
         "decision_side": {

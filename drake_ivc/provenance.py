@@ -76,7 +76,16 @@ def source_digest(module: str = SIMULATION_MODULE, *, root: Path | None = None) 
     )
 
 
+@functools.lru_cache(maxsize=1)
+def _versions() -> tuple:
+    return tuple(sorted(_read_versions().items()))
+
+
 def versions() -> dict:
+    return dict(_versions())
+
+
+def _read_versions() -> dict:
     from importlib.metadata import PackageNotFoundError, version
 
     import numpy
@@ -181,12 +190,13 @@ def _cached_model_digest(model_file: str) -> str:
     return model_digest(model_file)
 
 
-def run_key(scenario_yaml: str, model_file: str) -> str:
-    """The key of one stored run: the resolved scenario, the model and what
-    it references, the simulation's source and the versions."""
+def run_key(scenario_text: str, model_file: str) -> str:
+    """The key of one stored run: the resolved scenario (as canonical text),
+    the model and what it references, the simulation's source and the
+    versions."""
     text = json.dumps(
         [
-            scenario_yaml,
+            scenario_text,
             _cached_model_digest(model_file),
             _cached_source_digest(SIMULATION_MODULE),
             versions(),

@@ -39,7 +39,8 @@ def _aligned_logs(balance: BalanceDiagram, context) -> dict[str, np.ndarray]:
     logs = {"t": times[:K]}
     logs["q"] = raw["x"][:, :nv]
     logs["qdot"] = raw["x"][:, nv:]
-    for name in ("q_des", "u_nom", "u", "tau", "push_force"):
+    logs["q_des"] = raw["reference"][:, :nv]
+    for name in ("u_nom", "u", "tau", "push_force"):
         logs[name] = raw[name]
     logs["mode"] = raw["mode"][:, 0].astype(int)
     logs["active_edges"] = raw["active_edges"].astype(int)

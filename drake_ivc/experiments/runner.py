@@ -32,17 +32,16 @@ _ONE_THREAD = {v: "1" for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_
 
 @dataclass(frozen=True)
 class Task:
-    """One simulation: a resolved scenario, carried as its YAML dump (Drake's
-    config structs do not pickle; the dump round-trips every float exactly)."""
+    """One simulation: a resolved scenario as plain data
+    (scenario.scenario_to_data: picklable, JSON-able, floats exact)."""
 
-    scenario_yaml: str
-    model_file: str
+    scenario: dict
 
     @staticmethod
     def of(scenario) -> Task:
-        from drake_ivc.scenario import dump_scenario
+        from drake_ivc.scenario import scenario_to_data
 
-        return Task(scenario_yaml=dump_scenario(scenario), model_file=scenario.robot.model_file)
+        return Task(scenario=scenario_to_data(scenario))
 
     @functools.cached_property
     def key(self) -> str:
@@ -50,7 +49,8 @@ class Task:
         result does (scenario, model files, simulation source, versions)."""
         from drake_ivc.provenance import run_key
 
-        return run_key(self.scenario_yaml, self.model_file)
+        text = json.dumps(self.scenario, sort_keys=True)
+        return run_key(text, self.scenario["robot"]["model_file"])
 
 
 class _WorkerDiagrams:
@@ -88,10 +88,10 @@ def run_task_measured(task: Task, *, reuse: bool = True) -> dict:
     """Simulates one task on this worker's diagram of its structure (or a
     fresh one, ``reuse=False``): its summary, the CPU time of the run's own
     Initialize + AdvanceTo, and the worker's pid and RSS after it."""
-    from drake_ivc.scenario import scenario_from_yaml
+    from drake_ivc.scenario import scenario_from_data
     from drake_ivc.simulation import simulate
 
-    scenario = scenario_from_yaml(task.scenario_yaml)
+    scenario = scenario_from_data(task.scenario)
     with _DIAGRAMS.lock:
         balance = _DIAGRAMS.get(scenario) if reuse else None
         result = simulate(scenario, balance=balance)
@@ -185,7 +185,7 @@ def run_tasks(
 
     def finish(task, measured):
         summary = measured["summary"]
-        write_json(store / f"{task.key}.json", {"scenario": task.scenario_yaml, "summary": summary})
+        write_json(store / f"{task.key}.json", {"scenario": task.scenario, "summary": summary})
         results[task.key] = summary
         if runs is not None:
             runs.append({k: v for k, v in measured.items() if k != "summary"})

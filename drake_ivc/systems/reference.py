@@ -16,12 +16,12 @@ class SineReference(LeafSystem):
 
         name: SineReference
         output_ports:
-        - q_des
-        - desired_state
-        - desired_acceleration
+        - reference
 
-    ``desired_state`` is (q_des, q̇_des). The parameters are one vector
-    (A, ω, c), rad, rad/s, rad; set_reference() writes it into a context.
+    ``reference`` is (q_des, q̇_des, q̈_des), 3n, in one output: one Python
+    calculation per step (diagram.py splits it with a C++ Demultiplexer).
+    The parameters are one vector (A, ω, c), rad, rad/s, rad;
+    set_reference() writes it into a context.
 
     Args:
         amplitude: A (n), rad.
@@ -36,16 +36,12 @@ class SineReference(LeafSystem):
         self._parameter = self.DeclareNumericParameter(
             BasicVector(np.concatenate([amplitude, angular_frequency, offset]))
         )
-        time = {
-            self.time_ticket(),
-            self.numeric_parameter_ticket(NumericParameterIndex(self._parameter)),
-        }
-        self.DeclareVectorOutputPort("q_des", n, self._CalcQDes, prerequisites_of_calc=time)
+        parameter_ticket = self.numeric_parameter_ticket(NumericParameterIndex(self._parameter))
         self.DeclareVectorOutputPort(
-            "desired_state", 2 * n, self._CalcDesiredState, prerequisites_of_calc=time
-        )
-        self.DeclareVectorOutputPort(
-            "desired_acceleration", n, self._CalcDesiredAcceleration, prerequisites_of_calc=time
+            "reference",
+            3 * n,
+            self._CalcReference,
+            prerequisites_of_calc={self.time_ticket(), parameter_ticket},
         )
 
     def set_reference(self, context, *, amplitude, angular_frequency, offset) -> None:
@@ -54,20 +50,13 @@ class SineReference(LeafSystem):
             np.concatenate([amplitude, angular_frequency, offset])
         )
 
-    def _parameters(self, context):
+    def _CalcReference(self, context, output: BasicVector):
         p = context.get_numeric_parameter(self._parameter).get_value()
         n = self._n
-        return p[:n], p[n : 2 * n], p[2 * n :]
-
-    def _CalcQDes(self, context, output: BasicVector):
-        A, w, c = self._parameters(context)
-        output.SetFromVector(A * np.sin(w * context.get_time()) + c)
-
-    def _CalcDesiredState(self, context, output: BasicVector):
-        A, w, c = self._parameters(context)
+        A, w = p[:n], p[n : 2 * n]
         phase = w * context.get_time()
-        output.SetFromVector(np.concatenate([A * np.sin(phase) + c, A * w * np.cos(phase)]))
-
-    def _CalcDesiredAcceleration(self, context, output: BasicVector):
-        A, w, _ = self._parameters(context)
-        output.SetFromVector(-A * w * w * np.sin(w * context.get_time()))
+        A_sin = A * np.sin(phase)
+        out = output.get_mutable_value()
+        out[:n] = A_sin + p[2 * n :]
+        out[n : 2 * n] = A * w * np.cos(phase)
+        out[2 * n :] = -A_sin * w * w
