@@ -55,8 +55,10 @@ class SineReference(LeafSystem):
         n = self._n
         A, w = p[:n], p[n : 2 * n]
         phase = w * context.get_time()
-        A_sin = A * np.sin(phase)
+        # In the operation order of Drake's Sine (numpy's sin and cos differ
+        # from Eigen's in the last bit).
+        sin = np.sin(phase)
         out = output.get_mutable_value()
-        out[:n] = A_sin + p[2 * n :]
+        out[:n] = A * sin + p[2 * n :]
         out[n : 2 * n] = A * w * np.cos(phase)
-        out[2 * n :] = -A_sin * w * w
+        out[2 * n :] = -A * (w * w) * sin
