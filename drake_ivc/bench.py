@@ -194,14 +194,15 @@ def _timed_basin(grid: int, *, reuse: bool, max_tasks_per_child) -> dict:
     }
 
 
-def _rss_growth_mb_per_run(runs, skip: int = 20) -> float:
-    """The largest per-worker RSS growth per run, after its first runs."""
+def rss_growth_mb_per_run(runs, skip: int = 20) -> list[float]:
+    """Per worker (pid), its RSS growth per run from its run ``skip`` to its
+    last (runner stats' per-run measurements)."""
     rates = []
-    for pid in {r["pid"] for r in runs}:
+    for pid in sorted({r["pid"] for r in runs}):
         rss = [r["rss_mb"] for r in runs if r["pid"] == pid][skip:]
         if len(rss) > 20:
             rates.append((rss[-1] - rss[0]) / (len(rss) - 1))
-    return max(rates)
+    return rates
 
 
 def sweep_benchmark(*, log=print, old_way: bool = True) -> dict:
@@ -213,7 +214,7 @@ def sweep_benchmark(*, log=print, old_way: bool = True) -> dict:
     out["basin_41x41_wall_s"] = new["wall_s"]
     out["basin_workers"] = os.cpu_count()
     out["basin_worker_max_rss_mb"] = max(r["rss_mb"] for r in new["runs"])
-    out["sweep_rss_growth_mb_per_1000_runs"] = 1000 * _rss_growth_mb_per_run(new["runs"])
+    out["sweep_rss_growth_mb_per_1000_runs"] = 1000 * max(rss_growth_mb_per_run(new["runs"]))
     out["sweep_overhead_ratio"] = new["cpu_s"] / new["advance_cpu_s"]
     log(f"basin 41x41 with reuse: {new['wall_s']:.1f} s")
     if old_way:

@@ -164,11 +164,16 @@ def model_digest(model_file: str) -> str:
         if key in seen:
             continue
         seen.add(key)
+        if path.is_dir():
+            # An SDF <include> names a model folder: its model.config and SDFs.
+            todo += [p for p in sorted(path.iterdir()) if p.suffix in (".config", ".sdf")]
+            digests[key] = "folder"
+            continue
         if not path.is_file():
             digests[key] = "missing"
             continue
         digests[key] = _sha(path.read_bytes())
-        if path.suffix.lower() in (".sdf", ".urdf", ".xml", ".xacro"):
+        if path.suffix.lower() in (".sdf", ".urdf", ".xml", ".xacro", ".config"):
             for reference in _references(path):
                 target = _resolve(reference, path.parent, packages)
                 if target is None:

@@ -2,9 +2,10 @@
 ``yaml_load_typed`` and overridden by ``--set KEY=VALUE`` pairs or, in code,
 by ``vary`` (typed values, never YAML text).
 
-One path from YAML to a validated Scenario, in two stages: ``check`` (the
-schema: keys, types, option lists, ranges; at load and after every change)
-and ``bind`` (what needs the built robot: one value per joint, push bodies).
+One path from YAML to a validated Scenario, in two stages: the schema at
+load (keys and types of the raw YAML, then ``check``: option lists and
+ranges; ``vary`` checks its typed values and calls ``check`` too) and
+``bind`` (what needs the built robot: one value per joint, push bodies).
 """
 
 import copy
@@ -321,6 +322,29 @@ def apply_override(scenario: Scenario, item: str) -> Scenario:
     return new
 
 
+def _typed(value, kind, where: str):
+    """``value`` as the schema's type ``kind`` (numbers as float, arrays as
+    lists), or ScenarioError naming the key."""
+    if dataclasses.is_dataclass(kind) or kind is SimulatorConfig:
+        if not isinstance(value, kind):
+            raise ScenarioError(f"{where}: expected a {kind.__name__}, got {value!r}")
+        return copy.deepcopy(value)
+    if typing.get_origin(kind) is list:
+        (item,) = typing.get_args(kind)
+        if isinstance(value, np.ndarray):
+            value = value.tolist()
+        if not isinstance(value, (list, tuple)):
+            raise ScenarioError(f"{where}: expected a list, got {value!r}")
+        return [_typed(x, item, f"{where}[{i}]") for i, x in enumerate(value)]
+    if kind is float:
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
+            raise ScenarioError(f"{where}: expected a number, got {value!r}")
+        return float(value)
+    if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+        raise ScenarioError(f"{where}: expected {_describe(kind)}, got {value!r}")
+    return value
+
+
 def vary(scenario: Scenario, changes: dict) -> Scenario:
     """A checked copy of ``scenario`` with typed values at dotted keys, e.g.
     ``vary(s, {"controller.mode": "nominal", "initial_q_deg": [8.0, 8.0]})``:
@@ -333,9 +357,10 @@ def vary(scenario: Scenario, changes: dict) -> Scenario:
             node = getattr(node, part, None)
             if not dataclasses.is_dataclass(node):
                 raise ScenarioError(f"unknown scenario key {key!r}")
-        if leaf not in {f.name for f in dataclasses.fields(node)}:
+        fields = {f.name: f.type for f in dataclasses.fields(node)}
+        if leaf not in fields:
             raise ScenarioError(f"unknown scenario key {key!r}")
-        setattr(node, leaf, copy.deepcopy(value))
+        setattr(node, leaf, _typed(value, fields[leaf], key))
     check(result)
     return result
 
@@ -366,6 +391,13 @@ def _check_simulator_config(config: SimulatorConfig) -> None:
         value = getattr(config, name)
         if not math.isfinite(value) or value <= 0:
             raise ScenarioError(f"scenario value simulator_config.{name} must be > 0")
+    if config.publish_every_time_step:
+        # The loggers sample at the control period; forced publishes would
+        # add samples between them and break the logs' alignment.
+        raise ScenarioError(
+            "simulator_config.publish_every_time_step must be false (the logs are sampled "
+            "at controller.period_s)"
+        )
     # accuracy only steers an error-controlled integrator.
     if not config.use_error_control and config.accuracy != DEFAULT_ACCURACY:
         raise ScenarioError(

@@ -7,6 +7,7 @@ from drake_ivc.cli import main
 EXPECTED = (
     "plant",
     "reference",
+    "desired_state_and_acceleration",
     "pusher",
     "nominal_controller",
     "zmp_estimator",

@@ -110,8 +110,21 @@ def test_the_model_digest_covers_referenced_meshes_and_packages(tmp_path):
     assert provenance.model_digest(str(tmp_path / "missing.sdf")) != package_edit
 
 
-def test_presets_are_all_keyed():
-    # Each preset's settings give distinct keys for the sweeps.
+def test_experiment_keys_follow_settings_and_scenarios(monkeypatch):
     basin = next(e for e in EXPERIMENTS if e.name == "basin")
-    keys = {reproduce.experiment_key(basin, basin.settings(p, {})) for p in PRESETS.values()}
-    assert len(keys) == len(PRESETS)
+    settings = basin.settings(PRESETS["default"], {})
+    key = reproduce.experiment_key(basin, settings)
+    assert reproduce.experiment_key(basin, dict(settings)) == key
+    assert reproduce.experiment_key(basin, {**settings, "grid": 5}) != key
+    # An edited scenario file (its resolved content) changes the key.
+    from drake_ivc import scenario as scenario_module
+
+    real = scenario_module.load_scenario
+
+    def edited(name, overrides=()):
+        s = real(name, overrides)
+        s.controller.kd = 2.6
+        return s
+
+    monkeypatch.setattr(scenario_module, "load_scenario", edited)
+    assert reproduce.experiment_key(basin, settings) != key

@@ -4,6 +4,7 @@ bit-identically to a fresh build, and a worker's memory stays flat."""
 import numpy as np
 import pytest
 
+from drake_ivc.bench import rss_growth_mb_per_run
 from drake_ivc.diagram import build_diagram, structure_key
 from drake_ivc.experiments.registry import SEVEN_DOF, UPRIGHT, Variant
 from drake_ivc.experiments.runner import Task, run_task_measured, run_tasks
@@ -40,13 +41,47 @@ def mixed_batch():
                 "controller.weights": [1.0] * 7,
             }
         ),
+        # The 7-DOF structure of the first pushed run, other per-run values.
+        two_pushes.build(
+            {
+                "duration_s": 0.8,
+                "pushes": [_push([-1.5, 2.5, 0.0]), _push([0.0, 0.0, 0.0])],
+                "controller.kp": 7.0,
+                "start_on_reference": False,
+                "initial_q_deg": [5.0, 25.0, -25.0, 3.0, 20.0, -90.0, -90.0],
+            }
+        ),
+        two_pushes.build(
+            {
+                "duration_s": 0.6,
+                "pushes": [
+                    PushConfig(
+                        time_s=0.2, impulse_Ns=[4.0, 0.0, 0.0], body="torso", p_BoBq_B=[0, 0.1, 0.3]
+                    ),
+                    _push([0.0, 0.0, 0.0]),
+                ],
+                "robot.stop_on_foot_unloaded": False,
+            }
+        ),
+        # The QP's bounds and a settled stop, per run.
+        UPRIGHT.build({"controller.mode": "qp", "controller.margin_m": 0.01, "duration_s": 1.0}),
+        UPRIGHT.build(
+            {
+                "controller.mode": "qp",
+                "controller.min_normal_force_N": 30.0,
+                "stop_when_settled_deg": 0.5,
+                "initial_q_deg": [4.0, 4.0],
+            }
+        ),
     ]
 
 
 def test_a_reused_diagram_gives_bit_identical_runs(rng):
     batch = mixed_batch()
-    # Three structures: the 2-DOF runs, and the 7-DOF runs by their push times.
-    assert len({structure_key(s) for s in batch}) == 3
+    # Four structures: the 2-DOF runs, its QP runs, and the 7-DOF runs by
+    # their push times; every structure but one has several runs.
+    keys = [structure_key(s) for s in batch]
+    assert len(set(keys)) == 4 and sorted(keys.count(k) for k in set(keys)) == [1, 2, 3, 7]
     built = {}
     for k in rng.permutation(len(batch)):
         scenario = batch[k]
@@ -69,16 +104,6 @@ def test_a_diagram_refuses_another_structure():
         simulate(other, balance=balance)
 
 
-def _growth_mb_per_run(runs, skip=20):
-    """Per worker: RSS growth from its run ``skip`` to its last, per run."""
-    rates = []
-    for pid in {r["pid"] for r in runs}:
-        rss = [r["rss_mb"] for r in runs if r["pid"] == pid][skip:]
-        if len(rss) > 20:
-            rates.append((rss[-1] - rss[0]) / (len(rss) - 1))
-    return rates
-
-
 def test_pool_workers_memory_stays_flat(tmp_path):
     base = UPRIGHT.build({"duration_s": 0.02})
     starts = np.linspace(-10.0, 10.0, 240)
@@ -87,12 +112,17 @@ def test_pool_workers_memory_stays_flat(tmp_path):
     run_tasks(
         tasks, store=tmp_path, workers=2, progress=False, max_tasks_per_child=None, stats=stats
     )
-    rates = _growth_mb_per_run(stats["runs"])
+    rates = rss_growth_mb_per_run(stats["runs"])
     assert rates and max(rates) < 0.1, rates  # a rebuild per run leaks ~1.5 MB
 
 
 def test_rebuilding_per_run_does_grow_memory():
-    # The negative control of the test above, in this process.
+    # The negative control of the test above, in this process: it shows the
+    # leak that reuse avoids (Drake 1.51's Python systems are not freed).
     base = UPRIGHT.build({"duration_s": 0.02})
     runs = [run_task_measured(Task.of(base), reuse=False) for _ in range(45)]
-    assert _growth_mb_per_run(runs)[0] > 0.5
+    growth = rss_growth_mb_per_run(runs)[0]
+    if growth < 0.5:
+        pytest.skip(f"building a diagram no longer leaks ({growth:.3f} MB per build)")
+    reused = [run_task_measured(Task.of(base)) for _ in range(45)]
+    assert rss_growth_mb_per_run(reused)[0] < 0.1 * growth

@@ -20,6 +20,7 @@ from drake_ivc.simulation import corrective_episode_starts, simulate
 def upright_limit(*, tolerance_deg: float) -> dict:
     """4.1.2: the largest upright start (a, a) that recovers, by bisection."""
     result = bisect_upright_limit(lo=0.0, hi=30.0, tol=tolerance_deg)
+    result["tolerance_deg"] = tolerance_deg
     result["nominal_sine_first_exit"] = nominal_first_exit()
     return result
 

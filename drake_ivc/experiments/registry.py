@@ -98,7 +98,7 @@ class Experiment:
     (plus ``store`` and ``workers`` when it sweeps); ``scenarios`` are the
     built-in scenarios it varies (their resolved contents key its cache)."""
 
-    name: str  # report/data/<name>.json; the claims read it by this name
+    name: str  # report/data/<name>_<preset>.json; the claims read it by this name
     compute: str
     settings: object  # (Preset, dict of earlier numbers) -> dict of keyword arguments
     scenarios: tuple[str, ...]

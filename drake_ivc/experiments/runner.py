@@ -64,16 +64,16 @@ class _WorkerDiagrams:
 
     def get(self, scenario):
         from drake_ivc.diagram import build_diagram, structure_key
+        from drake_ivc.provenance import model_digest
 
-        key = structure_key(scenario)
+        # The model's bytes too: a file edited during a long-lived worker's
+        # life gets a new diagram.
+        key = structure_key(scenario) + model_digest(scenario.robot.model_file)
         if key not in self._built:
             if len(self._built) >= self._size:
                 self._built.pop(next(iter(self._built)))
             self._built[key] = build_diagram(scenario)
         return self._built[key]
-
-    def clear(self) -> None:
-        self._built.clear()
 
 
 _DIAGRAMS = _WorkerDiagrams()
@@ -86,8 +86,9 @@ def _rss_mb() -> float:
 
 def run_task_measured(task: Task, *, reuse: bool = True) -> dict:
     """Simulates one task on this worker's diagram of its structure (or a
-    fresh one, ``reuse=False``): its summary, the CPU time of the run's own
-    Initialize + AdvanceTo, and the worker's pid and RSS after it."""
+    fresh one, ``reuse=False``): its summary, its key as this worker computes
+    it (its own code and files), the CPU time of the run's own Initialize +
+    AdvanceTo, and the worker's pid and RSS after it."""
     from drake_ivc.scenario import scenario_from_data
     from drake_ivc.simulation import simulate
 
@@ -97,15 +98,11 @@ def run_task_measured(task: Task, *, reuse: bool = True) -> dict:
         result = simulate(scenario, balance=balance)
     return {
         "summary": result.summary,
+        "key": Task(scenario=task.scenario).key,
         "advance_cpu_s": result.details["advance_cpu_s"],
         "pid": os.getpid(),
         "rss_mb": _rss_mb(),
     }
-
-
-def run_task(task: Task) -> dict:
-    """Simulates one task; returns its summary (picklable, JSON-able)."""
-    return run_task_measured(task)["summary"]
 
 
 def _stored(store: Path, task: Task):
@@ -113,6 +110,21 @@ def _stored(store: Path, task: Task):
     if path.is_file():
         return json.loads(path.read_text())["summary"]
     return None
+
+
+def _pending(tasks, store: Path):
+    """The stored summaries by key, and the tasks still to run (once each)."""
+    store.mkdir(parents=True, exist_ok=True)
+    results: dict[str, dict] = {}
+    todo, queued = [], set()
+    for task in tasks:
+        done = _stored(store, task)
+        if done is not None:
+            results[task.key] = done
+        elif task.key not in queued:
+            todo.append(task)
+            queued.add(task.key)
+    return results, todo
 
 
 @contextlib.contextmanager
@@ -141,8 +153,13 @@ def _run_pool(todo, workers, finish, max_tasks_per_child, reuse):
     ):
         run = functools.partial(run_task_measured, reuse=reuse)
         futures = {pool.submit(run, task): task for task in todo}
-        for future in as_completed(futures):
-            finish(futures[future], future.result())
+        try:
+            for future in as_completed(futures):
+                finish(futures[future], future.result())
+        except BaseException:
+            # Do not run the rest of the queue before the error shows.
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
 
 
 def run_tasks(
@@ -166,16 +183,7 @@ def run_tasks(
     builds a diagram per run (the old way, for comparison).
     """
     store = Path(store)
-    store.mkdir(parents=True, exist_ok=True)
-    results: dict[str, dict] = {}
-    todo, queued = [], set()
-    for task in tasks:
-        done = _stored(store, task)
-        if done is not None:
-            results[task.key] = done
-        elif task.key not in queued:
-            todo.append(task)
-            queued.add(task.key)
+    results, todo = _pending(tasks, store)
     bar = None
     if progress and todo:
         from tqdm import tqdm
@@ -185,7 +193,11 @@ def run_tasks(
 
     def finish(task, measured):
         summary = measured["summary"]
-        write_json(store / f"{task.key}.json", {"scenario": task.scenario, "summary": summary})
+        # Stored under the key of the code that ran it (a worker spawned after
+        # an edit, or a Dask worker of another install, differs from ours).
+        write_json(
+            store / f"{measured['key']}.json", {"scenario": task.scenario, "summary": summary}
+        )
         results[task.key] = summary
         if runs is not None:
             runs.append({k: v for k, v in measured.items() if k != "summary"})
@@ -194,7 +206,7 @@ def run_tasks(
 
     start = time.perf_counter()
     if scheduler:
-        _run_dask(todo, scheduler, finish)
+        _run_dask(todo, scheduler, finish, reuse)
     elif todo:
         workers = workers or os.cpu_count() or 1
         if workers == 1:
@@ -209,9 +221,10 @@ def run_tasks(
     return [results[task.key] for task in tasks]
 
 
-def _run_dask(todo, scheduler, finish):
+def _run_dask(todo, scheduler, finish, reuse):
     """On a Dask cluster. Start its workers with ``--nthreads 1`` (one task
-    at a time each) and, to bound memory, ``--lifetime`` with
+    at a time each) and OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 in their
+    environment, and, to bound memory, ``--lifetime`` with
     ``--lifetime-restart``: a retiring worker hands its tasks back to the
     scheduler, and ``retries`` covers a worker that dies."""
     from dask.distributed import Client
@@ -219,7 +232,8 @@ def _run_dask(todo, scheduler, finish):
 
     with Client(scheduler) as client:
         futures = {
-            client.submit(run_task_measured, task, pure=False, retries=2): task for task in todo
+            client.submit(run_task_measured, task, reuse=reuse, pure=False, retries=2): task
+            for task in todo
         }
         for future in dask_completed(list(futures)):
             finish(futures[future], future.result())

@@ -167,16 +167,18 @@ def _survived(controller: str, summary: dict) -> bool:
 
 def _lip_bounds(base, thetas) -> list[float]:
     """The LIP bound per direction at the push instant's posture (the start)."""
-    from drake_ivc.diagram import build_diagram
+    from pydrake.systems.framework import DiagramBuilder
 
-    balance = build_diagram(base)
-    plant = balance.plant
+    from drake_ivc.robots.builder import add_robot
+
+    robot = add_robot(DiagramBuilder(), robot=base.robot, gravity=base.gravity)
+    plant = robot.plant
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, bind(base, plant).q0)
     p_com = plant.CalcCenterOfMassPositionInWorld(context)
     mass = plant.CalcTotalMass(context)
     g = -float(plant.gravity_field().gravity_vector()[2])
-    return [lip_bound(balance.sole, p_com, mass, g, t) for t in thetas]
+    return [lip_bound(robot.sole, p_com, mass, g, t) for t in thetas]
 
 
 def _bisect_together(keys, hi: float, tol: float, run) -> dict:
@@ -205,6 +207,21 @@ def _bisect_together(keys, hi: float, tol: float, run) -> dict:
     return result
 
 
+def _pushed(base, controller: str, theta: float, J: float):
+    """``base`` under ``controller`` with one 10 ms push of J N·s along θ,
+    where and when base's first push is."""
+    push = base.pushes[0]
+    d = np.array([math.cos(theta), math.sin(theta), 0.0])
+    pulse = PushConfig(
+        time_s=push.time_s,
+        impulse_Ns=[float(v) for v in np.round(J * d, 12)],
+        duration_s=0.01,
+        body=push.body,
+        p_BoBq_B=list(push.p_BoBq_B),
+    )
+    return vary(base, {"controller.mode": controller, "pushes": [pulse]})
+
+
 def push_envelope(
     *,
     robot="seven_dof",
@@ -224,24 +241,12 @@ def push_envelope(
     runs at a time; each run is stored, so a rerun resumes.
     """
     base = registry.PUSH_ENVELOPE[robot].build({"duration_s": duration_s})
-    push = base.pushes[0]
     thetas = np.linspace(0.0, 2 * math.pi, directions, endpoint=False)
     start = time.perf_counter()
 
-    def scenario(controller, k, J):
-        d = np.array([math.cos(thetas[k]), math.sin(thetas[k]), 0.0])
-        pulse = PushConfig(
-            time_s=push.time_s,
-            impulse_Ns=[float(v) for v in np.round(J * d, 12)],
-            duration_s=0.01,
-            body=push.body,
-            p_BoBq_B=list(push.p_BoBq_B),
-        )
-        return vary(base, {"controller.mode": controller, "pushes": [pulse]})
-
     def run(keys_and_impulses, description):
         summaries = run_scenarios(
-            [scenario(c, k, J) for (c, k), J in keys_and_impulses],
+            [_pushed(base, c, thetas[k], J) for (c, k), J in keys_and_impulses],
             store=store,
             workers=workers,
             scheduler=scheduler,

@@ -111,7 +111,7 @@ def _claims_4_1_1_continuous(n: dict) -> list[Claim]:
     return claims
 
 
-def _claims_4_1_2(limit: dict, n: dict) -> list[Claim]:
+def _claims_4_1_2(limit: dict) -> list[Claim]:
     rec, fall = limit["recovering"], limit["falling"]
     ok = (
         rec["corrective_steps"] > 0
@@ -134,7 +134,8 @@ def _claims_4_1_2(limit: dict, n: dict) -> list[Claim]:
             },
             ["fig/fig_4_1_upright_joints.png", "fig/fig_4_1_upright_falling_zmp.png"],
             "reproduced" if ok else "differs",
-            "bisection to 0.01 deg; a fall is a joint beyond 90 deg or the foot unloaded "
+            f"bisection to {limit['tolerance_deg']:g} deg; a fall is a joint beyond 90 deg or "
+            "the foot unloaded "
             "(D(u) <= 0, the ground would have to pull)",
         )
     ]
@@ -336,12 +337,12 @@ def _claims_comparison(c: dict) -> list[Claim]:
     ]
 
 
-# Each claim builder with the experiments (report/data/<name>.json) it reads,
+# Each claim builder with the experiments (report/data/<name>_<preset>.json) it reads,
 # in the report's order.
 CLAIMS = (
     (_claims_4_1_1_options, ("two_dof_runs",)),
     (_claims_4_1_1_continuous, ("two_dof_runs",)),
-    (_claims_4_1_2, ("upright_limit", "two_dof_runs")),
+    (_claims_4_1_2, ("upright_limit",)),
     (_claims_basin, ("basin",)),
     (_claims_seven_dof_dance_and_pushes, ("seven_dof_runs",)),
     (_claims_seven_dof_nominal_and_collapse, ("seven_dof_runs",)),

@@ -1,8 +1,8 @@
 """``drake-ivc reproduce``: every experiment of the registry, with our
 figures, numbers and a verdict per claim, as report/index.html.
 
-Each experiment's numbers are stored in report/data/<name>.json once it has
-finished (its figures first), with the key of everything that determines
+Each experiment's numbers are stored in report/data/<name>_<preset>.json
+once it has finished (its figures first), with the key of everything that determines
 them (provenance.py); a rerun reuses them only while that key is unchanged,
 so an interrupted report resumes where it stopped and an edited controller
 is recomputed. The sweeps inside store every finished run too.
@@ -68,22 +68,27 @@ def experiment_key(experiment: Experiment, settings: dict) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
-def cached(folder: Path, name: str, key: str, compute, *, log):
-    """report/data/<name>.json if it holds ``key``, else compute() (which
-    returns the numbers, having drawn its figures) stored with the key."""
+def cached(folder: Path, name: str, key: str, compute, *, log, drawn: Path | None = None):
+    """report/data/<name>.json (name with its preset) if it holds ``key``, else compute() (which
+    returns the numbers, having drawn its figures) stored with the key.
+    ``drawn``: a stamp file naming the key the figures on disk were drawn
+    for (another preset's, or none, means: compute and draw again)."""
     path = folder / "data" / f"{name}.json"
     if path.is_file():
         stored = json.loads(path.read_text())
-        if stored.get("_key") == key:
+        figures_current = drawn is None or (drawn.is_file() and drawn.read_text() == key)
+        if stored.get("_key") == key and figures_current:
             log(f"[{name}] done earlier, reusing {path}")
             return stored
-        log(f"[{name}] stored result is stale (its inputs changed): recomputing")
+        log(f"[{name}] stored result or its figures are stale: recomputing")
     log(f"[{name}] running ...")
     start = time.perf_counter()
     data = compute()
     data["_wall_s"] = time.perf_counter() - start
     data["_key"] = key
     write_json(path, data)
+    if drawn is not None:
+        write_text(drawn, key)
     log(f"[{name}] finished in {data['_wall_s']:.1f} s")
     return data
 
@@ -110,12 +115,16 @@ def reproduce(
     numbers = {}
     for experiment in EXPERIMENTS:
         settings = experiment.settings(PRESETS[preset], numbers)
+        key = experiment_key(experiment, settings)
         numbers[experiment.name] = cached(
             folder,
             f"{experiment.name}_{preset}",
-            experiment_key(experiment, settings),
+            key,
             lambda e=experiment, s=settings: _run(e, s, folder, workers),
             log=log,
+            drawn=folder / "fig" / f".{experiment.name}.key"
+            if experiment.name in FIGURES
+            else None,
         )
     claims = all_claims(numbers)
     meta = {

@@ -2,10 +2,10 @@
 (docs/method.md §7).
 
 A push delivers the impulse J (N·s, world frame) as F = J / duration over
-[time_s, time_s + duration_s). The force is discrete state changed only by
-events at the pulse edges, so the Simulator lands exactly on every edge and no
-integrator step straddles one: the delivered impulse is exact whatever the
-step size.
+[time_s, time_s + duration_s). Whether a push acts is discrete state changed
+only by events at the pulse edges (the force itself is a parameter), so the
+Simulator lands exactly on every edge and no integrator step straddles one:
+the delivered impulse is exact whatever the step size.
 """
 
 from __future__ import annotations

@@ -1,0 +1,61 @@
+"""The typed path from YAML to a checked Scenario, and its plain-data form."""
+
+import pickle
+
+import numpy as np
+import pytest
+
+from drake_ivc.errors import ScenarioError
+from drake_ivc.scenario import (
+    PushConfig,
+    dump_scenario,
+    load_scenario,
+    scenario_from_data,
+    scenario_to_data,
+    vary,
+)
+
+
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        ({"controller.kp": "abc"}, "controller.kp: expected a number"),
+        ({"duration_s": None}, "duration_s: expected a number"),
+        ({"controller": 5}, "controller: expected a ControllerConfig"),
+        ({"pushes": [{"time_s": 1.0}]}, "pushes[0]: expected a PushConfig"),
+        ({"initial_q_deg": 8.0}, "initial_q_deg: expected a list"),
+        ({"gravity": [0.0, 0.0, "x"]}, "gravity[2]: expected a number"),
+        ({"controller.nope": 1.0}, "unknown scenario key 'controller.nope'"),
+        ({"controller.mode": "magic"}, "controller.mode must be one of"),
+        ({"controller.kd": -1.0}, "controller.kd must be > 0"),
+        ({"pushes": [PushConfig(duration_s=0.0)]}, "pushes[0]: duration_s must be > 0"),
+    ],
+)
+def test_vary_names_the_bad_key(changes, message):
+    with pytest.raises(ScenarioError) as error:
+        vary(load_scenario("two_dof_sine"), changes)
+    assert message in str(error.value)
+
+
+def test_vary_converts_numpy_values_and_leaves_the_original():
+    base = load_scenario("two_dof_upright")
+    changed = vary(base, {"initial_q_deg": np.array([1, 2]), "controller.kp": np.float64(3)})
+    assert changed.initial_q_deg == [1.0, 2.0] and type(changed.initial_q_deg[0]) is float
+    assert changed.controller.kp == 3.0 and type(changed.controller.kp) is float
+    assert base.initial_q_deg == [8.0, 8.0] and base.controller.kp == 5.0
+
+
+def test_forced_publishing_is_refused():
+    # Forced publishes would add log samples between the control steps.
+    with pytest.raises(ScenarioError, match="publish_every_time_step must be false"):
+        load_scenario("two_dof_sine", ["simulator_config.publish_every_time_step=true"])
+
+
+@pytest.mark.parametrize("name", ["two_dof_sine", "seven_dof_two_pushes"])
+def test_plain_data_round_trips_exactly(name):
+    scenario = vary(load_scenario(name), {"duration_s": 0.1 + 0.2, "controller.kd": 1 / 3})
+    data = scenario_to_data(scenario)
+    again = scenario_from_data(pickle.loads(pickle.dumps(data)))
+    assert dump_scenario(again) == dump_scenario(scenario)
+    assert again.duration_s == 0.1 + 0.2 and again.controller.kd == 1 / 3
+    assert again.simulator_config.max_step_size == scenario.simulator_config.max_step_size
