@@ -102,18 +102,16 @@ def _read_versions() -> dict:
 
 
 def _package_map(model_path: Path):
-    """Our package (package://drake_ivc) and the model's own package.xml,
-    the nearest one at or above its folder."""
+    """Our package (package://drake_ivc), Drake's, and the model's own
+    packages (as the parser sees them: robots.loading.parse_robot)."""
     from drake_ivc.robots.loading import make_package_map
+    from drake_ivc.robots.published import own_package_xmls, package_names
 
     packages = make_package_map()
-    for folder in [model_path.parent, *model_path.parent.parents]:
-        if (folder / "package.xml").is_file():
-            try:
-                packages.AddPackageXml(str(folder / "package.xml"))
-            except RuntimeError:
-                pass  # a name we already have
-            break
+    for package_xml in own_package_xmls(model_path):
+        for name in package_names(package_xml):
+            if not packages.Contains(name):
+                packages.Add(name, str(package_xml.parent))
     return packages
 
 

@@ -133,6 +133,10 @@ def simulate(scenario: Scenario, *, balance: BalanceDiagram | None = None) -> Si
         "message": message,
         # CPU time of Initialize and AdvanceTo alone (the sweeps' overhead ratio).
         "advance_cpu_s": cpu_s,
+        # The sole used, in the stance foot's frame, and the joints the model
+        # had no actuator on (given one here).
+        "sole_polygon_F": balance.robot.sole_F,
+        "actuated_joints": balance.robot.actuated_joints,
     }
     return SimulationResult(
         logs=logs,

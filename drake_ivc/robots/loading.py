@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -49,9 +50,21 @@ def resolve_model_path(model_file: str) -> Path | None:
     return Path(model_file)
 
 
-def parse_robot(plant, *, model_file: str, stance_foot_body: str):
-    """Adds the robot to an unfinalized plant. Returns its model instance."""
+@dataclass
+class ParsedRobot:
+    """What parse_robot added: the model instance and the file's effort limits."""
+
+    instance: object  # ModelInstanceIndex
+    effort_limits: dict = field(default_factory=dict)  # joint name -> N·m (or N)
+
+
+def parse_robot(plant, *, model_file: str, stance_foot_body: str) -> ParsedRobot:
+    """Adds the robot to an unfinalized plant, from the user's file as it is
+    (a published model's STL meshes converted, its own package.xml used)."""
+    from drake_ivc.robots.published import prepare_model
+
     parser = make_parser(plant)
+    limits = {}
     try:
         if "://" in model_file:
             models = parser.AddModels(url=model_file)
@@ -59,7 +72,11 @@ def parse_robot(plant, *, model_file: str, stance_foot_body: str):
             path = Path(model_file)
             if not path.is_file():
                 raise ModelError(f"model file not found: {model_file}")
-            models = parser.AddModels(file_name=str(path))
+            prepared = prepare_model(path)
+            limits = prepared.effort_limits
+            for package_xml in prepared.package_xmls:
+                _add_package(parser.package_map(), package_xml)
+            models = parser.AddModels(file_name=str(prepared.path))
     except ModelError:
         raise
     except Exception as e:  # noqa: BLE001 - Drake's parser raises RuntimeError/ValueError
@@ -69,7 +86,15 @@ def parse_robot(plant, *, model_file: str, stance_foot_body: str):
         raise ModelError(f"model {model_file} must hold exactly one model, found {len(models)}")
     if not plant.HasBodyNamed(stance_foot_body, models[0]):
         raise ModelError(f"model {model_file} has no stance-foot body named {stance_foot_body!r}")
-    return models[0]
+    return ParsedRobot(models[0], limits)
+
+
+def _add_package(packages, package_xml: Path) -> None:
+    from drake_ivc.robots.published import package_names
+
+    for name in package_names(package_xml):
+        if not packages.Contains(name):
+            packages.Add(name, str(package_xml.parent))
 
 
 def check_fixed_base(plant, *, model_file: str, stance_foot_body: str) -> None:
@@ -96,10 +121,16 @@ def check_fixed_base(plant, *, model_file: str, stance_foot_body: str) -> None:
 
 
 def ankle_position(plant, plant_context, stance_foot_body: str) -> np.ndarray:
-    """World position of the first joint on the stance foot (the ankle)."""
+    """World position of the first joint on the stance foot (the ankle),
+    whichever way the model writes it (a foot-rooted tree has the foot as
+    the joint's parent, a pelvis-rooted one as its child)."""
     foot = plant.GetBodyByName(stance_foot_body)
     for joint_index in plant.GetJointIndices():
         joint = plant.get_joint(joint_index)
-        if joint.num_velocities() > 0 and joint.parent_body().index() == foot.index():
+        if joint.num_velocities() == 0:
+            continue
+        if joint.parent_body().index() == foot.index():
             return joint.frame_on_parent().CalcPoseInWorld(plant_context).translation()
+        if joint.child_body().index() == foot.index():
+            return joint.frame_on_child().CalcPoseInWorld(plant_context).translation()
     raise ModelError(f"no joint is attached to the stance foot {stance_foot_body!r}")

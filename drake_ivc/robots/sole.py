@@ -23,7 +23,7 @@ def _cross(o, a, b) -> float:
     return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 
 
-def _convex_hull_indices(points: np.ndarray) -> list[int]:
+def convex_hull_indices(points: np.ndarray) -> list[int]:
     """Andrew's monotone chain; returns the indices of the strict hull
     vertices (collinear points dropped) in counter-clockwise order."""
     order = sorted(range(len(points)), key=lambda i: (points[i][0], points[i][1]))
@@ -68,7 +68,7 @@ def _counter_clockwise_hull(points) -> list[int]:
     """The vertex indices in counter-clockwise order from vertex 0, if the
     polygon is strictly convex and listed in order around its boundary."""
     k = len(points)
-    hull = _convex_hull_indices(points)
+    hull = convex_hull_indices(points)
     if len(hull) != k:
         missing = sorted(set(range(k)) - set(hull))
         raise PolygonError(

@@ -9,6 +9,7 @@ from pydrake.multibody.tree import (
     BodyIndex,
     FixedOffsetFrame,
     PrismaticJoint,
+    QuaternionFloatingJoint,
     RevoluteJoint,
     WeldJoint,
 )
@@ -52,7 +53,8 @@ def copy_tree(plant, *, stance_foot_body: str, weld_foot: bool) -> MultibodyPlan
 
     The joint that welds the stance foot to the world is dropped; with
     ``weld_foot`` the foot is welded back at its default pose, otherwise it
-    is left free (Finalize gives it a floating joint, listed last).
+    is left free (a QuaternionFloatingJoint from the world named
+    ``<foot>_floating``, listed last).
     """
     copy = MultibodyPlant(0.0)
     world = plant.world_body()
@@ -89,6 +91,15 @@ def copy_tree(plant, *, stance_foot_body: str, weld_foot: bool) -> MultibodyPlan
     if weld_foot:
         X_WF = foot.EvalPoseInWorld(plant.CreateDefaultContext())
         copy.WeldFrames(copy.world_frame(), bodies[foot.index()].body_frame(), X_WF)
+    else:
+        # The foot is the floating base whatever way the joints are written.
+        copy.AddJoint(
+            QuaternionFloatingJoint(
+                f"{stance_foot_body}_floating",
+                copy.world_frame(),
+                bodies[foot.index()].body_frame(),
+            )
+        )
     copy.mutable_gravity_field().set_gravity_vector(plant.gravity_field().gravity_vector())
     copy.Finalize()
     return copy

@@ -76,7 +76,7 @@ class ZmpModel:
         self._context = context
         self._nv = plant.num_velocities()
         q_index, v_index = _dof_index(plant, copy)
-        start = foot.floating_velocities_start_in_v()
+        start = copy.GetJointByName(f"{stance_foot_body}_floating").velocity_start()
         # QuaternionFloatingJoint velocities: ω_WF (in W), then v_WFo (in W).
         self._base = slice(start, start + 6)
         # The joints' columns: a slice (a view, no copy) when contiguous.

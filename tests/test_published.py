@@ -1,0 +1,128 @@
+"""Published robots as they are: Unitree G1's URDF from example-robot-data
+(floating base, STL meshes, no transmissions, effort limits) welded at its
+stance foot, and a hand-written pelvis-rooted URDF for the error cases."""
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pydrake.systems.framework import DiagramBuilder
+
+from drake_ivc.cli import main
+from drake_ivc.diagram import build_diagram
+from drake_ivc.robots.builder import add_robot
+from drake_ivc.scenario import RobotConfig, Scenario
+
+SHARE = next(
+    (
+        p
+        for p in map(Path, __import__("sys").path)
+        if (p / "cmeel.prefix/share/example-robot-data").is_dir()
+    ),
+    None,
+)
+G1 = (
+    SHARE / "cmeel.prefix/share/example-robot-data/robots/g1_description/urdf/g1_29dof_rev_1_0.urdf"
+    if SHARE
+    else None
+)
+pytestmark = pytest.mark.skipif(G1 is None, reason="example-robot-data is not installed")
+
+
+def g1_robot(**changes):
+    config = RobotConfig(
+        name="g1", model_file=str(G1), stance_foot_body="left_ankle_roll_link", sole_polygon=[]
+    )
+    for key, value in changes.items():
+        setattr(config, key, value)
+    return add_robot(DiagramBuilder(), robot=config, gravity=[0.0, 0.0, -9.81])
+
+
+def test_g1_loads_as_published_welded_at_its_foot(tmp_path, monkeypatch):
+    monkeypatch.setenv("DRAKE_IVC_CACHE", str(tmp_path / "cache"))
+    before = G1.read_bytes()
+    robot = g1_robot()
+    plant = robot.plant
+    assert G1.read_bytes() == before  # the user's file is not edited
+    assert plant.num_positions() == plant.num_velocities() == plant.num_actuators() == 29
+    assert len(robot.actuated_joints) == 29
+    # The URDF's <limit effort>, kept (the plant's actuators are unlimited:
+    # Drake's continuous plant would clamp at them and break q̈ = u).
+    assert robot.effort_limits["left_knee_joint"] == 139.0
+    assert robot.effort_limits["left_wrist_roll_joint"] == 25.0
+    assert plant.GetJointActuatorByName("left_knee_joint").effort_limit() == np.inf
+    # The four 5 mm foot spheres' lowest points lie on the ground.
+    assert list((tmp_path / "cache" / "meshes").glob("*.obj"))  # STL converted
+    foot = plant.GetBodyByName("left_ankle_roll_link")
+    X_WF = foot.EvalPoseInWorld(plant.CreateDefaultContext())
+    assert X_WF.translation()[2] == pytest.approx(0.035, abs=1e-12)
+
+
+def test_g1_sole_is_the_hull_of_its_spheres_lowest_points():
+    robot = g1_robot()
+    expected = {(-0.05, 0.025), (-0.05, -0.025), (0.12, 0.03), (0.12, -0.03)}
+    assert {tuple(np.round(v, 12)) for v in robot.sole_F} == expected
+    # In the world: the same, the foot being welded without rotation.
+    assert {tuple(np.round(v, 12)) for v in robot.sole.vertices} == expected
+
+
+def test_g1_plant_accelerations_equal_u(rng):
+    """q̈ = u in the plant (computed torque, self-contact filtered)."""
+    scenario = Scenario(
+        robot=RobotConfig(
+            name="g1", model_file=str(G1), stance_foot_body="left_ankle_roll_link", sole_polygon=[]
+        )
+    )
+    scenario.reference.amplitude_deg = [0.0] * 29
+    scenario.reference.frequency_hz = [1.0] * 29
+    scenario.reference.offset_deg = [0.0] * 29
+    scenario.initial_q_deg = [0.0] * 29
+    balance = build_diagram(scenario)
+    context = balance.diagram.CreateDefaultContext()
+    balance.configure(context, scenario)
+    plant, switch = balance.plant, balance.switch
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    for _ in range(3):
+        plant.SetPositions(plant_context, rng.uniform(-0.5, 0.5, 29))
+        plant.SetVelocities(plant_context, rng.uniform(-1.0, 1.0, 29))
+        u = rng.uniform(-2.0, 2.0, 29)
+        switch.GetMyMutableContextFromRoot(context).SetDiscreteState(0, u)
+        qdd = plant.get_generalized_acceleration_output_port().Eval(plant_context)
+        np.testing.assert_allclose(qdd, u, rtol=1e-8, atol=1e-8)
+
+
+def test_g1_runs_from_the_command_line(tmp_path, capsys):
+    zeros, ones = [0.0] * 29, [1.0] * 29
+    path = tmp_path / "g1.yaml"
+    path.write_text(
+        f"""name: g1_zero
+robot: {{name: g1, model_file: {G1}, stance_foot_body: left_ankle_roll_link,
+        sole_polygon: [], fall_rule: link_below_ground}}
+reference: {{amplitude_deg: {zeros}, frequency_hz: {ones}, offset_deg: {zeros}}}
+zmp: {{method: wrench}}
+initial_q_deg: {zeros}
+duration_s: 0.05
+"""
+    )
+    assert main(["run", str(path), "--json"]) == 0
+    out = capsys.readouterr().out
+    assert '"robot": "g1"' in out and '"zmp_left_sole": false' in out
+
+
+def test_a_mimic_joint_is_one_line_and_exit_2(tmp_path, capsys):
+    # A copy of G1's URDF with a mimic on one joint (found in the file: Drake
+    # would ignore it).
+    folder = tmp_path / "robot"
+    shutil.copytree(G1.parent.parent, folder, ignore=shutil.ignore_patterns("meshes"))
+    text = (folder / "urdf" / G1.name).read_text()
+    marker = '<joint name="left_knee_joint" type="revolute">'
+    assert marker in text
+    text = text.replace(marker, marker + '<mimic joint="left_hip_pitch_joint"/>')
+    model = folder / "urdf" / "mimic.urdf"
+    model.write_text(text)
+    args = ["run", "two_dof_sine", "--set", f"robot.model_file={model}"]
+    args += ["--set", "robot.stance_foot_body=left_ankle_roll_link"]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "mimic joints left_knee_joint" in err[0], err
