@@ -57,6 +57,21 @@ THESIS_SOLE_POLYGON = [
 DEFAULT_ACCURACY = 1e-8
 
 
+# One value per joint: a list in the plant's joint (velocity) order, or a map
+# by joint name (for models with tens of joints). YAML's untagged map goes
+# through _named_pre_pass (yaml_load_typed would take the first Union member).
+PerJoint = typing.Union[list[float], dict[str, float]]  # noqa: UP007 - Drake's yaml wants typing.Union
+# Where a joint not named in a map takes its value from.
+PER_JOINT_DEFAULTS = {
+    ("reference", "amplitude_deg"): 0.0,
+    ("reference", "frequency_hz"): 1.0,
+    ("reference", "offset_deg"): 0.0,
+    ("controller", "weights"): 1.0,
+    ("initial_q_deg",): 0.0,
+    ("initial_qdot_deg_s",): 0.0,
+}
+
+
 @dataclass
 class RobotConfig:
     # Reported as "robot" in the summary.
@@ -81,12 +96,12 @@ class RobotConfig:
 class ReferenceConfig:
     """q_des,i(t) = A_i sin(2π f_i t) + c_i."""
 
-    # A_i, degrees.
-    amplitude_deg: list[float] = field(default_factory=lambda: [0.0, 0.0])
-    # f_i, Hz.
-    frequency_hz: list[float] = field(default_factory=lambda: [1.0, 1.0])
-    # c_i, degrees.
-    offset_deg: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    # A_i, degrees (a list, one per joint, or a map by joint name: unnamed 0).
+    amplitude_deg: PerJoint = field(default_factory=lambda: [0.0, 0.0])
+    # f_i, Hz (list or map; unnamed 1).
+    frequency_hz: PerJoint = field(default_factory=lambda: [1.0, 1.0])
+    # c_i, degrees (list or map; unnamed 0).
+    offset_deg: PerJoint = field(default_factory=lambda: [0.0, 0.0])
 
 
 @dataclass
@@ -95,8 +110,9 @@ class ControllerConfig:
     mode: str = "invariance"
     # One of SOLUTIONS: least_norm | least_deviation | weighted.
     solution: str = "weighted"
-    # Diagonal of W (weighted option); empty = identity.
-    weights: list[float] = field(default_factory=list)
+    # Diagonal of W (weighted option), list or map by joint name (unnamed 1);
+    # empty = identity.
+    weights: PerJoint = field(default_factory=list)
     # K_P = kp I, 1/s².
     kp: float = 5.0
     # K_D = kd I, 1/s.
@@ -142,10 +158,10 @@ class Scenario:
     reference: ReferenceConfig = field(default_factory=ReferenceConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     zmp: ZmpConfig = field(default_factory=ZmpConfig)
-    # q(0), degrees.
-    initial_q_deg: list[float] = field(default_factory=lambda: [0.0, 0.0])
-    # q̇(0), degrees/s; empty = at rest.
-    initial_qdot_deg_s: list[float] = field(default_factory=list)
+    # q(0), degrees (list, or map by joint name: unnamed 0).
+    initial_q_deg: PerJoint = field(default_factory=lambda: [0.0, 0.0])
+    # q̇(0), degrees/s (list or map); empty = at rest.
+    initial_qdot_deg_s: PerJoint = field(default_factory=list)
     # Start on the reference: q(0) = q_des(0), q̇(0) = q̇_des(0) (overrides the two above).
     start_on_reference: bool = False
     # Pushes on the robot.
@@ -232,7 +248,15 @@ def _check_tree(data, schema, path: str) -> None:
 
 def _check_value(value, kind, where: str) -> None:
     origin = typing.get_origin(kind)
-    if dataclasses.is_dataclass(kind):
+    if kind is PerJoint:
+        if isinstance(value, dict):
+            for name, x in value.items():
+                if not isinstance(name, str):
+                    raise ScenarioError(f"{where}: joint names must be strings, got {name!r}")
+                _check_value(x, float, f"{where}.{name}")
+        else:
+            _check_value(value, list[float], where)
+    elif dataclasses.is_dataclass(kind):
         _check_tree(value, kind, where)
     elif origin is list:
         (item,) = typing.get_args(kind)
@@ -260,6 +284,29 @@ def _load(*, defaults=None, data=None, filename=None):
         raise ScenarioError(f"bad scenario {where}{message}") from None
 
 
+def _named_pre_pass(data: dict) -> dict:
+    """Takes the per-joint maps out of raw YAML data (yaml_load_typed would
+    read an untagged map as the Union's first member, a list): returns them
+    by key path, to set after the typed load."""
+    maps = {}
+    for path in PER_JOINT_DEFAULTS:
+        node = data
+        for part in path[:-1]:
+            node = node.get(part) if isinstance(node, dict) else None
+        if isinstance(node, dict) and isinstance(node.get(path[-1]), dict):
+            maps[path] = {k: float(v) for k, v in node.pop(path[-1]).items()}
+    return maps
+
+
+def _set_maps(scenario: Scenario, maps: dict) -> Scenario:
+    for path, value in maps.items():
+        node = scenario
+        for part in path[:-1]:
+            node = getattr(node, part)
+        setattr(node, path[-1], value)
+    return scenario
+
+
 def _load_file(path) -> Scenario:
     try:
         data = yaml_load_file(str(path))
@@ -270,7 +317,14 @@ def _load_file(path) -> Scenario:
         _check_tree(data, Scenario, "")
     except ScenarioError as e:
         raise ScenarioError(f"in {path}: {e}") from None
-    return _load(defaults=Scenario(), filename=path)
+    maps = _named_pre_pass(data)
+    if not maps:
+        return _load(defaults=Scenario(), filename=path)
+    try:
+        scenario = _load(defaults=Scenario(), data=yaml_dump(data))
+    except ScenarioError as e:
+        raise ScenarioError(f"in {path}: {e}") from None
+    return _set_maps(scenario, maps)
 
 
 def load_scenario(name_or_path: str, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
@@ -315,6 +369,9 @@ def apply_override(scenario: Scenario, item: str) -> Scenario:
     for part in reversed(key.split(".")):
         tree = {part: tree}
     _check_tree(tree, Scenario, "")
+    maps = _named_pre_pass(tree)
+    if maps:
+        return _set_maps(copy.deepcopy(scenario), maps)
     try:
         new = _load(defaults=scenario, data=yaml_dump(tree))
     except ScenarioError as e:
@@ -325,6 +382,10 @@ def apply_override(scenario: Scenario, item: str) -> Scenario:
 def _typed(value, kind, where: str):
     """``value`` as the schema's type ``kind`` (numbers as float, arrays as
     lists), or ScenarioError naming the key."""
+    if kind is PerJoint:
+        if isinstance(value, dict):
+            return {str(k): _typed(v, float, f"{where}.{k}") for k, v in value.items()}
+        return _typed(value, list[float], where)
     if dataclasses.is_dataclass(kind) or kind is SimulatorConfig:
         if not isinstance(value, kind):
             raise ScenarioError(f"{where}: expected a {kind.__name__}, got {value!r}")
@@ -379,6 +440,9 @@ def _check_finite(scenario: Scenario) -> None:
         elif isinstance(obj, list):
             for i, x in enumerate(obj):
                 walk(x, f"{path}[{i}]")
+        elif isinstance(obj, dict):
+            for name, x in obj.items():
+                walk(x, f"{path}.{name}")
         elif dataclasses.is_dataclass(obj):
             for f in dataclasses.fields(obj):
                 walk(getattr(obj, f.name), f"{path}.{f.name}" if path else f.name)
@@ -463,7 +527,23 @@ class JointVectors:
         return None if np.any(self.amplitude) else self.offset
 
 
-def _vector(values, n, name) -> np.ndarray:
+def _vector(values, n, name, plant=None, default=0.0) -> np.ndarray:
+    """One value per joint, from a list (the plant's velocity order) or a map
+    by joint name (unnamed joints take ``default``)."""
+    if isinstance(values, dict):
+        array = np.full(n, default)
+        for joint_name, value in values.items():
+            if not plant.HasJointNamed(joint_name):
+                joints = [plant.get_joint(j).name() for j in plant.GetJointIndices()]
+                names = ", ".join(j for j in joints if plant.GetJointByName(j).num_velocities())
+                raise ScenarioError(
+                    f"{name}: the model has no joint {joint_name!r}; joints: {names}"
+                )
+            joint = plant.GetJointByName(joint_name)
+            if joint.num_velocities() != 1:
+                raise ScenarioError(f"{name}: joint {joint_name!r} has no single degree of freedom")
+            array[joint.velocity_start()] = value
+        return array
     array = np.asarray(values, dtype=float)
     if array.shape != (n,):
         raise ScenarioError(f"{name} must have {n} entries (one per joint), got {list(values)}")
@@ -474,18 +554,29 @@ def bind(scenario: Scenario, plant) -> JointVectors:
     """The robot-bound checks, once the (finalized) plant is built: one value
     per joint, pushed bodies that exist and move. Returns the joint vectors."""
     nv = plant.num_velocities()
-    c, r = scenario.controller, scenario.reference
-    weights = _vector(c.weights, nv, "controller.weights") if c.weights else np.ones(nv)
+    c = scenario.controller
+
+    def per_joint(path, name):
+        value = scenario
+        for part in path:
+            value = getattr(value, part)
+        return _vector(value, nv, name, plant, PER_JOINT_DEFAULTS[path])
+
+    weights = (
+        per_joint(("controller", "weights"), "controller.weights") if c.weights else np.ones(nv)
+    )
     if not np.all(weights > 0):
-        raise ScenarioError(f"controller.weights must all be > 0, got {list(c.weights)}")
+        raise ScenarioError(f"controller.weights must all be > 0, got {c.weights}")
     qdot = scenario.initial_qdot_deg_s
     vectors = dict(
         weights=weights,
-        amplitude=np.radians(_vector(r.amplitude_deg, nv, "reference.amplitude_deg")),
-        frequency_hz=_vector(r.frequency_hz, nv, "reference.frequency_hz"),
-        offset=np.radians(_vector(r.offset_deg, nv, "reference.offset_deg")),
-        q0=np.radians(_vector(scenario.initial_q_deg, nv, "initial_q_deg")),
-        v0=np.radians(_vector(qdot, nv, "initial_qdot_deg_s")) if qdot else np.zeros(nv),
+        amplitude=np.radians(per_joint(("reference", "amplitude_deg"), "reference.amplitude_deg")),
+        frequency_hz=per_joint(("reference", "frequency_hz"), "reference.frequency_hz"),
+        offset=np.radians(per_joint(("reference", "offset_deg"), "reference.offset_deg")),
+        q0=np.radians(per_joint(("initial_q_deg",), "initial_q_deg")),
+        v0=np.radians(per_joint(("initial_qdot_deg_s",), "initial_qdot_deg_s"))
+        if qdot
+        else np.zeros(nv),
     )
     if scenario.start_on_reference:
         # q_des(0) = c, q̇_des(0) = A ω (sin 0 = 0, cos 0 = 1).
@@ -524,10 +615,14 @@ def scenario_to_data(scenario) -> dict:
         return {f.name: getattr(scenario, f.name) for f in SimulatorConfig.__fields__}
     if isinstance(scenario, list):
         return [scenario_to_data(x) for x in scenario]
+    if isinstance(scenario, dict):
+        return dict(scenario)
     return scenario
 
 
 def _from_data(kind, data):
+    if kind is PerJoint:
+        return dict(data) if isinstance(data, dict) else list(data)
     if dataclasses.is_dataclass(kind):
         fields = {f.name: f.type for f in dataclasses.fields(kind)}
         return kind(**{name: _from_data(fields[name], value) for name, value in data.items()})

@@ -93,21 +93,25 @@ def test_g1_plant_accelerations_equal_u(rng):
 
 
 def test_g1_runs_from_the_command_line(tmp_path, capsys):
-    zeros, ones = [0.0] * 29, [1.0] * 29
+    # Only the published URDF, the stance foot and a posture by joint name.
     path = tmp_path / "g1.yaml"
     path.write_text(
-        f"""name: g1_zero
+        f"""name: g1_knee
 robot: {{name: g1, model_file: {G1}, stance_foot_body: left_ankle_roll_link,
         sole_polygon: [], fall_rule: link_below_ground}}
-reference: {{amplitude_deg: {zeros}, frequency_hz: {ones}, offset_deg: {zeros}}}
+reference: {{amplitude_deg: {{}}, frequency_hz: {{}}, offset_deg: {{right_knee_joint: 40}}}}
 zmp: {{method: wrench}}
-initial_q_deg: {zeros}
+initial_q_deg: {{right_knee_joint: 40, right_hip_pitch_joint: -20}}
 duration_s: 0.05
 """
     )
-    assert main(["run", str(path), "--json"]) == 0
+    assert main(["run", str(path), "--json", "--output", str(tmp_path / "out")]) == 0
     out = capsys.readouterr().out
     assert '"robot": "g1"' in out and '"zmp_left_sole": false' in out
+    import json
+
+    details = json.loads((tmp_path / "out" / "details.json").read_text())
+    assert len(details["actuated_joints"]) == 29 and len(details["sole_polygon_F"]) == 4
 
 
 def test_a_mimic_joint_is_one_line_and_exit_2(tmp_path, capsys):

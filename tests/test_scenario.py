@@ -8,6 +8,7 @@ import pytest
 from drake_ivc.errors import ScenarioError
 from drake_ivc.scenario import (
     PushConfig,
+    bind,
     dump_scenario,
     load_scenario,
     scenario_from_data,
@@ -59,3 +60,48 @@ def test_plain_data_round_trips_exactly(name):
     assert dump_scenario(again) == dump_scenario(scenario)
     assert again.duration_s == 0.1 + 0.2 and again.controller.kd == 1 / 3
     assert again.simulator_config.max_step_size == scenario.simulator_config.max_step_size
+
+
+def test_joint_name_maps_equal_the_positional_lists(tmp_path):
+    """On the 7-DOF robot, maps by joint name give the same joint vectors as
+    the lists; unnamed joints take 0 (offsets, starts), 1 (weights, Hz)."""
+    from drake_ivc.diagram import build_diagram
+    from drake_ivc.simulation import simulate
+
+    listed = load_scenario("seven_dof_dance")
+    path = tmp_path / "named.yaml"
+    path.write_text(
+        """name: named
+robot: {name: seven_dof, model_file: package://drake_ivc/seven_dof_humanoid.sdf,
+        stance_foot_body: foot, fall_rule: link_below_ground}
+reference:
+  amplitude_deg: {q1: 2.5, q2: 10, q3: -10, q5: -10, q6: 20, q7: -20}
+  frequency_hz: {}
+  offset_deg: {q1: 5, q2: 20, q3: -20, q5: 20, q6: -90, q7: -90}
+controller: {weights: {q1: 5, q4: 5, q5: 15, q6: 10, q7: 10}}
+start_on_reference: true
+initial_q_deg: {}
+duration_s: 0.2
+"""
+    )
+    named = load_scenario(str(path))
+    plant = build_diagram(listed).plant
+    joints_listed, joints_named = bind(listed, plant), bind(named, plant)
+    for field in ("weights", "amplitude", "frequency_hz", "offset", "q0", "v0"):
+        np.testing.assert_array_equal(getattr(joints_named, field), getattr(joints_listed, field))
+    # And the runs agree.
+    a, b = simulate(vary(listed, {"duration_s": 0.2})), simulate(named)
+    np.testing.assert_array_equal(a.logs["q"], b.logs["q"])
+    # The map survives the dump and the plain-data form.
+    assert "offset_deg: !dict" in dump_scenario(named)
+    assert scenario_from_data(scenario_to_data(named)).reference.offset_deg["q6"] == -90.0
+
+
+def test_a_map_names_an_unknown_joint_in_one_line(capsys):
+    from drake_ivc.cli import main
+
+    args = ["run", "two_dof_upright", "--set", "initial_q_deg={q1: 3, knee: 30}"]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "initial_q_deg: the model has no joint 'knee'" in err[0], err
+    assert main(["run", "two_dof_upright", "--set", "initial_q_deg={q1: 3}", "--json"]) == 0
