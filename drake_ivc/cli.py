@@ -59,6 +59,19 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--repeats", type=int, default=3)
     bench.add_argument("--skip-basin", action="store_true", help="skip the 41x41 basin timing")
 
+    pose = sub.add_parser(
+        "pose", help="a statically balanced posture: the CoM over the sole's centroid"
+    )
+    _add_scenario_args(pose)
+    pose.add_argument(
+        "--fix",
+        action="append",
+        default=[],
+        metavar="JOINT=DEG",
+        help="hold a joint at an angle (repeatable), e.g. right_knee_joint=60",
+    )
+    pose.add_argument("--tolerance-mm", type=float, default=1.0, help="CoM to centroid, mm")
+
     sweep = sub.add_parser("sweep", help="map where balance holds")
     sweep_sub = sweep.add_subparsers(dest="sweep", required=True)
     basin = sweep_sub.add_parser("basin", help="basin map over upright starts (fig. 4.17)")
@@ -152,6 +165,36 @@ def _write_sweep(args, result: dict, name: str, figure, summary: str) -> int:
     return 0
 
 
+def _cmd_pose(args) -> int:
+    from pydrake.systems.framework import DiagramBuilder
+
+    from drake_ivc.robots.builder import add_robot
+    from drake_ivc.robots.pose import balanced_posture
+    from drake_ivc.scenario import bind, load_scenario
+
+    scenario = load_scenario(args.scenario, args.overrides)
+    fixed = {}
+    for item in args.fix:
+        name, sep, value = item.partition("=")
+        try:
+            fixed[name.strip()] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep:
+            raise DrakeIvcError(f"--fix expects JOINT=DEG, got {item!r}")
+    robot = add_robot(DiagramBuilder(), robot=scenario.robot, gravity=scenario.gravity)
+    guess = bind(scenario, robot.plant).q0
+    posture = balanced_posture(
+        robot, guess_q=guess, fixed_deg=fixed, tolerance_m=args.tolerance_mm / 1000
+    )
+    named = {k: v for k, v in posture.by_joint_deg.items() if abs(v) > 1e-6}
+    print(f"# CoM {1000 * posture.com_offset_m:.2f} mm from the sole's centroid; lowest link")
+    print(f"# {1000 * posture.lowest_link_z_m:.1f} mm above the ground (the fall rule's points)")
+    print(f"initial_q_deg: {json.dumps(named)}")
+    print(f"reference: {{offset_deg: {json.dumps(named)}}}")
+    return 0
+
+
 def _cmd_list(args) -> int:
     from drake_ivc.scenario import builtin_scenarios
 
@@ -228,6 +271,7 @@ def main(argv: list[str] | None = None) -> int:
         "figures": _cmd_figures,
         "reproduce": _cmd_reproduce,
         "sweep": _cmd_sweep,
+        "pose": _cmd_pose,
         "bench": _cmd_bench,
     }
     try:

@@ -130,3 +130,57 @@ def test_a_mimic_joint_is_one_line_and_exit_2(tmp_path, capsys):
     assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "mimic joints left_knee_joint" in err[0], err
+
+
+def test_pose_puts_the_com_over_the_sole_and_g1_then_stands(capsys):
+    from drake_ivc.robots.pose import balanced_posture
+    from drake_ivc.scenario import vary
+    from drake_ivc.simulation import simulate
+
+    robot = g1_robot()
+    plant = robot.plant
+    context = plant.CreateDefaultContext()
+    centroid = robot.sole.area_centroid()
+    # Negative control: the zero posture stands on both feet, CoM far off.
+    assert np.linalg.norm(plant.CalcCenterOfMassPositionInWorld(context)[:2] - centroid) > 0.05
+    fixed = {"right_knee_joint": 60.0, "right_hip_pitch_joint": -40.0}
+    posture = balanced_posture(robot, guess_q=np.zeros(29), fixed_deg=fixed, tolerance_m=0.001)
+    plant.SetPositions(context, posture.q)
+    com = plant.CalcCenterOfMassPositionInWorld(context)
+    assert np.linalg.norm(com[:2] - centroid) <= 0.001 + 1e-9
+    assert posture.by_joint_deg["right_knee_joint"] == pytest.approx(60.0, abs=1e-9)
+    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    assert np.all(posture.q >= lower - 1e-9) and np.all(posture.q <= upper + 1e-9)
+    assert posture.lowest_link_z_m > 0.02  # the right foot is off the ground
+    # Held there by the nominal controller alone for a second: balanced.
+    scenario = Scenario(
+        robot=RobotConfig(
+            name="g1", model_file=str(G1), stance_foot_body="left_ankle_roll_link", sole_polygon=[]
+        )
+    )
+    scenario = vary(
+        scenario,
+        {
+            "robot.fall_rule": "link_below_ground",
+            "zmp.method": "wrench",
+            "reference.amplitude_deg": {},
+            "reference.frequency_hz": {},
+            "reference.offset_deg": posture.by_joint_deg,
+            "initial_q_deg": posture.by_joint_deg,
+            "controller.mode": "nominal",
+            "duration_s": 1.0,
+        },
+    )
+    summary = simulate(scenario).summary
+    assert summary["outcome"] == "balanced" and not summary["zmp_left_sole"]
+
+
+def test_pose_command_errors_are_one_line(capsys):
+    assert main(["pose", "two_dof_upright", "--fix", "q1"]) == 2
+    assert main(["pose", "two_dof_upright", "--fix", "knee=3"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert (
+        len(err) == 2
+        and "JOINT=DEG" in err[0]
+        and "no one-degree-of-freedom joint 'knee'" in err[1]
+    )

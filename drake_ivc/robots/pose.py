@@ -1,0 +1,74 @@
+"""A statically balanced posture: the joint angles nearest a guess whose
+centre of mass lies over the sole's centroid, some joints held where the
+user puts them (a lifted leg, say), within the model's joint limits. A small
+inverse-kinematics step with Drake's InverseKinematics."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.multibody.inverse_kinematics import ComPositionConstraint, InverseKinematics
+from pydrake.solvers import Solve
+
+from drake_ivc.errors import ScenarioError
+
+
+@dataclass
+class Posture:
+    q: np.ndarray  # rad, the plant's position order
+    by_joint_deg: dict  # joint name -> deg, every one-degree-of-freedom joint
+    com_offset_m: float  # |CoM_xy − sole centroid|
+    lowest_link_z_m: float  # the clearance of every moving link (the fall rule's points)
+
+
+def balanced_posture(robot, *, guess_q, fixed_deg: dict, tolerance_m: float = 1e-3) -> Posture:
+    """The posture nearest ``guess_q`` (rad) with the CoM over the sole's
+    area centroid within ``tolerance_m`` and the joints in ``fixed_deg``
+    (name -> deg) held there."""
+    plant = robot.plant
+    ik = InverseKinematics(plant, with_joint_limits=True)
+    q = ik.q()
+    p_WCom = ik.prog().NewContinuousVariables(3, "p_WCom")
+    ik.prog().AddConstraint(
+        ComPositionConstraint(plant, None, plant.world_frame(), ik.context()),
+        np.concatenate([q, p_WCom]),
+    )
+    centroid = robot.sole.area_centroid()
+    half = tolerance_m / math.sqrt(2.0)  # a box inside the tolerance's disc
+    ik.prog().AddBoundingBoxConstraint(centroid - half, centroid + half, p_WCom[:2])
+    guess = np.array(guess_q, dtype=float)
+    for name, deg in fixed_deg.items():
+        if not plant.HasJointNamed(name) or plant.GetJointByName(name).num_positions() != 1:
+            raise ScenarioError(f"pose: the model has no one-degree-of-freedom joint {name!r}")
+        i = plant.GetJointByName(name).position_start()
+        guess[i] = math.radians(deg)
+        ik.prog().AddBoundingBoxConstraint(guess[i], guess[i], q[i])
+    ik.prog().AddQuadraticErrorCost(np.eye(len(guess)), guess, q)
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, guess)
+    start = np.concatenate([guess, plant.CalcCenterOfMassPositionInWorld(context)])
+    result = Solve(ik.prog(), start)
+    if not result.is_success():
+        raise ScenarioError(
+            f"pose: no posture found with the CoM over the sole ({result.get_solution_result()}); "
+            "hold fewer joints or start nearer"
+        )
+    q_star = result.GetSolution(q)
+    plant.SetPositions(context, q_star)
+    com = plant.CalcCenterOfMassPositionInWorld(context)
+    by_joint = {
+        plant.get_joint(j).name(): round(
+            math.degrees(q_star[plant.get_joint(j).position_start()]), 6
+        )
+        for j in plant.GetJointIndices()
+        if plant.get_joint(j).num_positions() == 1
+    }
+    clearance = robot.ground_clearance()
+    return Posture(
+        q=q_star,
+        by_joint_deg=by_joint,
+        com_offset_m=float(np.linalg.norm(com[:2] - centroid)),
+        lowest_link_z_m=clearance.lowest_z(context),
+    )
