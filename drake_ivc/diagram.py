@@ -16,11 +16,17 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, MatrixGain, Multiplexer
+from pydrake.systems.primitives import (
+    Demultiplexer,
+    LogVectorOutput,
+    MatrixGain,
+    Multiplexer,
+    Saturation,
+)
 
 from drake_ivc.robots.builder import Robot, add_robot
 from drake_ivc.robots.sole import SolePolygon
-from drake_ivc.scenario import JointVectors, Scenario, bind
+from drake_ivc.scenario import JointVectors, Scenario, bind, torque_limits
 from drake_ivc.systems.nominal import NominalController
 from drake_ivc.systems.pusher import Pusher
 from drake_ivc.systems.reference import SineReference
@@ -43,6 +49,7 @@ class BalanceDiagram:
     # Logger name -> (logger, {signal name: slice of its input}).
     loggers: dict
     structure: str  # structure_key() of the scenarios it serves
+    tau_max: np.ndarray | None = None  # the torque limits applied (velocity order), N·m
 
     @property
     def plant(self):
@@ -95,6 +102,8 @@ def structure_key(scenario: Scenario) -> str:
             c.solution,
             c.period_s,
             scenario.zmp.method,
+            r.torque_limits,
+            r.torque_limits_Nm,
             [(p.body, p.time_s, p.duration_s) for p in scenario.pushes],
         ]
     )
@@ -128,13 +137,20 @@ def _add_reference(builder, joints: JointVectors):
     return reference, split
 
 
-def _add_computed_torque(builder, plant, u_port):
-    """τ = M(q) u + n(q, q̇) for the held u; returns the τ port."""
+def _add_computed_torque(builder, plant, u_port, tau_max):
+    """τ = M(q) u + n(q, q̇) for the held u, saturated at ±τ_max where limits
+    apply (Drake's continuous plant would clamp at an actuator's limit, but
+    the ones built here are unlimited); returns the commanded and the
+    applied τ ports."""
     computed_torque = builder.AddNamedSystem("computed_torque", InverseDynamics(plant))
     builder.Connect(plant.get_state_output_port(), computed_torque.get_input_port_estimated_state())
     builder.Connect(u_port, computed_torque.get_input_port_desired_acceleration())
     B = plant.MakeActuationMatrix()
-    tau_port = computed_torque.get_output_port_generalized_force()
+    commanded = tau_port = computed_torque.get_output_port_generalized_force()
+    if tau_max is not None:
+        saturation = builder.AddNamedSystem("torque_limits", Saturation(-tau_max, tau_max))
+        builder.Connect(tau_port, saturation.get_input_port())
+        tau_port = saturation.get_output_port()
     if not np.array_equal(B, np.eye(plant.num_velocities())):
         # Actuators listed in another order than the joints: actuation = Bᵀ τ.
         permute = builder.AddNamedSystem("actuator_order", MatrixGain(B.T))
@@ -142,7 +158,7 @@ def _add_computed_torque(builder, plant, u_port):
         builder.Connect(permute.get_output_port(), plant.get_actuation_input_port())
     else:
         builder.Connect(tau_port, plant.get_actuation_input_port())
-    return tau_port
+    return commanded, tau_port
 
 
 def _add_loggers(builder, groups: dict, period_s: float) -> dict:
@@ -197,7 +213,10 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
     joints = bind(scenario, plant)
     reference, split = _add_reference(builder, joints)
     nominal, switch = _add_controller(builder, robot, joints, scenario, split)
-    tau_port = _add_computed_torque(builder, plant, switch.GetOutputPort("u"))
+    tau_max = torque_limits(scenario, plant, robot.effort_limits)
+    tau_port, tau_applied_port = _add_computed_torque(
+        builder, plant, switch.GetOutputPort("u"), tau_max
+    )
 
     pusher = builder.AddNamedSystem("pusher", Pusher(plant=plant, pushes=scenario.pushes))
     builder.Connect(
@@ -218,6 +237,7 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
             "active_edges": switch.GetOutputPort("active_edges"),
             "diagnostics": switch.GetOutputPort("diagnostics"),
             "tau": tau_port,
+            "tau_applied": tau_applied_port,
             "push_force": pusher.GetOutputPort("force_W"),
         },
     }
@@ -233,4 +253,5 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
         pusher=pusher,
         loggers=loggers,
         structure=structure_key(scenario),
+        tau_max=tau_max,
     )

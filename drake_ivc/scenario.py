@@ -63,6 +63,7 @@ DEFAULT_ACCURACY = 1e-8
 PerJoint = typing.Union[list[float], dict[str, float]]  # noqa: UP007 - Drake's yaml wants typing.Union
 # Where a joint not named in a map takes its value from.
 PER_JOINT_DEFAULTS = {
+    ("robot", "torque_limits_Nm"): math.inf,
     ("reference", "amplitude_deg"): 0.0,
     ("reference", "frequency_hz"): 1.0,
     ("reference", "offset_deg"): 0.0,
@@ -90,6 +91,11 @@ class RobotConfig:
     # ground would have to pull: a real foot lifts off). False: only note it
     # and go on to the fall rule, as the thesis's welded-foot simulation did.
     stop_on_foot_unloaded: bool = True
+    # One of TORQUE_LIMITS: none | model (the file's effort limits, N·m);
+    # torque_limits_Nm (a list or a map by joint name) sets them explicitly.
+    # Where limits apply, the computed torque is saturated in the diagram.
+    torque_limits: str = "none"
+    torque_limits_Nm: PerJoint = field(default_factory=list)
 
 
 @dataclass
@@ -195,6 +201,7 @@ CHOICES = {
     ("controller", "solution"): SOLUTIONS,
     ("zmp", "method"): ZMP_METHODS,
     ("robot", "fall_rule"): FALL_RULES,
+    ("robot", "torque_limits"): ("none", "model"),
 }
 # Keys that must be > 0 (and, for the second set, >= 0).
 POSITIVE = (
@@ -584,6 +591,24 @@ def bind(scenario: Scenario, plant) -> JointVectors:
         vectors["v0"] = vectors["amplitude"] * 2 * math.pi * vectors["frequency_hz"]
     check_push_bodies(scenario.pushes, plant)
     return JointVectors(**vectors)
+
+
+def torque_limits(scenario: Scenario, plant, effort_limits: dict) -> np.ndarray | None:
+    """τ_max per joint (velocity order, N·m, inf = none), or None where no
+    limit applies: robot.torque_limits_Nm if given, else the model file's
+    effort limits with robot.torque_limits = model."""
+    r = scenario.robot
+    nv = plant.num_velocities()
+    if r.torque_limits_Nm:
+        limits = _vector(r.torque_limits_Nm, nv, "robot.torque_limits_Nm", plant, math.inf)
+    elif r.torque_limits == "model":
+        named = {name: value for name, value in effort_limits.items() if plant.HasJointNamed(name)}
+        limits = _vector(named, nv, "robot.torque_limits", plant, math.inf)
+    else:
+        return None
+    if not np.all(limits > 0):
+        raise ScenarioError(f"robot.torque_limits_Nm must all be > 0, got {limits.tolist()}")
+    return limits if np.any(np.isfinite(limits)) else None
 
 
 def check_push_bodies(pushes, plant) -> None:

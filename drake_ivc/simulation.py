@@ -40,7 +40,7 @@ def _aligned_logs(balance: BalanceDiagram, context) -> dict[str, np.ndarray]:
     logs["q"] = raw["x"][:, :nv]
     logs["qdot"] = raw["x"][:, nv:]
     logs["q_des"] = raw["reference"][:, :nv]
-    for name in ("u_nom", "u", "tau", "push_force"):
+    for name in ("u_nom", "u", "tau", "tau_applied", "push_force"):
         logs[name] = raw[name]
     logs["mode"] = raw["mode"][:, 0].astype(int)
     logs["active_edges"] = raw["active_edges"].astype(int)
@@ -55,6 +55,45 @@ def _aligned_logs(balance: BalanceDiagram, context) -> dict[str, np.ndarray]:
     logs["foot_unloaded"] = d.unloaded.astype(bool)
     logs["qp_infeasible"] = d.infeasible.astype(bool)
     return logs
+
+
+def _apply_torque_limits(balance: BalanceDiagram, scenario: Scenario, logs) -> int:
+    """Where the torque limits cut the command, the ZMP the plant gets is that
+    of the applied torque: at each control step t_k, τ_cmd = M u + n at the
+    state of t_k, τ = clip(τ_cmd, ±τ_max), u_applied = u + M⁻¹(τ − τ_cmd).
+    Rewrites the logs' applied ZMP there; returns how many steps were cut."""
+    tau_max = balance.tau_max
+    if tau_max is None or not len(logs["t"]):
+        return 0
+    plant = balance.plant
+    context = plant.CreateDefaultContext()
+    zmp_model = balance.robot.zmp_model(scenario.zmp.method)
+    sole = balance.sole
+    limited = 0
+    for k in range(len(logs["t"])):
+        plant.SetPositionsAndVelocities(context, np.concatenate([logs["q"][k], logs["qdot"][k]]))
+        M = plant.CalcMassMatrix(context)
+        n = plant.CalcBiasTerm(context) - plant.CalcGravityGeneralizedForces(context)
+        tau_cmd = M @ logs["u"][k] + n
+        tau = np.clip(tau_cmd, -tau_max, tau_max)
+        if np.array_equal(tau, tau_cmd):
+            continue
+        limited += 1
+        u_applied = logs["u"][k] + np.linalg.solve(M, tau - tau_cmd)
+        zmp_map = zmp_model.calc(np.concatenate([logs["q"][k], logs["qdot"][k]]))
+        p = zmp_map.zmp(u_applied)
+        logs["zmp_applied"][k] = p
+        logs["max_h_applied"][k] = float(np.max(sole.h(p)))
+    return limited
+
+
+def _joint_limit_steps(plant, logs) -> int:
+    """Control steps with a joint beyond the model's position or velocity
+    limits (a continuous plant does not enforce them)."""
+    q, v = logs["q"], logs["qdot"]
+    beyond = (q < plant.GetPositionLowerLimits()) | (q > plant.GetPositionUpperLimits())
+    beyond |= (v < plant.GetVelocityLowerLimits()) | (v > plant.GetVelocityUpperLimits())
+    return int(np.count_nonzero(beyond.any(axis=1)))
 
 
 @dataclass
@@ -119,12 +158,16 @@ def simulate(scenario: Scenario, *, balance: BalanceDiagram | None = None) -> Si
     wall_s = time.perf_counter() - start
     cpu_s = time.process_time() - cpu_start
     logs = _aligned_logs(balance, context)
+    # The applied ZMP where the torque limits cut the command, before the summary.
+    torque_limited_steps = _apply_torque_limits(balance, scenario, logs)
     summary = summarize(
         scenario=scenario,
         logs=logs,
         simulated_s=context.get_time(),
         wall_s=wall_s,
         outcome=outcome,
+        torque_limited_steps=torque_limited_steps,
+        joint_limit_steps=_joint_limit_steps(balance.plant, logs),
     )
     details = {
         "joint_beyond_90deg_s": outcome.joint_beyond_90deg_s,
@@ -154,7 +197,10 @@ def corrective_episode_starts(logs) -> np.ndarray:
     return np.flatnonzero(corrective & ~np.concatenate([[False], corrective[:-1]]))
 
 
-def summarize(*, scenario, logs, simulated_s, wall_s, outcome: Outcome) -> dict:
+def summarize(
+    *, scenario, logs, simulated_s, wall_s, outcome: Outcome, torque_limited_steps=0,
+    joint_limit_steps=0,
+) -> dict:  # fmt: skip
     """The run's summary (the keys of ``drake-ivc run --json``)."""
     t = logs["t"]
     # Unloaded steps (D ≤ 0) have no ZMP; they end the run as foot_unloaded.
@@ -182,6 +228,10 @@ def summarize(*, scenario, logs, simulated_s, wall_s, outcome: Outcome) -> dict:
         "point_steps": int(np.count_nonzero(mode == MODE_POINT)),
         "max_torque_jump_Nm": jump,
         "final_tracking_error_deg": final_error,
+        # Steps where the torque limits cut the command (0 without limits),
+        # and steps with a joint beyond the model's limits.
+        "torque_limited_steps": int(torque_limited_steps),
+        "joint_limit_steps": int(joint_limit_steps),
         "wall_s": float(wall_s),
         "realtime_factor": float(simulated_s / wall_s) if wall_s > 0 else None,
     }

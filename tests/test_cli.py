@@ -22,6 +22,8 @@ SUMMARY_TYPES = {
     "point_steps": int,
     "max_torque_jump_Nm": float,
     "final_tracking_error_deg": float,
+    "torque_limited_steps": int,
+    "joint_limit_steps": int,
     "wall_s": float,
     "realtime_factor": float,
 }

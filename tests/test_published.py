@@ -184,3 +184,55 @@ def test_pose_command_errors_are_one_line(capsys):
         and "JOINT=DEG" in err[0]
         and "no one-degree-of-freedom joint 'knee'" in err[1]
     )
+
+
+def test_torque_limits_saturate_the_applied_torque_and_are_counted():
+    """On the 2-DOF robot (always available): an explicit limit on q1."""
+    from drake_ivc.scenario import load_scenario
+    from drake_ivc.simulation import simulate
+
+    base = ["initial_q_deg=[8, 8]", "duration_s=1.0"]
+    free = simulate(load_scenario("two_dof_upright", base))
+    limit = 0.5 * float(np.abs(free.logs["tau"][:, 0]).max())
+    limited = simulate(
+        load_scenario("two_dof_upright", [*base, f"robot.torque_limits_Nm={{q1: {limit}}}"])
+    )
+    tau, applied = limited.logs["tau"], limited.logs["tau_applied"]
+    assert np.all(np.abs(applied[:, 0]) <= limit + 1e-12)
+    np.testing.assert_array_equal(applied[:, 1], tau[:, 1])  # q2 has no limit
+    assert limited.summary["torque_limited_steps"] > 0
+    # Without limits: nothing cut, the applied torque is the commanded one.
+    assert free.summary["torque_limited_steps"] == 0
+    np.testing.assert_array_equal(free.logs["tau_applied"], free.logs["tau"])
+    # The ZMP logged is the applied torque's: it differs where the limit cut.
+    assert not np.array_equal(limited.logs["zmp_applied"], free.logs["zmp_applied"])
+
+
+def test_g1_model_torque_limits_come_from_the_urdf():
+    from drake_ivc.diagram import build_diagram
+
+    scenario = Scenario(
+        robot=RobotConfig(
+            name="g1",
+            model_file=str(G1),
+            stance_foot_body="left_ankle_roll_link",
+            sole_polygon=[],
+            torque_limits="model",
+        )
+    )
+    from drake_ivc.scenario import vary
+
+    scenario = vary(
+        scenario,
+        {
+            "reference.amplitude_deg": {},
+            "reference.frequency_hz": {},
+            "reference.offset_deg": {},
+            "initial_q_deg": {},
+        },
+    )
+    balance = build_diagram(scenario)
+    knee = balance.plant.GetJointByName("left_knee_joint").velocity_start()
+    wrist = balance.plant.GetJointByName("left_wrist_roll_joint").velocity_start()
+    assert balance.tau_max[knee] == 139.0 and balance.tau_max[wrist] == 25.0
+    assert balance.diagram.HasSubsystemNamed("torque_limits")
