@@ -187,16 +187,27 @@ def _add_controller(builder, robot: Robot, joints: JointVectors, scenario, split
     builder.Connect(split.get_output_port(0), nominal.GetInputPort("desired_state"))
     builder.Connect(split.get_output_port(1), nominal.GetInputPort("desired_acceleration"))
 
+    # The QP's torque rows need M and n: only with torque limits, in QP mode.
+    tau_max = torque_limits(scenario, plant, robot.effort_limits) if c.mode == "qp" else None
     zmp_estimator = builder.AddNamedSystem(
-        "zmp_estimator", ZmpEstimator(zmp_model=robot.zmp_model(scenario.zmp.method), nv=nv)
+        "zmp_estimator",
+        ZmpEstimator(
+            zmp_model=robot.zmp_model(scenario.zmp.method), nv=nv, torque_map=tau_max is not None
+        ),
     )
     builder.Connect(plant.get_state_output_port(), zmp_estimator.GetInputPort("estimated_state"))
 
     config = _switch_config(c, joints)
     switch = builder.AddNamedSystem(
         "invariance_switch",
-        InvarianceSwitch(sole=robot.sole, nv=nv, config=config, period_s=c.period_s),
+        InvarianceSwitch(
+            sole=robot.sole, nv=nv, config=config, period_s=c.period_s, tau_max=tau_max
+        ),
     )
+    if tau_max is not None:
+        builder.Connect(
+            zmp_estimator.GetOutputPort("torque_map"), switch.GetInputPort("torque_map")
+        )
     builder.Connect(nominal.GetOutputPort("u_nom"), switch.GetInputPort("u_nom"))
     builder.Connect(
         zmp_estimator.GetOutputPort("zmp_affine_map"), switch.GetInputPort("zmp_affine_map")

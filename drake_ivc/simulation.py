@@ -18,6 +18,8 @@ from drake_ivc.systems.switch import MODE_NOMINAL, MODE_POINT, Diagnostics
 
 # The ZMP of the applied command counts as "left the sole" beyond this, m.
 ZMP_EXIT_TOLERANCE_M = 1e-6
+# A torque counts as cut by its limit beyond this relative excess.
+TORQUE_LIMIT_RTOL = 1e-9
 
 
 def _aligned_logs(balance: BalanceDiagram, context) -> dict[str, np.ndarray]:
@@ -75,9 +77,10 @@ def _apply_torque_limits(balance: BalanceDiagram, scenario: Scenario, logs) -> i
         M = plant.CalcMassMatrix(context)
         n = plant.CalcBiasTerm(context) - plant.CalcGravityGeneralizedForces(context)
         tau_cmd = M @ logs["u"][k] + n
-        tau = np.clip(tau_cmd, -tau_max, tau_max)
-        if np.array_equal(tau, tau_cmd):
+        # A QP command on its torque bound is there up to rounding: not a cut.
+        if np.all(np.abs(tau_cmd) <= tau_max * (1 + TORQUE_LIMIT_RTOL)):
             continue
+        tau = np.clip(tau_cmd, -tau_max, tau_max)
         limited += 1
         u_applied = logs["u"][k] + np.linalg.solve(M, tau - tau_cmd)
         zmp_map = zmp_model.calc(np.concatenate([logs["q"][k], logs["qdot"][k]]))

@@ -121,3 +121,59 @@ def test_qp_smooths_the_corner_where_algorithm_2_jumps():
     qp = simulate(load_scenario("two_dof_upright", [start, "controller.mode=qp"])).summary
     assert qp["max_zmp_violation_m"] <= 1e-9
     assert qp["max_torque_jump_Nm"] < 0.2 * alg2["max_torque_jump_Nm"]
+
+
+def test_qp_with_torque_rows_agrees_with_mathematical_program_and_keeps_the_limits(rng, sole):
+    """|M u + n| ≤ τ_max added to the ZMP rows: the same optimum as Drake's
+    MathematicalProgram, and never a torque beyond a limit when feasible."""
+    from drake_ivc.systems.qp import torque_constraints
+
+    checked = 0
+    for _ in range(40):
+        zmp_map = random_map(rng, 3)
+        u_nom = rng.normal(size=3) * 10
+        w = rng.uniform(0.5, 5.0, 3)
+        L = rng.normal(size=(3, 3))
+        M = L @ L.T + 0.5 * np.eye(3)
+        n = rng.normal(size=3) * 2
+        tau_max = np.array([rng.uniform(1.0, 8.0), np.inf, rng.uniform(1.0, 8.0)])
+        torque = (M, n, tau_max)
+        u, _, feasible = qp_filter(zmp_map, sole, u_nom=u_nom, weights=w, torque=torque)
+        A, b = zmp_constraints(zmp_map, sole, margin_m=0.0, min_normal_force_N=1.0)
+        A_t, b_t = torque_constraints(*torque)
+        prog = MathematicalProgram()
+        x = prog.NewContinuousVariables(3)
+        prog.AddQuadraticCost(2 * np.diag(1 / w**2), -2 * u_nom / w**2, x)
+        prog.AddLinearConstraint(np.vstack([A, A_t]), np.full(len(b) + len(b_t), -np.inf),
+                                 np.concatenate([b, b_t]), x)  # fmt: skip
+        result = Solve(prog)
+        assert result.is_success() == feasible
+        if feasible:
+            checked += 1
+            np.testing.assert_allclose(u, result.GetSolution(x), atol=1e-5)
+            assert np.all(
+                np.abs(M @ u + n) <= np.where(np.isfinite(tau_max), tau_max, np.inf) + 1e-9
+            )
+            assert np.max(sole.h(zmp_map.zmp(u))) <= 1e-9
+    assert checked >= 10
+
+
+def test_qp_mode_keeps_the_torque_within_the_limits_in_closed_loop():
+    """Invariance control cannot see a q1 limit and gets cut; the QP with the
+    torque rows commands within it (negative control: the same limit)."""
+    from drake_ivc.scenario import load_scenario
+    from drake_ivc.simulation import simulate
+
+    base = ["initial_q_deg=[8, 8]", "duration_s=1.0"]
+    free = simulate(load_scenario("two_dof_upright", base))
+    limit = 0.6 * float(np.abs(free.logs["tau"][:, 0]).max())
+    sets = [*base, f"robot.torque_limits_Nm={{q1: {limit}}}"]
+    invariance = simulate(load_scenario("two_dof_upright", sets))
+    qp = simulate(load_scenario("two_dof_upright", [*sets, "controller.mode=qp"]))
+    assert invariance.summary["torque_limited_steps"] > 0
+    # At every control step's state the QP's command is within the limit
+    # (torque_limited_steps recomputes M u + n there), except where the QP
+    # had to give the torque rows up (flagged infeasible).
+    infeasible = int(np.count_nonzero(qp.logs["qp_infeasible"]))
+    assert qp.summary["torque_limited_steps"] <= infeasible
+    assert qp.summary["torque_limited_steps"] < invariance.summary["torque_limited_steps"] / 10

@@ -94,6 +94,17 @@ class ZmpModel:
         )
         self._qv_index = np.concatenate([q_index, copy.num_positions() + v_index])
 
+    def calc_dynamics(self, x):
+        """(M, n) of the welded robot at x: the copy's joint block of the mass
+        matrix and joint rows of C v − τ_g, its foot held (zero base motion)."""
+        self._qv_full[self._qv_index] = x
+        copy, context = self._copy, self._context
+        copy.SetPositionsAndVelocities(context, self._qv_full)
+        columns = self._joint_columns
+        M = copy.CalcMassMatrix(context)[columns][:, columns]
+        n = (copy.CalcBiasTerm(context) - copy.CalcGravityGeneralizedForces(context))[columns]
+        return M, n
+
     def calc(self, x) -> ZmpAffineMap:
         """The affine map at the welded robot's state x = (q, v); all NaN if x
         is not finite (Drake aborts the process on a non-finite state)."""

@@ -88,21 +88,38 @@ def zmp_constraints(zmp_map, sole, *, margin_m: float, min_normal_force_N: float
     return A, b
 
 
-def qp_filter(zmp_map, sole, *, u_nom, weights, margin_m=0.0, min_normal_force_N=1.0):
+def torque_constraints(M, n, tau_max):
+    """Rows (A, b) of A u ≤ b for |M u + n| ≤ τ_max (joints with a finite limit)."""
+    limited = np.isfinite(tau_max)
+    M, n, tau_max = M[limited], n[limited], tau_max[limited]
+    return np.vstack([M, -M]), np.concatenate([tau_max - n, tau_max + n])
+
+
+def qp_filter(zmp_map, sole, *, u_nom, weights, margin_m=0.0, min_normal_force_N=1.0, torque=None):
     """The filtered u, the active edges, and whether it was feasible.
 
-    When the denominator bound makes the set empty, returns the solution with
-    the ZMP edges only (the least-violating choice for the foot load) and
-    feasible = False.
+    ``torque``: (M, n, τ_max) adds |M u + n| ≤ τ_max (the computed torque
+    within the limits). When the set is empty, the foot-load bound is dropped,
+    then the torque rows: the solution returned keeps the ZMP edges (the
+    least-violating choice) and feasible = False.
     """
     s = np.asarray(weights, dtype=float)
     A, b = zmp_constraints(zmp_map, sole, margin_m=margin_m, min_normal_force_N=min_normal_force_N)
+    k = len(b)  # the edges, then the load bound
+    if torque is not None:
+        A_t, b_t = torque_constraints(*torque)
+        A, b = np.vstack([A, A_t]), np.concatenate([b, b_t])
     G = A * s  # A W
     g = b - A @ u_nom
     result = least_distance(G, g)
     feasible = result.feasible
-    if not feasible:
-        result = least_distance(G[:-1], g[:-1])
+    if not feasible and torque is not None:
+        # Without the load bound, the torque rows kept.
+        keep = np.r_[0 : k - 1, k : len(b)]
+        result = least_distance(G[keep], g[keep])
+        result.active = [int(keep[i]) for i in result.active]
+    if not result.feasible:
+        result = least_distance(G[: k - 1], g[: k - 1])
     u = u_nom + s * result.y
     edges = sorted(i for i in result.active if i < sole.num_edges)
     return u, edges, feasible

@@ -125,20 +125,23 @@ def _make(u, mode, edges, p, h, p_nom, max_h_nom, **flags) -> Decision:
     )
 
 
-def decide(*, zmp_map: ZmpAffineMap, sole, u_nom, u_cur, config: SwitchConfig) -> Decision:
+def decide(
+    *, zmp_map: ZmpAffineMap, sole, u_nom, u_cur, config: SwitchConfig, torque=None
+) -> Decision:
     """One step of Algorithm 1/2, the QP filter, or pass-through, as a pure
-    function of the map at the current state, u_nom and the held u_cur."""
+    function of the map at the current state, u_nom and the held u_cur.
+    ``torque``: (M, n, τ_max) at the state, for the QP's torque rows."""
     p_nom, h_nom = zmp_distances(zmp_map, sole, u_nom)
     max_h_nom = float(h_nom.max())
     if config.mode == "nominal" or (config.mode != "qp" and max_h_nom <= config.tolerance_m):
         # The common case, kept short: it runs at every control step.
         return _make(u_nom, MODE_NOMINAL, (-1, -1), p_nom, h_nom, p_nom, max_h_nom)
     if config.mode == "qp":
-        return _qp_decision(zmp_map, sole, u_nom, config, p_nom, max_h_nom)
+        return _qp_decision(zmp_map, sole, u_nom, config, p_nom, max_h_nom, torque)
     return _CorrectiveCandidates(zmp_map, sole, u_nom, config, p_nom, h_nom).choose(u_cur)
 
 
-def _qp_decision(zmp_map, sole, u_nom, config, p_nom, max_h_nom) -> Decision:
+def _qp_decision(zmp_map, sole, u_nom, config, p_nom, max_h_nom, torque) -> Decision:
     u, edges, feasible = qp_filter(
         zmp_map,
         sole,
@@ -146,6 +149,7 @@ def _qp_decision(zmp_map, sole, u_nom, config, p_nom, max_h_nom) -> Decision:
         weights=config.weights,
         margin_m=config.margin_m,
         min_normal_force_N=config.min_normal_force_N,
+        torque=torque,
     )
     p, h = zmp_distances(zmp_map, sole, u)
     mode = (MODE_NOMINAL, MODE_LINE, MODE_POINT)[min(len(edges), 2)]
@@ -272,9 +276,11 @@ class InvarianceSwitch(LeafSystem):
         config: a SwitchConfig (its mode and solution fixed, the rest the
             default of the parameter).
         period_s: control period (s).
+        tau_max: the torque limits (nv, N·m) for the QP's torque rows: an
+            input port ``torque_map`` (M then n, the estimator's) is declared.
     """
 
-    def __init__(self, *, sole, nv, config: SwitchConfig, period_s):
+    def __init__(self, *, sole, nv, config: SwitchConfig, period_s, tau_max=None):
         super().__init__()
         self._sole = sole
         self._nv = nv
@@ -283,6 +289,10 @@ class InvarianceSwitch(LeafSystem):
         self._u_nom_port = self.DeclareVectorInputPort("u_nom", nv)
         # The map as ZmpAffineMap.to_vector() lays it out.
         self._map_port = self.DeclareVectorInputPort("zmp_affine_map", 3 * (nv + 1))
+        self._tau_max = None if tau_max is None else np.asarray(tau_max, dtype=float)
+        self._torque_port = (
+            self.DeclareVectorInputPort("torque_map", nv * nv + nv) if tau_max is not None else None
+        )
         # u_cur starts at zero ("hold still"); the first update is at t = 0,
         # before the plant integrates at all.
         self._u_state = self.DeclareDiscreteState(nv)
@@ -338,7 +348,14 @@ class InvarianceSwitch(LeafSystem):
             view.nonfinite = 1
             return
         config = self._config(context)
-        d = decide(zmp_map=zmp_map, sole=self._sole, u_nom=u_nom, u_cur=u_cur, config=config)
+        torque = None
+        if self._torque_port is not None:
+            nv = self._nv
+            vector = self._torque_port.Eval(context)
+            torque = (vector[: nv * nv].reshape(nv, nv), vector[nv * nv :], self._tau_max)
+        d = decide(
+            zmp_map=zmp_map, sole=self._sole, u_nom=u_nom, u_cur=u_cur, config=config, torque=torque
+        )
         discrete_state.set_value(self._u_state, d.u)
         discrete_state.set_value(self._mode_state, (d.mode,))
         discrete_state.set_value(self._edges_state, d.active_edges)

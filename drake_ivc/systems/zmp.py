@@ -116,23 +116,31 @@ class ZmpEstimator(LeafSystem):
         - zmp_affine_map
 
     ``zmp_affine_map`` is laid out as ZmpAffineMap.to_vector() (a vector
-    port: no Python object crosses into Drake each step).
+    port: no Python object crosses into Drake each step). With
+    ``torque_map``, a second port carries M(q) (row by row) and n(q, q̇).
 
     Args:
         zmp_model: the controller's ZmpModel of the robot.
         nv: number of generalised velocities.
     """
 
-    def __init__(self, *, zmp_model, nv):
+    def __init__(self, *, zmp_model, nv, torque_map=False):
         super().__init__()
         self._zmp_model = zmp_model
         self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * nv)
+        state = {self.input_port_ticket(self._state_port.get_index())}
         self._map_port = self.DeclareVectorOutputPort(
-            "zmp_affine_map",
-            3 * (nv + 1),
-            self._CalcMap,
-            prerequisites_of_calc={self.input_port_ticket(self._state_port.get_index())},
+            "zmp_affine_map", 3 * (nv + 1), self._CalcMap, prerequisites_of_calc=state
         )
+        if torque_map:
+            # M(q) and n(q, q̇) of the welded robot, for the QP's torque rows.
+            self.DeclareVectorOutputPort(
+                "torque_map", nv * nv + nv, self._CalcTorqueMap, prerequisites_of_calc=state
+            )
 
     def _CalcMap(self, context, output: BasicVector):
         output.SetFromVector(self._zmp_model.calc_vector(self._state_port.Eval(context)))
+
+    def _CalcTorqueMap(self, context, output: BasicVector):
+        M, n = self._zmp_model.calc_dynamics(self._state_port.Eval(context))
+        output.SetFromVector(np.concatenate([M.ravel(), n]))
