@@ -189,7 +189,8 @@ def _cached_source_digest(module: str) -> str:
 
 
 @functools.lru_cache(maxsize=64)
-def _cached_model_digest(model_file: str) -> str:
+def cached_model_digest(model_file: str) -> str:
+    """model_digest, once per process (a G1 URDF's meshes take ~0.13 s)."""
     return model_digest(model_file)
 
 
@@ -200,7 +201,7 @@ def run_key(scenario_text: str, model_file: str) -> str:
     text = json.dumps(
         [
             scenario_text,
-            _cached_model_digest(model_file),
+            cached_model_digest(model_file),
             _cached_source_digest(SIMULATION_MODULE),
             versions(),
         ]

@@ -64,11 +64,11 @@ class _WorkerDiagrams:
 
     def get(self, scenario):
         from drake_ivc.diagram import build_diagram, structure_key
-        from drake_ivc.provenance import model_digest
+        from drake_ivc.provenance import cached_model_digest
 
-        # The model's bytes too: a file edited during a long-lived worker's
-        # life gets a new diagram.
-        key = structure_key(scenario) + model_digest(scenario.robot.model_file)
+        # The model's bytes too, as the run's key sees them (once per worker
+        # process: recycling bounds how long an edit can go unseen).
+        key = structure_key(scenario) + cached_model_digest(scenario.robot.model_file)
         if key not in self._built:
             if len(self._built) >= self._size:
                 self._built.pop(next(iter(self._built)))

@@ -69,6 +69,7 @@ class FallMonitor:
         self._state_port = plant.get_state_output_port()
         self._diagnostics_port = switch.GetOutputPort("diagnostics")
         self._contexts = {}  # the subsystem contexts, looked up once per root context
+        self._did_nothing = EventStatus.DidNothing()  # returned after most steps
 
     def _subcontexts(self, root_context):
         key = id(root_context)
@@ -126,4 +127,4 @@ class FallMonitor:
         if self._settle is not None and self._settled(root_context, switch_context, x, diagnostics):
             outcome.settled_s = root_context.get_time()
             return EventStatus.ReachedTermination(self._diagram, "settled")
-        return EventStatus.DidNothing()
+        return self._did_nothing
