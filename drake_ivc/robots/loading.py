@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -23,28 +24,47 @@ def _sdf_dir() -> Path:
 SDF_DIR = _sdf_dir()
 
 
-def make_package_map() -> PackageMap:
-    """Drake's default packages and package://drake_ivc (the sdf/ folder)."""
-    packages = PackageMap()
+def _example_robot_data_xml() -> Path | None:
+    """example-robot-data's package.xml (package example_robot_descriptions),
+    where its wheel installs it: <site-packages>/cmeel.prefix/share/."""
+    for entry in map(Path, sys.path):
+        xml = entry / "cmeel.prefix" / "share" / "example-robot-data" / "package.xml"
+        if xml.is_file():
+            return xml
+    return None
+
+
+def _add_our_packages(packages: PackageMap) -> None:
     packages.AddPackageXml(str(SDF_DIR / "package.xml"))
+    xml = _example_robot_data_xml()
+    if xml is not None:
+        _add_package(packages, xml)
+
+
+def make_package_map() -> PackageMap:
+    """Drake's default packages, package://drake_ivc (the sdf/ folder) and
+    package://example-robot-data (published robots; its package.xml's name
+    example_robot_descriptions too) when installed."""
+    packages = PackageMap()
+    _add_our_packages(packages)
     return packages
 
 
 def make_parser(plant) -> Parser:
     """A Parser that resolves package://drake_ivc/<file> to sdf/<file>."""
     parser = Parser(plant)
-    parser.package_map().AddPackageXml(str(SDF_DIR / "package.xml"))
+    _add_our_packages(parser.package_map())
     return parser
 
 
 def resolve_model_path(model_file: str) -> Path | None:
-    """The file behind a scenario's robot.model_file (None for a URL of
-    another package: Drake's parser resolves those)."""
+    """The file behind a scenario's robot.model_file (None for a URL of a
+    package that is not known here)."""
     prefix = "package://drake_ivc/"
     if model_file.startswith(prefix):
         return SDF_DIR / model_file[len(prefix) :]
     if "://" in model_file:
-        packages = PackageMap()
+        packages = make_package_map()
         name, _, rest = model_file.partition("://")[2].partition("/")
         return Path(packages.GetPath(name)) / rest if packages.Contains(name) else None
     return Path(model_file)
@@ -66,11 +86,11 @@ def parse_robot(plant, *, model_file: str, stance_foot_body: str) -> ParsedRobot
     parser = make_parser(plant)
     limits = {}
     try:
-        if "://" in model_file:
+        if model_file.startswith("package://drake_ivc/"):
             models = parser.AddModels(url=model_file)
         else:
-            path = Path(model_file)
-            if not path.is_file():
+            path = resolve_model_path(model_file)
+            if path is None or not path.is_file():
                 raise ModelError(f"model file not found: {model_file}")
             prepared = prepare_model(path)
             limits = prepared.effort_limits

@@ -1,0 +1,44 @@
+# G1's one-leg dance (g1_one_leg_dance.yaml: posture and amplitudes) with one
+# 2.5 N·s push to its left at 1 s, at the chest (0.2 m above torso_link's
+# origin at the waist). The LIP bound along +y is 3.46 N·s (m ω d at the
+# start). Measured: invariance and qp balanced, nothing torque- or
+# joint-limited; at 3 N·s the knee and hip pass their position limits (808
+# steps), at 4 N·s invariance control falls (foot unloaded).
+name: g1_push_lateral
+robot:
+  name: g1
+  model_file: package://example-robot-data/robots/g1_description/urdf/g1_29dof_rev_1_0.urdf
+  stance_foot_body: left_ankle_roll_link
+  sole_polygon: []                 # from the foot's four collision spheres
+  fall_rule: link_below_ground
+  torque_limits: model             # the URDF's <limit effort>
+zmp:
+  method: wrench                   # G1's links have real inertias
+reference:                         # q_des,i = A_i sin(2π f_i t) + c_i, by joint name
+  amplitude_deg: {left_shoulder_pitch_joint: 20, right_shoulder_pitch_joint: 20,
+                  waist_yaw_joint: 20, waist_roll_joint: 2}
+  frequency_hz: {left_shoulder_pitch_joint: 1, right_shoulder_pitch_joint: 1,
+                 waist_yaw_joint: 0.5, waist_roll_joint: 1}
+  offset_deg: &posture {left_hip_pitch_joint: 0.15363, left_hip_roll_joint: 1.675591,
+    left_hip_yaw_joint: -0.53061, left_knee_joint: 0.314634, left_ankle_pitch_joint: 0.481542,
+    left_ankle_roll_joint: 9.298976, right_hip_pitch_joint: -40.0, right_hip_roll_joint: 0.619719,
+    right_hip_yaw_joint: -0.285872, right_knee_joint: 60.0, right_ankle_pitch_joint: -0.000255,
+    right_ankle_roll_joint: 0.003939, waist_yaw_joint: 0.168515, waist_roll_joint: -0.893878,
+    waist_pitch_joint: -0.072406, left_shoulder_pitch_joint: 0.013002,
+    left_shoulder_roll_joint: 0.176464, left_shoulder_yaw_joint: 0.087258,
+    left_elbow_joint: -0.015532, left_wrist_pitch_joint: -0.00335, left_wrist_yaw_joint: 0.00708,
+    right_shoulder_pitch_joint: -0.035172, right_shoulder_roll_joint: 0.173219,
+    right_shoulder_yaw_joint: 0.087213, right_elbow_joint: -0.015551,
+    right_wrist_roll_joint: 8.9e-05, right_wrist_pitch_joint: -0.003353,
+    right_wrist_yaw_joint: 0.007079}
+controller:
+  mode: invariance
+  solution: weighted               # weights 1: the plain pseudo-inverse
+  kp: 5.0                          # the thesis's gains (its 7-DOF dance)
+  kd: 2.5
+  period_s: 0.001
+start_on_reference: true
+initial_q_deg: *posture
+duration_s: 5.0
+pushes:
+  - {time_s: 1.0, impulse_Ns: [0.0, 2.5, 0.0], duration_s: 0.01, body: torso_link, p_BoBq_B: [0.0, 0.0, 0.2]}
