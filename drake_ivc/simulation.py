@@ -229,6 +229,8 @@ def summarize(
         "corrective_steps": int(np.count_nonzero(mode != MODE_NOMINAL)),
         "corrective_episodes": len(corrective_episode_starts(logs)),
         "point_steps": int(np.count_nonzero(mode == MODE_POINT)),
+        # qp mode: steps whose constraints had no solution (flagged, not hidden).
+        "qp_infeasible_steps": int(np.count_nonzero(logs["qp_infeasible"])),
         "max_torque_jump_Nm": jump,
         "final_tracking_error_deg": final_error,
         # Steps where the torque limits cut the command (0 without limits),

@@ -20,6 +20,7 @@ SUMMARY_TYPES = {
     "corrective_steps": int,
     "corrective_episodes": int,
     "point_steps": int,
+    "qp_infeasible_steps": int,
     "max_torque_jump_Nm": float,
     "final_tracking_error_deg": float,
     "torque_limited_steps": int,

@@ -14,19 +14,11 @@ from drake_ivc.diagram import build_diagram
 from drake_ivc.robots.builder import add_robot
 from drake_ivc.scenario import RobotConfig, Scenario
 
-SHARE = next(
-    (
-        p
-        for p in map(Path, __import__("sys").path)
-        if (p / "cmeel.prefix/share/example-robot-data").is_dir()
-    ),
-    None,
-)
-G1 = (
-    SHARE / "cmeel.prefix/share/example-robot-data/robots/g1_description/urdf/g1_29dof_rev_1_0.urdf"
-    if SHARE
-    else None
-)
+from drake_ivc.robots.loading import resolve_model_path
+
+G1_URL = "package://example-robot-data/robots/g1_description/urdf/g1_29dof_rev_1_0.urdf"
+G1 = resolve_model_path(G1_URL)
+G1 = G1 if G1 is not None and G1.is_file() else None
 pytestmark = pytest.mark.skipif(G1 is None, reason="example-robot-data is not installed")
 
 
@@ -236,3 +228,83 @@ def test_g1_model_torque_limits_come_from_the_urdf():
     wrist = balance.plant.GetJointByName("left_wrist_roll_joint").velocity_start()
     assert balance.tau_max[knee] == 139.0 and balance.tau_max[wrist] == 25.0
     assert balance.diagram.HasSubsystemNamed("torque_limits")
+
+
+def test_g1_one_leg_dance_done_when(capsys):
+    """The issue's done-when: invariance keeps the ZMP of the applied torque
+    on the sole where nominal control's leaves it by >= 5 mm."""
+    import json
+
+    assert main(["run", "g1_one_leg_dance", "--json"]) == 0
+    invariance = json.loads(capsys.readouterr().out)
+    assert main(["run", "g1_one_leg_dance", "--set", "controller.mode=nominal", "--json"]) == 0
+    nominal = json.loads(capsys.readouterr().out)
+    assert invariance["outcome"] == "balanced" and invariance["zmp_left_sole"] is False
+    assert invariance["corrective_steps"] > 0 and invariance["torque_limited_steps"] == 0
+    assert nominal["outcome"] == "balanced" and nominal["zmp_left_sole"] is True
+    assert nominal["max_zmp_violation_m"] >= 0.005
+
+
+def test_g1_qp_keeps_the_models_torque_limits_where_invariance_is_cut():
+    """g1_push_forward (torque_limits: model): Algorithm 2 cannot see the
+    limits and is cut; the QP's torque rows keep every step within them."""
+    from drake_ivc.scenario import load_scenario
+    from drake_ivc.simulation import simulate
+
+    invariance = simulate(load_scenario("g1_push_forward")).summary
+    qp = simulate(load_scenario("g1_push_forward", ["controller.mode=qp"])).summary
+    assert invariance["torque_limited_steps"] > 0
+    assert qp["torque_limited_steps"] == 0 and qp["qp_infeasible_steps"] == 0
+    assert qp["outcome"] == "balanced" and not qp["zmp_left_sole"]
+
+
+def test_g1_zmp_methods_against_the_plants_reaction_force():
+    """On G1's dance: the wrench ZMP is the plant's own reaction-force CoP at
+    the foot's weld; the point-mass formula, blind to the links' rotational
+    inertia, is off by millimetres."""
+    from pydrake.systems.analysis import Simulator
+
+    from drake_ivc.robots.zmp_model import ZmpModel
+    from drake_ivc.scenario import load_scenario
+
+    scenario = load_scenario("g1_one_leg_dance", ["robot.torque_limits=none"])
+    balance = build_diagram(scenario)
+    plant = balance.plant
+    simulator = Simulator(balance.diagram)
+    context = simulator.get_mutable_context()
+    balance.configure(context, scenario)
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    switch_context = balance.switch.GetMyContextFromRoot(context)
+    foot = plant.GetBodyByName("left_ankle_roll_link")
+    (weld,) = [
+        plant.get_joint(j)
+        for j in plant.GetJointIndices()
+        if plant.get_joint(j).child_body() is foot
+        and plant.get_joint(j).parent_body() is plant.world_body()
+    ]
+    models = {
+        m: ZmpModel(plant=plant, stance_foot_body=foot.name(), method=m)
+        for m in ("point_mass", "wrench")
+    }
+    wrench_error, point_mass_error = [], []
+    for t in np.arange(0.0505, 2.0, 0.1):  # between control updates
+        simulator.AdvanceTo(t)
+        x = plant.GetPositionsAndVelocities(plant_context)
+        u = switch_context.get_discrete_state(0).get_value()
+        reaction = reaction_zmp(plant, plant_context, weld)
+        wrench_error.append(np.linalg.norm(models["wrench"].calc(x).zmp(u) - reaction))
+        point_mass_error.append(np.linalg.norm(models["point_mass"].calc(x).zmp(u) - reaction))
+    assert max(wrench_error) < 1e-9
+    # Measured: the point-mass formula is off by up to 0.43 mm on this slow
+    # dance (the links' I ω̇ + ω × I ω); bounds that fail if the methods merge.
+    assert 1e-4 < max(point_mass_error) < 5e-3, max(point_mass_error)
+
+
+def reaction_zmp(plant, plant_context, weld):
+    """CoP of the plant's own reaction force at the weld (world <- foot)."""
+    F = plant.get_reaction_forces_output_port().Eval(plant_context)[int(weld.index())]
+    X_WJ = weld.frame_on_child().CalcPoseInWorld(plant_context)
+    R = X_WJ.rotation().matrix()
+    f_W, n_W = R @ F.translational(), R @ F.rotational()
+    n_O = n_W + np.cross(X_WJ.translation(), f_W)
+    return np.array([-n_O[1], n_O[0]]) / f_W[2]

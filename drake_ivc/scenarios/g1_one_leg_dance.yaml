@@ -1,5 +1,6 @@
-# Unitree G1 (29 DOF) as published in example-robot-data 6.0.0, standing on
-# its left foot, right leg lifted, arms and waist dancing.
+# Unitree G1 (29 DOF, as published) on its left foot, right leg lifted, arms and waist dancing.
+#
+# The model: example-robot-data 6.0.0's URDF, unedited.
 #
 # Posture: `drake-ivc pose` on this file with
 #   --fix right_knee_joint=60 --fix right_hip_pitch_joint=-40

@@ -1,3 +1,5 @@
+# G1's one-leg dance with one 6 N·s push forward at 1 s, at the chest.
+#
 # G1's one-leg dance (g1_one_leg_dance.yaml: posture and amplitudes) with one
 # 6 N·s push forward at 1 s, at the chest (0.2 m above torso_link's origin at
 # the waist). The LIP bound along +x is 9.98 N·s. Measured: nominal control

@@ -1,3 +1,5 @@
+# G1's one-leg dance with one 2.5 N·s push to its left at 1 s, at the chest.
+#
 # G1's one-leg dance (g1_one_leg_dance.yaml: posture and amplitudes) with one
 # 2.5 N·s push to its left at 1 s, at the chest (0.2 m above torso_link's
 # origin at the waist). The LIP bound along +y is 3.46 N·s (m ω d at the
