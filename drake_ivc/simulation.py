@@ -90,12 +90,19 @@ def _apply_torque_limits(balance: BalanceDiagram, scenario: Scenario, logs) -> i
     return limited
 
 
+# Beyond a joint limit by more than rounding (rad, m, rad/s, m/s): a posture
+# held at its bound drifts 1e-17 across it.
+JOINT_LIMIT_TOLERANCE = 1e-9
+
+
 def _joint_limit_steps(plant, logs) -> int:
     """Control steps with a joint beyond the model's position or velocity
     limits (a continuous plant does not enforce them)."""
-    q, v = logs["q"], logs["qdot"]
-    beyond = (q < plant.GetPositionLowerLimits()) | (q > plant.GetPositionUpperLimits())
-    beyond |= (v < plant.GetVelocityLowerLimits()) | (v > plant.GetVelocityUpperLimits())
+    q, v, tol = logs["q"], logs["qdot"], JOINT_LIMIT_TOLERANCE
+    beyond = (q < plant.GetPositionLowerLimits() - tol) | (q > plant.GetPositionUpperLimits() + tol)
+    beyond |= (v < plant.GetVelocityLowerLimits() - tol) | (
+        v > plant.GetVelocityUpperLimits() + tol
+    )
     return int(np.count_nonzero(beyond.any(axis=1)))
 
 

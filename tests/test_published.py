@@ -3,7 +3,6 @@
 stance foot, and a hand-written pelvis-rooted URDF for the error cases."""
 
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,9 +11,8 @@ from pydrake.systems.framework import DiagramBuilder
 from drake_ivc.cli import main
 from drake_ivc.diagram import build_diagram
 from drake_ivc.robots.builder import add_robot
-from drake_ivc.scenario import RobotConfig, Scenario
-
 from drake_ivc.robots.loading import resolve_model_path
+from drake_ivc.scenario import RobotConfig, Scenario
 
 G1_URL = "package://example-robot-data/robots/g1_description/urdf/g1_29dof_rev_1_0.urdf"
 G1 = resolve_model_path(G1_URL)
@@ -308,3 +306,43 @@ def reaction_zmp(plant, plant_context, weld):
     f_W, n_W = R @ F.translational(), R @ F.rotational()
     n_O = n_W + np.cross(X_WJ.translation(), f_W)
     return np.array([-n_O[1], n_O[0]]) / f_W[2]
+
+
+ICUB_URL = "package://example-robot-data/robots/icub_description/robots/icub_reduced.urdf"
+
+
+def test_a_second_humanoid_icub_runs_as_published(tmp_path, capsys):
+    """iCub (32 DOF, COLLADA meshes, its foot under a fixed force-sensor joint,
+    a sole frame welded below): only the URL, the stance foot and a posture."""
+    from drake_ivc.robots.pose import balanced_posture
+
+    config = RobotConfig(
+        name="icub", model_file=ICUB_URL, stance_foot_body="l_sole", sole_polygon=[],
+        fall_rule="link_below_ground",
+    )  # fmt: skip
+    robot = add_robot(DiagramBuilder(), robot=config, gravity=[0.0, 0.0, -9.81])
+    # The sole from the COLLADA foot mesh, put z up as its <up_axis>Y_UP</up_axis>
+    # says: 157 mm long along the sole frame's x, 61 mm wide.
+    sole = np.array(robot.sole_F)
+    np.testing.assert_allclose(np.ptp(sole, axis=0), [0.1565, 0.0609], atol=1e-3)
+    fixed = {"r_knee": -60.0, "r_hip_pitch": 40.0}
+    posture = balanced_posture(
+        robot, guess_q=np.zeros(robot.plant.num_positions()), fixed_deg=fixed
+    )
+    path = tmp_path / "icub.yaml"
+    path.write_text(
+        f"""name: icub_on_one_foot
+robot: {{name: icub, model_file: {ICUB_URL}, stance_foot_body: l_sole, sole_polygon: [],
+        fall_rule: link_below_ground}}
+reference: {{amplitude_deg: {{}}, frequency_hz: {{}}, offset_deg: {posture.by_joint_deg}}}
+zmp: {{method: wrench}}
+initial_q_deg: {posture.by_joint_deg}
+duration_s: 1.0
+"""
+    )
+    import json
+
+    assert main(["run", str(path), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["outcome"] == "balanced" and not summary["zmp_left_sole"]
+    assert summary["joint_limit_steps"] == 0  # the posture is within the limits

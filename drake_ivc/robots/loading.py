@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 import sys
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -143,14 +143,17 @@ def check_fixed_base(plant, *, model_file: str, stance_foot_body: str) -> None:
 def ankle_position(plant, plant_context, stance_foot_body: str) -> np.ndarray:
     """World position of the first joint on the stance foot (the ankle),
     whichever way the model writes it (a foot-rooted tree has the foot as
-    the joint's parent, a pelvis-rooted one as its child)."""
-    foot = plant.GetBodyByName(stance_foot_body)
+    the joint's parent, a pelvis-rooted one as its child), on the foot or on
+    a body welded to it (e.g. iCub's sole frame under its force sensor)."""
+    from drake_ivc.robots.stance import rigid_foot
+
+    foot = {body.index() for body, _ in rigid_foot(plant, plant.GetBodyByName(stance_foot_body))}
     for joint_index in plant.GetJointIndices():
         joint = plant.get_joint(joint_index)
         if joint.num_velocities() == 0:
             continue
-        if joint.parent_body().index() == foot.index():
+        if joint.parent_body().index() in foot:
             return joint.frame_on_parent().CalcPoseInWorld(plant_context).translation()
-        if joint.child_body().index() == foot.index():
+        if joint.child_body().index() in foot:
             return joint.frame_on_child().CalcPoseInWorld(plant_context).translation()
     raise ModelError(f"no joint is attached to the stance foot {stance_foot_body!r}")

@@ -36,7 +36,8 @@ def balanced_posture(robot, *, guess_q, fixed_deg: dict, tolerance_m: float = 1e
         np.concatenate([q, p_WCom]),
     )
     centroid = robot.sole.area_centroid()
-    half = tolerance_m / math.sqrt(2.0)  # a box inside the tolerance's disc
+    # A box inside the tolerance's disc, 1 % in: rounding to 1e-6° moves the CoM.
+    half = 0.99 * tolerance_m / math.sqrt(2.0)
     ik.prog().AddBoundingBoxConstraint(centroid - half, centroid + half, p_WCom[:2])
     guess = np.array(guess_q, dtype=float)
     for name, deg in fixed_deg.items():
@@ -55,13 +56,19 @@ def balanced_posture(robot, *, guess_q, fixed_deg: dict, tolerance_m: float = 1e
             f"pose: no posture found with the CoM over the sole ({result.get_solution_result()}); "
             "hold fewer joints or start nearer"
         )
-    q_star = result.GetSolution(q)
+    # In degrees to 6 decimals, as the user will write it, and inside the
+    # limits after that rounding (the solver may end 1e-9 beyond a bound).
+    lower = np.degrees(plant.GetPositionLowerLimits())
+    upper = np.degrees(plant.GetPositionUpperLimits())
+    q_deg = np.round(np.degrees(result.GetSolution(q)), 6)
+    q_deg = np.clip(
+        q_deg, np.ceil((lower + 1e-9) * 1e6) / 1e6, np.floor((upper - 1e-9) * 1e6) / 1e6
+    )
+    q_star = np.radians(q_deg)
     plant.SetPositions(context, q_star)
     com = plant.CalcCenterOfMassPositionInWorld(context)
     by_joint = {
-        plant.get_joint(j).name(): round(
-            math.degrees(q_star[plant.get_joint(j).position_start()]), 6
-        )
+        plant.get_joint(j).name(): float(q_deg[plant.get_joint(j).position_start()])
         for j in plant.GetJointIndices()
         if plant.get_joint(j).num_positions() == 1
     }

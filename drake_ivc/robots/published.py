@@ -2,7 +2,7 @@
 meshes, no transmissions and effort limits, made ready for the welded-foot
 plant without editing the user's file.
 
-- STL meshes (which Drake 1.51 refuses for collision, and Meshcat does not
+- STL and COLLADA meshes (which Drake 1.51 refuses for collision, and Meshcat does not
   show) are converted once to OBJ with trimesh, cached by content hash
   outside the user's folders; the model is then parsed from a rewritten copy
   in that cache whose mesh references are absolute paths.
@@ -20,6 +20,8 @@ import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
+
+import numpy as np
 
 from drake_ivc.errors import ModelError
 
@@ -78,15 +80,47 @@ def _resolve(reference: str, model_path: Path, packages: dict) -> Path | None:
     return model_path.parent / reference
 
 
+# Mesh formats Drake 1.51 cannot use for collision, converted to OBJ (COLLADA
+# through trimesh's pycollada loader).
+CONVERTED_MESH_SUFFIXES = (".stl", ".dae")
+# Changes whenever the conversion does, so that no cached OBJ is stale.
+_CONVERSION = "obj-2: collada unit and up axis"
+
+
+# COLLADA's <up_axis> to Drake's z up (trimesh leaves the file's axes, and
+# its <unit>, as they are; ROS's mesh loaders apply both).
+_UP_TO_Z = {
+    "Z_UP": np.eye(3),
+    "Y_UP": np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]),
+    "X_UP": np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]),
+}
+
+
+def _collada_transform(path: Path) -> np.ndarray:
+    """The 4×4 transform that puts a COLLADA file in metres, z up."""
+    root = ET.parse(path).getroot()
+    ns = root.tag[: root.tag.index("}") + 1] if root.tag.startswith("{") else ""
+    unit = root.find(f"{ns}asset/{ns}unit")
+    up = root.find(f"{ns}asset/{ns}up_axis")
+    scale = float(unit.get("meter", 1.0)) if unit is not None else 1.0
+    axis = up.text.strip() if up is not None and up.text else "Y_UP"  # COLLADA's default
+    T = np.eye(4)
+    T[:3, :3] = scale * _UP_TO_Z.get(axis, np.eye(3))
+    return T
+
+
 def _obj_for(stl: Path) -> Path:
-    """The OBJ conversion of an STL file, made once (cached by its bytes)."""
+    """The OBJ conversion of an STL or DAE file, made once (cached by its bytes)."""
     import trimesh
 
-    digest = hashlib.sha256(stl.read_bytes()).hexdigest()[:20]
+    # Keyed by the file's bytes and by how it is converted.
+    digest = hashlib.sha256(_CONVERSION.encode() + stl.read_bytes()).hexdigest()[:20]
     out = mesh_cache_dir() / f"{stl.stem}-{digest}.obj"
     if not out.is_file():
         out.parent.mkdir(parents=True, exist_ok=True)
         mesh = trimesh.load(stl, force="mesh")
+        if stl.suffix.lower() == ".dae":
+            mesh.apply_transform(_collada_transform(stl))
         tmp = out.with_suffix(f".{os.getpid()}.tmp.obj")
         mesh.export(tmp)
         os.replace(tmp, out)
@@ -148,7 +182,7 @@ def prepare_model(model_path: Path) -> PreparedModel:
         target = _resolve(reference, model_path, packages)
         if target is None or not target.is_file():
             return match.group(0)
-        if target.suffix.lower() == ".stl":
+        if target.suffix.lower() in CONVERTED_MESH_SUFFIXES:
             target = _obj_for(target)
             converted += 1
         target = target.resolve()

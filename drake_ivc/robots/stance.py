@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, Mesh, Sphere
 from pydrake.math import RigidTransform
+from pydrake.multibody.tree import WeldJoint
 
 from drake_ivc.errors import ModelError
 
@@ -46,15 +47,47 @@ def _shape_points(shape, X_FG) -> np.ndarray:
     )
 
 
+def rigid_foot(plant, foot) -> list:
+    """The foot and the bodies fixed to it by weld joints (a force-sensor
+    link, a sole frame), each as (body, X_FB); before or after Finalize.
+    Drake keeps such bodies apart, so their geometry and joints count as the
+    foot's."""
+    world = plant.world_body().index()
+    found = {foot.index(): RigidTransform()}
+    todo = [foot.index()]
+    welds = [
+        plant.get_joint(j)
+        for j in plant.GetJointIndices()
+        if plant.get_joint(j).type_name() == WeldJoint.kTypeName
+    ]
+    while todo:
+        b = todo.pop()
+        for joint in welds:
+            X_PC = (
+                joint.frame_on_parent().GetFixedPoseInBodyFrame()
+                @ joint.X_FM()
+                @ joint.frame_on_child().GetFixedPoseInBodyFrame().inverse()
+            )
+            parent, child = joint.parent_body().index(), joint.child_body().index()
+            if parent == b and child not in found and child != world:
+                found[child] = found[b] @ X_PC
+                todo.append(child)
+            elif child == b and parent not in found and parent != world:
+                found[parent] = found[b] @ X_PC.inverse()
+                todo.append(parent)
+    return [(plant.get_body(index), X_FB) for index, X_FB in found.items()]
+
+
 def foot_contact_points(plant, scene_graph, foot) -> np.ndarray:
-    """The foot's collision geometry's lowest candidate points, in its frame (3, N)."""
+    """The lowest candidate points of the collision geometry on the foot and
+    on the bodies welded to it, in the foot's frame (3, N)."""
     inspector = scene_graph.model_inspector()
-    ids = plant.GetCollisionGeometriesForBody(foot)
-    if not ids:
-        return np.zeros((3, 0))
-    return np.hstack(
-        [_shape_points(inspector.GetShape(g), inspector.GetPoseInFrame(g)) for g in ids]
-    )
+    points = [
+        X_FB @ _shape_points(inspector.GetShape(g), inspector.GetPoseInFrame(g))
+        for body, X_FB in rigid_foot(plant, foot)
+        for g in plant.GetCollisionGeometriesForBody(body)
+    ]
+    return np.hstack(points) if points else np.zeros((3, 0))
 
 
 def sole_from_points(points_F) -> list[list[float]]:
@@ -62,6 +95,12 @@ def sole_from_points(points_F) -> list[list[float]]:
     the lowest, in the foot frame, counter-clockwise."""
     from drake_ivc.robots.sole import convex_hull_indices
 
+    if points_F.size == 0:
+        raise ModelError(
+            "the stance foot has no collision geometry to take the sole from; give "
+            "robot.sole_polygon (its vertices in the foot's frame, m; the frame's origin "
+            "is then put on the ground)"
+        )
     z = points_F[2]
     low = points_F[:2, z <= z.min() + SOLE_MESH_TOLERANCE_M].T
     unique = np.unique(np.round(low, 12), axis=0)
