@@ -27,6 +27,7 @@ from pydrake.systems.primitives import (
     ZeroOrderHold,
 )
 
+from drake_ivc.diagram import connect_actuation
 from drake_ivc.experiments.registry import BENCH, BENCH_DANCE
 from drake_ivc.robots.builder import add_robot
 from drake_ivc.scenario import bind
@@ -53,9 +54,7 @@ def floor_wall_s(scenario, duration_s=None, *, controller="idc_zoh") -> float:
         torque = builder.AddSystem(InverseDynamics(plant))
         builder.Connect(plant.get_state_output_port(), torque.get_input_port_estimated_state())
         builder.Connect(u.get_output_port(), torque.get_input_port_desired_acceleration())
-        builder.Connect(
-            torque.get_output_port_generalized_force(), plant.get_actuation_input_port()
-        )
+        connect_actuation(builder, plant, torque.get_output_port_generalized_force())
     elif controller == "idc_zoh":
         idc = builder.AddSystem(
             InverseDynamicsController(
@@ -75,6 +74,7 @@ def floor_wall_s(scenario, duration_s=None, *, controller="idc_zoh") -> float:
         builder.Connect(plant.get_state_output_port(), idc.get_input_port_estimated_state())
         hold = builder.AddSystem(ZeroOrderHold(c.period_s, nv))
         builder.Connect(idc.get_output_port_control(), hold.get_input_port())
+        # The controller's output is already actuation (in actuator order).
         builder.Connect(hold.get_output_port(), plant.get_actuation_input_port())
         for port in (plant.get_state_output_port(), hold.get_output_port()):
             LogVectorOutput(port, builder, publish_period=c.period_s)
@@ -85,7 +85,9 @@ def floor_wall_s(scenario, duration_s=None, *, controller="idc_zoh") -> float:
     ApplySimulatorConfig(scenario.simulator_config, simulator)
     plant_context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
     plant.SetPositions(plant_context, p.q0)
-    plant.SetVelocities(plant_context, p.v0)
+    # The physics loop holds q̈ = 0: from rest, so that it stays at q0 (a
+    # start velocity would carry a 29-joint model far from it in 5 s).
+    plant.SetVelocities(plant_context, p.v0 if controller == "idc_zoh" else 0 * p.v0)
     start = time.perf_counter()
     simulator.AdvanceTo(scenario.duration_s if duration_s is None else duration_s)
     return time.perf_counter() - start
@@ -104,6 +106,49 @@ def _ours(variant):
     result = simulate(variant.build())
     log_bytes = sum(v.nbytes for v in result.logs.values())
     return result, log_bytes
+
+
+def step_breakdown_us(variant, *, physics_us: float) -> dict:
+    """Per control step, µs, in one extra run: the ZMP map, decide() and the
+    fall monitor, timed by wrapping them; physics (plant and τ = M u + n at
+    every integrator stage) from the C++ computed-torque loop; the rest
+    (reference, nominal controller, event dispatch, logging) is what is
+    left of that run's total."""
+    from drake_ivc.systems import fall_monitor, switch, zmp
+
+    spent = {"zmp_map": 0.0, "decide": 0.0, "monitor": 0.0}
+
+    def timed(key, function):
+        def wrapper(*args, **kwargs):
+            start = time.perf_counter()
+            try:
+                return function(*args, **kwargs)
+            finally:
+                spent[key] += time.perf_counter() - start
+
+        return wrapper
+
+    targets = [
+        (zmp.ZmpEstimator, "_CalcMap", "zmp_map"),
+        (zmp.ZmpEstimator, "_CalcTorqueMap", "zmp_map"),
+        (switch, "decide", "decide"),
+        (fall_monitor.FallMonitor, "__call__", "monitor"),
+    ]
+    saved = [(owner, name, getattr(owner, name)) for owner, name, _ in targets]
+    try:
+        for owner, name, key in targets:
+            setattr(owner, name, timed(key, getattr(owner, name)))
+        result = simulate(variant.build())
+    finally:
+        for owner, name, original in saved:
+            setattr(owner, name, original)
+    steps = max(len(result.logs["t"]), 1)
+    parts = {key: 1e6 * value / steps for key, value in spent.items()}
+    parts["physics"] = physics_us
+    total = 1e6 * result.summary["wall_s"] / steps
+    parts["rest"] = total - sum(parts.values())
+    parts["total"] = total
+    return parts
 
 
 def run_benchmark(*, repeats: int = 3, basin: bool = True, log=print) -> dict:
@@ -134,6 +179,9 @@ def run_benchmark(*, repeats: int = 3, basin: bool = True, log=print) -> dict:
         # can remove (ours − this = our Python, logging and event dispatch).
         out[f"{robot}_physics_control_step_us"] = 1e6 * statistics.median(physics) / max(steps, 1)
         out[f"{robot}_log_bytes_per_simulated_s"] = log_bytes / max(simulated, 1e-9)
+        out[f"{robot}_step_breakdown_us"] = step_breakdown_us(
+            variant, physics_us=out[f"{robot}_physics_control_step_us"]
+        )
         log(f"{robot}: ours {ours_s:.3f} s, floor {floor_s:.3f} s for {simulated:.2f} s simulated")
     # The 7-DOF without corrections (the dance): what the corrective steps cost.
     dance = [_ours(BENCH_DANCE)[0].summary for _ in range(repeats)]

@@ -145,20 +145,26 @@ def _add_computed_torque(builder, plant, u_port, tau_max):
     computed_torque = builder.AddNamedSystem("computed_torque", InverseDynamics(plant))
     builder.Connect(plant.get_state_output_port(), computed_torque.get_input_port_estimated_state())
     builder.Connect(u_port, computed_torque.get_input_port_desired_acceleration())
-    B = plant.MakeActuationMatrix()
     commanded = tau_port = computed_torque.get_output_port_generalized_force()
     if tau_max is not None:
         saturation = builder.AddNamedSystem("torque_limits", Saturation(-tau_max, tau_max))
         builder.Connect(tau_port, saturation.get_input_port())
         tau_port = saturation.get_output_port()
+    connect_actuation(builder, plant, tau_port)
+    return commanded, tau_port
+
+
+def connect_actuation(builder, plant, tau_port) -> None:
+    """Generalized forces τ (in velocity order) to the plant's actuation
+    input: through Bᵀ when the actuators are listed in another order than
+    the joints (a re-rooted published model), directly otherwise."""
+    B = plant.MakeActuationMatrix()
     if not np.array_equal(B, np.eye(plant.num_velocities())):
-        # Actuators listed in another order than the joints: actuation = Bᵀ τ.
         permute = builder.AddNamedSystem("actuator_order", MatrixGain(B.T))
         builder.Connect(tau_port, permute.get_input_port())
         builder.Connect(permute.get_output_port(), plant.get_actuation_input_port())
     else:
         builder.Connect(tau_port, plant.get_actuation_input_port())
-    return commanded, tau_port
 
 
 def _add_loggers(builder, groups: dict, period_s: float) -> dict:

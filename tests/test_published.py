@@ -346,3 +346,18 @@ duration_s: 1.0
     summary = json.loads(capsys.readouterr().out)
     assert summary["outcome"] == "balanced" and not summary["zmp_left_sole"]
     assert summary["joint_limit_steps"] == 0  # the posture is within the limits
+
+
+def test_g1_ground_clearance_bounds_hold(rng):
+    """The per-body skip bound on a re-rooted 29-joint tree (the lifted foot
+    is moved by the stance leg, not by the arms)."""
+    from tests.test_seven_dof import check_clearance_bounds
+
+    robot = g1_robot()
+    clearance, tight = check_clearance_bounds(robot.plant, "left_ankle_roll_link", rng, 100)
+    plant = robot.plant
+    row = [f.body().name() for f, _ in clearance._frames].index("right_ankle_roll_link")
+    arm = plant.GetJointByName("left_shoulder_pitch_joint").position_start()
+    knee = plant.GetJointByName("left_knee_joint").position_start()
+    assert clearance._D[row, arm] == 0.0 and clearance._D[row, knee] > 0.3
+    assert tight > 0.1

@@ -91,28 +91,38 @@ def test_fall_monitor_stops_at_the_first_frame_below_ground():
     assert calm.summary["outcome"] == "balanced"
 
 
-def test_ground_clearance_bound_holds_for_any_motion():
-    """No point sinks more than D Σ|Δq| (the bound that lets the monitor skip
-    exact checks), for random pairs of postures near and far apart."""
-    plant = MultibodyPlant(0.0)
-    parse_robot(plant, model_file=MODEL, stance_foot_body="foot")
-    plant.Finalize()
-    clearance = GroundClearance(plant=plant, stance_foot_body="foot")
-    assert 0.5 < clearance._reach < 20.0  # finite and not vacuous (metres)
+def check_clearance_bounds(plant, stance_foot_body, rng, trials=400):
+    """No body's points sink more than Σ_j D_bj |Δq_j| (the bound that lets the
+    monitor skip exact checks), nor any point more than D Σ|Δq|, for random
+    pairs of postures near and far apart; returns the tightest ratio seen."""
+    clearance = GroundClearance(plant=plant, stance_foot_body=stance_foot_body)
     context = plant.CreateDefaultContext()
-    rng = np.random.default_rng(7)
+    rows = range(len(clearance._frames))
     tight = []
-    for _ in range(400):
+    for _ in range(trials):
         q = rng.uniform(-2.5, 2.5, plant.num_positions())
         dq = rng.normal(0.0, 10 ** rng.uniform(-4, 0), q.shape)
         plant.SetPositions(context, q)
-        z = clearance.lowest_z(context)
+        z = np.array([clearance._lowest_z_of(context, r) for r in rows])
         plant.SetPositions(context, q + dq)
-        z_new = clearance.lowest_z(context)
-        drop_bound = clearance._reach * np.abs(dq).sum()
-        assert z_new >= z - drop_bound - 1e-12
-        tight.append((z - z_new) / drop_bound)
-    assert max(tight) > 0.05  # the bound is not loose by orders of magnitude
+        z_new = np.array([clearance._lowest_z_of(context, r) for r in rows])
+        drop_bound = clearance._D @ np.abs(dq)
+        assert np.all(z_new >= z - drop_bound - 1e-12)
+        assert z_new.min() >= z.min() - clearance._reach * np.abs(dq).sum() - 1e-12
+        tight.append(np.max((z - z_new) / drop_bound))
+    return clearance, max(tight)
+
+
+def test_ground_clearance_bound_holds_for_any_motion():
+    plant = MultibodyPlant(0.0)
+    parse_robot(plant, model_file=MODEL, stance_foot_body="foot")
+    plant.Finalize()
+    clearance, tight = check_clearance_bounds(plant, "foot", np.random.default_rng(7))
+    assert 0.5 < clearance._reach < 20.0  # finite and not vacuous (metres)
+    # Per body: tighter than the global bound, and not loose by orders of
+    # magnitude.
+    assert clearance._D.max() < clearance._reach
+    assert tight > 0.2
 
 
 def test_ground_clearance_bound_counts_offsets_carried_by_welds():

@@ -51,7 +51,12 @@ TAPES = {
     "seven_dof_two_pushes": SEVEN_DOF["seven_dof_two_pushes"],
 }
 # What bench times, per robot, and the uncorrected dance.
-BENCH = {"two_dof": Variant("two_dof_sine"), "seven_dof": SEVEN_DOF["seven_dof_two_pushes"]}
+BENCH = {
+    "two_dof": Variant("two_dof_sine"),
+    "seven_dof": SEVEN_DOF["seven_dof_two_pushes"],
+    # Published, 29 DOF, real inertias (wrench ZMP), torque limits.
+    "g1": Variant("g1_one_leg_dance"),
+}
 BENCH_DANCE = SEVEN_DOF["seven_dof_dance"]
 
 # The sweeps' base scenarios, per robot.
