@@ -33,3 +33,29 @@ def test_replay_html_loads_without_errors_and_names_its_objects(tmp_path):
     for name in ("ground", "sole", "robot", "pendulum", "mass0", "rod0", "zmp", "push"):
         assert name in names, name
     assert "robot/pendulum" in expected
+
+
+G1_MESH_COUNT = """() => {
+  let meshes = 0, knee = false;
+  window.viewer.scene_tree.object.traverse((o) => {
+    if (o.isMesh && o.geometry && o.geometry.attributes.position.count > 100) meshes += 1;
+    if (o.name.includes("left_knee_link")) knee = true;
+  });
+  return [meshes, knee];
+}"""
+
+
+def test_g1_replay_draws_its_published_meshes(tmp_path):
+    result = simulate(load_scenario("g1_push_forward", ["duration_s=1.2"]))
+    path = tmp_path / "replay.html"
+    expected = write_replay(result, path)
+    with open_page(path.as_uri(), settle_ms=3000) as (page, messages, failed):
+        meshes, knee = page.evaluate(G1_MESH_COUNT)
+        names = page.evaluate(SCENE_TREE)
+    assert not errors(messages), errors(messages)
+    assert not failed
+    assert "robot" in expected and knee
+    # G1's links as the URDF's meshes (thousands of vertices each), not shapes.
+    assert meshes >= 30, meshes
+    for name in ("ground", "sole", "zmp", "push"):
+        assert name in names, name

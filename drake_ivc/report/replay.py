@@ -1,10 +1,12 @@
 """A self-contained 3D replay of a run: Drake's Meshcat, recorded as an
 animation and saved with StaticHtml() (no server needed to view it).
 
-The robot is drawn as simple shapes built from the plant's kinematics: a
-sphere per point mass, a rod from each joint to the next joint and to the
-link's mass; the sole on the ground; the applied ZMP as a red marker (the
-nominal one grey); a push as an arrow while it acts.
+A robot with visual geometry (a published model's meshes) is drawn with it,
+by Drake's MeshcatVisualizer recording; one without it (the thesis's point
+masses) as simple shapes built from the plant's kinematics: a sphere per
+point mass, a rod from each joint to the next joint and to the link's mass.
+Both show the sole on the ground, the applied ZMP as a red marker (the
+nominal one grey) and a push as an arrow while it acts.
 """
 
 from __future__ import annotations
@@ -12,8 +14,18 @@ from __future__ import annotations
 import logging
 
 import numpy as np
-from pydrake.geometry import Cylinder, Meshcat, MeshcatAnimation, MeshcatParams, Rgba, Sphere
+from pydrake.geometry import (
+    Convex,
+    Cylinder,
+    Mesh,
+    Meshcat,
+    MeshcatAnimation,
+    MeshcatParams,
+    Rgba,
+    Sphere,
+)
 from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.tree import BodyIndex
 
 from drake_ivc.io import write_text
 from drake_ivc.robots.point_masses import point_masses
@@ -95,7 +107,8 @@ def _quiet_meshcat() -> Meshcat:
 
 
 def _set_scene(meshcat, sole, parts) -> list[str]:
-    """Ground, sole outline, the robot's parts, ZMP markers, push arrow."""
+    """Ground, sole outline, the robot's parts (sketch mode), ZMP markers,
+    push arrow."""
     meshcat.SetObject("ground", Cylinder(0.6, 0.002), Rgba(0.85, 0.85, 0.85, 1.0))
     meshcat.SetTransform("ground", RigidTransform([0.07, 0.0, -0.0015]))
     closed = np.vstack([sole.vertices, sole.vertices[:1]])
@@ -127,21 +140,77 @@ def _set_push(animation, frame, plant, context, pushes, t, force) -> None:
     animation.SetProperty(frame, "push", "visible", acting)
 
 
-def write_replay(result, path, *, frames_per_second: int = 30) -> list[str]:
-    """Writes the replay HTML of a SimulationResult; returns the object paths."""
+def has_visual_meshes(diagram, plant) -> bool:
+    """True if a body's visual geometry holds a mesh (a published model's
+    look); the thesis's models have none."""
+    inspector = diagram.GetSubsystemByName("scene_graph").model_inspector()
+    return any(
+        isinstance(inspector.GetShape(g), (Mesh, Convex))
+        for i in range(plant.num_bodies())
+        for g in plant.GetVisualGeometriesForBody(plant.get_body(BodyIndex(i)))
+    )
+
+
+class _MeshRobot:
+    """The robot's own visual geometry in Meshcat, posed per frame by a
+    recording MeshcatVisualizer on a second copy of the robot (the run's
+    diagram has no visualizer)."""
+
+    def __init__(self, meshcat, scenario, frames_per_second):
+        from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
+        from pydrake.systems.framework import DiagramBuilder
+
+        from drake_ivc.robots.builder import add_robot
+
+        builder = DiagramBuilder()
+        self.plant = add_robot(builder, robot=scenario.robot, gravity=scenario.gravity).plant
+        (scene_graph,) = [s for s in builder.GetSystems() if isinstance(s, SceneGraph)]
+        params = MeshcatVisualizerParams(
+            role=Role.kIllustration, prefix="robot", publish_period=1.0 / frames_per_second
+        )
+        self._visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
+        self._diagram = builder.Build()
+        self._context = self._diagram.CreateDefaultContext()
+        self._plant_context = self.plant.GetMyMutableContextFromRoot(self._context)
+        self._visualizer_context = self._visualizer.GetMyContextFromRoot(self._context)
+        self.animation = self._visualizer.StartRecording(set_transforms_while_recording=False)
+
+    def pose(self, time_s, q) -> None:
+        self._context.SetTime(time_s)
+        self.plant.SetPositions(self._plant_context, q)
+        self._visualizer.ForcedPublish(self._visualizer_context)
+
+    def finish(self) -> None:
+        self._visualizer.StopRecording()
+        self._visualizer.PublishRecording()
+
+
+def write_replay(result, path, *, frames_per_second: int = 30, meshes=None) -> list[str]:
+    """Writes the replay HTML of a SimulationResult; returns the object paths.
+    ``meshes``: draw the model's visual geometry (default: when it has meshes)."""
     plant = result.balance.plant
     logs = result.logs
     meshcat = _quiet_meshcat()
-    parts = _rigid_parts(plant)
+    if meshes is None:
+        meshes = has_visual_meshes(result.balance.diagram, plant)
+    parts = [] if meshes else _rigid_parts(plant)
     names = _set_scene(meshcat, result.balance.sole, parts)
-    animation = MeshcatAnimation(frames_per_second)
+    if meshes:
+        robot = _MeshRobot(meshcat, result.scenario, frames_per_second)
+        animation, frame_of = robot.animation, robot.animation.frame
+        names.append("robot")
+    else:
+        robot, animation = None, MeshcatAnimation(frames_per_second)
     context = plant.CreateDefaultContext()
     t = logs["t"]
     pushes = result.scenario.pushes if result.scenario else []
     frame_times = np.arange(0.0, t[-1] if len(t) else 0.0, 1.0 / frames_per_second)
-    for frame, time_s in enumerate(frame_times):
+    for index, time_s in enumerate(frame_times):
+        frame = frame_of(time_s) if robot else index
         k = min(int(np.searchsorted(t, time_s)), len(t) - 1)
         plant.SetPositions(context, logs["q"][k])
+        if robot:
+            robot.pose(time_s, logs["q"][k])
         for body, shapes in parts:
             X_WB = plant.EvalBodyPoseInWorld(context, body)
             for name, X_BS, _, _ in shapes:
@@ -154,7 +223,13 @@ def write_replay(result, path, *, frames_per_second: int = 30) -> list[str]:
             _set_push(animation, frame, plant, context, pushes, t[k], logs["push_force"][k])
         else:
             animation.SetProperty(frame, "push", "visible", False)
-    meshcat.SetAnimation(animation)
-    meshcat.SetCameraPose(camera_in_world=[1.3, -1.6, 0.9], target_in_world=[0.05, 0.0, 0.35])
+    if robot:
+        robot.finish()
+    else:
+        meshcat.SetAnimation(animation)
+    target = plant.CalcCenterOfMassPositionInWorld(context)
+    meshcat.SetCameraPose(
+        camera_in_world=target + [1.25, -1.6, 0.55], target_in_world=[*target[:2], 0.6 * target[2]]
+    )
     write_text(path, meshcat.StaticHtml())
     return names
