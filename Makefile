@@ -42,6 +42,7 @@ lint: venv
 diagrams: venv graphviz
 	$(BIN)/drake-ivc diagram two_dof_sine --output diagrams/two_dof_sine.svg
 	$(BIN)/drake-ivc diagram seven_dof_two_pushes --output diagrams/seven_dof_two_pushes.svg
+	$(BIN)/drake-ivc diagram g1_one_leg_dance --output diagrams/g1_one_leg_dance.svg
 
 # Regenerates the committed reference tapes (review the diff before committing).
 tapes: venv

@@ -82,7 +82,7 @@ def _parser() -> argparse.ArgumentParser:
         "--controller", default="invariance", choices=["invariance", "basic", "nominal"]
     )
     push = sweep_sub.add_parser("push", help="push envelope: impulse survived per direction")
-    push.add_argument("--robot", default="seven_dof", choices=["seven_dof"])
+    push.add_argument("--robot", default="seven_dof", choices=["seven_dof", "g1"])
     push.add_argument("--directions", type=int, default=16)
     push.add_argument("--tolerance", type=float, default=0.05, help="bisection tolerance, N·s")
     for p in (basin, push):

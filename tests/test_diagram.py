@@ -29,7 +29,11 @@ def test_fresh_render_names_the_systems(tmp_path, capsys):
 
 
 def test_committed_svgs_are_current_in_names():
-    for path in ("two_dof_sine.svg", "seven_dof_two_pushes.svg"):
+    # G1 (torque limits from its URDF, actuators listed in another order than
+    # its re-rooted joints) has two systems more.
+    extra = {"g1_one_leg_dance.svg": ("torque_limits", "actuator_order")}
+    for path in ("two_dof_sine.svg", "seven_dof_two_pushes.svg", "g1_one_leg_dance.svg"):
         svg = (COMMITTED / path).read_text()
-        for name in EXPECTED:
+        for name in (*EXPECTED, *extra.get(path, ())):
             assert name in svg, f"{name} missing from {path}: run 'make diagrams'"
+    assert "torque_limits" not in (COMMITTED / "two_dof_sine.svg").read_text()

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from drake_ivc.scenario import Scenario, load_scenario, vary
+from drake_ivc.scenario import PushConfig, Scenario, load_scenario, vary
 
 
 @dataclass(frozen=True)
@@ -61,7 +61,75 @@ BENCH_DANCE = SEVEN_DOF["seven_dof_dance"]
 
 # The sweeps' base scenarios, per robot.
 BASIN = {"two_dof": Variant("two_dof_upright")}
-PUSH_ENVELOPE = {"seven_dof": SEVEN_DOF["seven_dof_strong_push"]}
+
+# Beyond the thesis: Unitree G1 as published (experiments.humanoid).
+G1_DANCE = Variant("g1_one_leg_dance")
+G1_MODES = ("nominal", "invariance", "qp")
+G1_PUSH_FORWARD = Variant("g1_push_forward")
+# The forward push at 6 and 8 N·s, with the URDF's torque limits and without.
+G1_TORQUE_LIMIT_CASES = {
+    f"{J:g} N·s, {mode}, limits {limits}": Variant(
+        "g1_push_forward",
+        {
+            "controller.mode": mode,
+            "robot.torque_limits": limits,
+            "pushes": [
+                PushConfig(
+                    time_s=1.0,
+                    impulse_Ns=[J, 0.0, 0.0],
+                    duration_s=0.01,
+                    body="torso_link",
+                    p_BoBq_B=[0.0, 0.0, 0.2],
+                )
+            ],
+        },
+    )
+    for J in (6.0, 8.0)
+    for mode in ("invariance", "qp")
+    for limits in ("model", "none")
+}
+
+
+@dataclass(frozen=True)
+class EnvelopeBase:
+    """A push envelope's base run: the scenario (its first push gives the
+    body, point and time), how long each run lasts, and the bisection
+    bracket's upper end: a fixed impulse, or a multiple of the LIP bound in
+    each direction (robots whose bounds differ by tens of N·s)."""
+
+    variant: Variant
+    duration_s: float
+    hi_Ns: float | None = None
+    hi_lip_multiple: float | None = None
+
+
+PUSH_ENVELOPE = {
+    "seven_dof": EnvelopeBase(SEVEN_DOF["seven_dof_strong_push"], 4.0, hi_Ns=6.0),
+    # G1 standing on one foot in the dance's mean posture, pushed at 0.3 s
+    # and watched for 4 s (a fall after 9 N·s backwards comes 2.0 s after the
+    # push): at rest, as the LIP bound assumes (under the dance, nominal
+    # control's ZMP leaves the sole with no push at all).
+    "g1": EnvelopeBase(
+        Variant(
+            "g1_push_lateral",
+            {
+                "reference.amplitude_deg": {},
+                "reference.frequency_hz": {},
+                "pushes": [
+                    PushConfig(
+                        time_s=0.3,
+                        impulse_Ns=[0.0, 1.0, 0.0],
+                        duration_s=0.01,
+                        body="torso_link",
+                        p_BoBq_B=[0.0, 0.0, 0.2],
+                    )
+                ],
+            },
+        ),
+        4.3,
+        hi_lip_multiple=2.0,
+    ),
+}
 # Basin runs stop once settled this close (deg, deg/s) with the ZMP 10 mm
 # inside: the class is decided by then (tests/test_sweeps.py checks it).
 BASIN_SETTLED_DEG = 0.5
@@ -86,20 +154,23 @@ class Preset:
     push_directions: int
     upright_tolerance_deg: float
     push_tolerance_Ns: float
+    # G1's envelope: its LIP bounds run from 3 to 11 N·s.
+    g1_push_directions: int
+    g1_push_tolerance_Ns: float
 
 
 PRESETS = {
-    "full": Preset(41, 21, 16, 0.01, 0.05),
-    "default": Preset(21, 11, 8, 0.01, 0.05),
+    "full": Preset(41, 21, 16, 0.01, 0.05, 16, 0.1),
+    "default": Preset(21, 11, 8, 0.01, 0.05, 16, 0.5),
     # For the browser test of the page: every experiment, coarsely.
-    "quick": Preset(3, 3, 2, 1.0, 0.5),
+    "quick": Preset(3, 3, 2, 1.0, 0.5, 2, 2.0),
 }
 
 
 @dataclass(frozen=True)
 class Experiment:
     """One entry of the report: ``compute`` names a function of
-    experiments.chapter4, called with ``settings(preset, numbers so far)``
+    experiments.<module>, called with ``settings(preset, numbers so far)``
     (plus ``store`` and ``workers`` when it sweeps); ``scenarios`` are the
     built-in scenarios it varies (their resolved contents key its cache)."""
 
@@ -108,6 +179,7 @@ class Experiment:
     settings: object  # (Preset, dict of earlier numbers) -> dict of keyword arguments
     scenarios: tuple[str, ...]
     sweeps: bool = False
+    module: str = "chapter4"  # in drake_ivc.experiments
 
 
 def _falling_start(numbers) -> float:
@@ -149,5 +221,16 @@ EXPERIMENTS = (
         lambda p, n: {"grid": p.comparison_grid},
         ("two_dof_sine", "two_dof_upright", "seven_dof_two_pushes"),
         sweeps=True,
+    ),
+    Experiment(
+        "g1",
+        "g1_humanoid",
+        lambda p, n: {
+            "directions": p.g1_push_directions,
+            "tolerance_Ns": p.g1_push_tolerance_Ns,
+        },
+        ("g1_one_leg_dance", "g1_push_forward", "g1_push_lateral"),
+        sweeps=True,
+        module="humanoid",
     ),
 )

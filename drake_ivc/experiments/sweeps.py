@@ -181,22 +181,24 @@ def _lip_bounds(base, thetas) -> list[float]:
     return [lip_bound(robot.sole, p_com, mass, g, t) for t in thetas]
 
 
-def _bisect_together(keys, hi: float, tol: float, run) -> dict:
-    """Per key, the largest impulse in [0, hi] that passes, bisected to tol,
-    all keys advancing one round at a time; ``run([(key, J), ...], label)``
-    tells which pass. Returns key -> (largest passed or None, capped at hi)."""
+def _bisect_together(keys, hi, tol: float, run) -> dict:
+    """Per key, the largest impulse in [0, hi] (``hi``: a number, or one per
+    key) that passes, bisected to tol, all keys advancing one round at a
+    time; ``run([(key, J), ...], label)`` tells which pass. Returns key ->
+    (largest passed or None, capped at hi)."""
+    upper = hi if isinstance(hi, dict) else dict.fromkeys(keys, hi)
     # Round 0: the bracket ends; a bracket is open when 0 passes and hi fails.
-    ends = [(key, J) for key in keys for J in (0.0, hi)]
+    ends = [(key, J) for key in keys for J in (0.0, upper[key])]
     passed = dict(zip(ends, run(ends, "push envelope (ends)"), strict=True))
     result = {}
     open_brackets = {}
     for key in keys:
         if not passed[(key, 0.0)]:
             result[key] = (None, False)
-        elif passed[(key, hi)]:
-            result[key] = (hi, True)
+        elif passed[(key, upper[key])]:
+            result[key] = (upper[key], True)
         else:
-            open_brackets[key] = Bisection(0.0, hi, tol)
+            open_brackets[key] = Bisection(0.0, upper[key], tol)
     rounds = 0
     while any(not b.done for b in open_brackets.values()):
         rounds += 1
@@ -230,18 +232,29 @@ def push_envelope(
     workers=None,
     scheduler=None,
     progress=True,
-    hi=6.0,
+    hi=None,
     tol=0.05,
-    duration_s=4.0,
+    duration_s=None,
 ) -> dict:
     """Per ground-plane direction θ, bisected largest impulse survived under
     invariance control and largest with the nominal controller's ZMP inside.
+    ``hi`` and ``duration_s`` default to the registry's EnvelopeBase.
 
     The bisections of all directions advance together, one round of parallel
     runs at a time; each run is stored, so a rerun resumes.
     """
-    base = registry.PUSH_ENVELOPE[robot].build({"duration_s": duration_s})
+    envelope = registry.PUSH_ENVELOPE[robot]
+    base = envelope.variant.build({"duration_s": duration_s or envelope.duration_s})
     thetas = np.linspace(0.0, 2 * math.pi, directions, endpoint=False)
+    bounds = _lip_bounds(base, thetas)
+    if hi is None and envelope.hi_lip_multiple is not None:
+        hi = {
+            (c, k): round(envelope.hi_lip_multiple * bounds[k], 3)
+            for c in PUSH_CRITERIA
+            for k in range(directions)
+        }
+    elif hi is None:
+        hi = envelope.hi_Ns
     start = time.perf_counter()
 
     def run(keys_and_impulses, description):
@@ -263,9 +276,11 @@ def push_envelope(
         "theta_deg": np.degrees(thetas).tolist(),
         "invariance_Ns": [result[("invariance", k)][0] for k in range(directions)],
         "nominal_zmp_inside_Ns": [result[("nominal", k)][0] for k in range(directions)],
-        "lip_bound_Ns": _lip_bounds(base, thetas),
+        "lip_bound_Ns": bounds,
         "tolerance_Ns": tol,
-        "upper_limit_Ns": hi,
+        "upper_limit_Ns": [hi[("invariance", k)] for k in range(directions)]
+        if isinstance(hi, dict)
+        else hi,
         # True where the impulse survived even the upper limit: "at least".
         "invariance_capped": [result[("invariance", k)][1] for k in range(directions)],
         "nominal_capped": [result[("nominal", k)][1] for k in range(directions)],

@@ -337,6 +337,107 @@ def _claims_comparison(c: dict) -> list[Claim]:
     ]
 
 
+def _mm(metres) -> float | None:
+    return None if metres is None else 1000.0 * metres
+
+
+def _claims_g1(g: dict) -> list[Claim]:
+    section = "A real humanoid"
+    dance, limits, env = g["dance"], g["torque_limits"], g["envelope"]
+    nominal, invariance, qp = dance["nominal"], dance["invariance"], dance["qp"]
+    held = all(
+        d["outcome"] == "balanced" and not d["zmp_left_sole"] and d["torque_limited_steps"] == 0
+        for d in (invariance, qp)
+    )
+    left = nominal["zmp_left_sole"] and nominal["max_zmp_violation_m"] >= 0.005
+    claims = [
+        Claim(
+            section,
+            "Unitree G1 as published (29 DOF, URDF unedited, the file's torque limits): "
+            "invariance control and the QP keep the ZMP of the applied torque on the sole "
+            "through the one-leg dance; nominal control's leaves it by at least 5 mm.",
+            {
+                "nominal: ZMP beyond the sole (mm)": _mm(nominal["max_zmp_violation_m"]),
+                "nominal: first exit (s)": nominal["first_zmp_exit_s"],
+                "invariance: max ZMP violation (mm)": _mm(invariance["max_zmp_violation_m"]),
+                "invariance: corrective steps": invariance["corrective_steps"],
+                "qp: max ZMP violation (mm)": _mm(qp["max_zmp_violation_m"]),
+                "torque-limited steps (invariance, qp)": [
+                    invariance["torque_limited_steps"],
+                    qp["torque_limited_steps"],
+                ],
+                "point-mass ZMP off the exact (wrench) one by, max (mm)": _mm(
+                    g["dance_point_mass_zmp_error_m"]
+                ),
+                "realtime factor (invariance)": invariance["realtime_factor"],
+            },
+            ["fig/fig_g1_dance_zmp.png", "replay_g1_push_forward.html"],
+            "new" if held and left else "differs",
+            "the method's guarantee carried to a published robot with real inertias (wrench "
+            "ZMP); 'differs' would mean it does not hold there. Arms 20° at 1 Hz, waist yaw 20° "
+            "at 0.5 Hz, waist roll 2° at 1 Hz about a posture from drake-ivc pose (CoM 1 mm "
+            "from the sole's centroid). The replay is the forward push.",
+        )
+    ]
+    qp_within = all(
+        r["torque_limited_steps"] <= r["qp_infeasible_steps"]
+        for label, r in limits.items()
+        if "qp, limits model" in label
+    )
+    claims.append(
+        Claim(
+            section,
+            "What G1's torque limits change after a forward push: Algorithm 2 cannot see them "
+            "and is cut; the QP's rows |M u + n| <= τ_max keep every step within them.",
+            {
+                label: f"{r['outcome']}"
+                + (f" ({r['fall_reason']} at {r['fall_time_s']:.2f} s)" if r["fall_reason"] else "")
+                + f", torque-limited {r['torque_limited_steps']}, ZMP violation "
+                f"{_mm(r['max_zmp_violation_m']):.3g} mm, joint-limit steps "
+                f"{r['joint_limit_steps']}"
+                for label, r in limits.items()
+            },
+            ["fig/fig_g1_torque_limits.png"],
+            "new" if qp_within else "differs",
+            "g1_push_forward (the dance, pushed forward at the chest at 1 s); the figure is the "
+            "6 N·s push under invariance control with the limits. Joint position limits are "
+            "counted, not enforced (a continuous plant ignores them).",
+        )
+    )
+    theta = env["theta_deg"]
+
+    def along(key, angle):
+        return env[key][theta.index(angle)] if angle in theta else None
+
+    claims.append(
+        Claim(
+            section,
+            "G1's push envelope at the chest, standing still on one foot: impulse survived per "
+            "direction against the LIP ankle bound m·ω·d(θ).",
+            {
+                "directions": len(theta),
+                "+x: invariance / nominal ZMP inside / LIP (N·s)": [
+                    along(k, 0.0)
+                    for k in ("invariance_Ns", "nominal_zmp_inside_Ns", "lip_bound_Ns")
+                ],
+                "+y: invariance / nominal ZMP inside / LIP (N·s)": [
+                    along(k, 90.0)
+                    for k in ("invariance_Ns", "nominal_zmp_inside_Ns", "lip_bound_Ns")
+                ],
+                "invariance / LIP bound, median": _median_ratio(env),
+                "bisection tolerance (N·s)": env["tolerance_Ns"],
+                "sweep wall time (s)": env["wall_s"],
+            },
+            ["fig/fig_g1_push_envelope.png"],
+            "new",
+            "in the dance's mean posture with the dance stopped (under the dance nominal "
+            "control's ZMP leaves the sole with no push); push at 0.3 s, 10 ms, runs to 4.3 s; "
+            "the bracket per direction is [0, 2 × LIP bound].",
+        )
+    )
+    return claims
+
+
 # Each claim builder with the experiments (report/data/<name>_<preset>.json) it reads,
 # in the report's order.
 CLAIMS = (
@@ -348,6 +449,7 @@ CLAIMS = (
     (_claims_seven_dof_nominal_and_collapse, ("seven_dof_runs",)),
     (_claims_envelope, ("envelope",)),
     (_claims_comparison, ("controllers",)),
+    (_claims_g1, ("g1",)),
 )
 
 

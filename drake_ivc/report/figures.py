@@ -339,3 +339,62 @@ def comparison_figure(result, path):
     axes[0].legend(fontsize=7)
     save_figure(fig, path)
     plt.close(fig)
+
+
+def g1_figures(results: dict, numbers: dict, folder) -> None:
+    """The 'A real humanoid' section (experiments.humanoid.g1_humanoid): the
+    dance's ZMP under each controller, the push envelope against the LIP
+    bound, the forward push's torques against the URDF's limits, and a
+    replay with G1's meshes."""
+    from drake_ivc.report.replay import write_replay
+
+    folder = Path(folder)
+    _g1_dance_figure({m: results[m] for m in ("nominal", "invariance", "qp")}, folder)
+    push_envelope_figure(numbers["envelope"], folder / "fig" / "fig_g1_push_envelope.png")
+    _g1_torque_figure(results["push_forward"], folder / "fig" / "fig_g1_torque_limits.png")
+    write_replay(results["push_forward"], folder / "replay_g1_push_forward.html")
+
+
+def _g1_dance_figure(runs: dict, folder) -> None:
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    draw_sole(axes[0], runs["nominal"].balance.sole)
+    for mode, r in runs.items():
+        axes[0].plot(*r.logs["zmp_applied"].T, lw=0.8, label=mode)
+        axes[1].plot(r.logs["t"], 1000 * r.logs["max_h_applied"], lw=0.8, label=mode)
+    axes[0].set_title("G1 one-leg dance: ZMP of the applied torque", fontsize=9)
+    axes[0].legend(fontsize=7)
+    axes[1].axhline(0.0, color="k", lw=0.8)
+    axes[1].set_xlabel("t (s)")
+    axes[1].set_ylabel("max_i h_i (mm; 0 = on the edge)")
+    axes[1].legend(fontsize=7)
+    save_figure(fig, folder / "fig" / "fig_g1_dance_zmp.png")
+    plt.close(fig)
+
+
+def _g1_torque_figure(r, path) -> None:
+    """The joint whose command the limits cut most: commanded and applied
+    torque against its limit, and the ZMP margin."""
+    logs, tau_max = r.logs, r.balance.tau_max
+    cut = np.abs(logs["tau"] - logs["tau_applied"]).max(axis=0)
+    i = int(np.argmax(cut))
+    plant = r.balance.plant
+    (joint,) = [
+        plant.get_joint(j).name()
+        for j in plant.GetJointIndices()
+        if plant.get_joint(j).num_velocities() == 1 and plant.get_joint(j).velocity_start() == i
+    ]
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
+    axes[0].plot(logs["t"], logs["tau"][:, i], lw=0.8, label="commanded")
+    axes[0].plot(logs["t"], logs["tau_applied"][:, i], lw=0.8, label="applied")
+    if tau_max is not None and np.isfinite(tau_max[i]):
+        for sign in (-1, 1):
+            axes[0].axhline(sign * tau_max[i], color="k", ls="--", lw=0.8)
+    axes[0].set_title(f"{r.scenario.name}: {joint} (N·m)", fontsize=9)
+    axes[0].legend(fontsize=7)
+    axes[1].plot(logs["t"], 1000 * logs["max_h_applied"], lw=0.8)
+    axes[1].axhline(0.0, color="k", lw=0.8)
+    axes[1].set_ylabel("max_i h_i (mm), applied torque")
+    for ax in axes:
+        ax.set_xlabel("t (s)")
+    save_figure(fig, path)
+    plt.close(fig)

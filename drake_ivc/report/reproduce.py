@@ -11,11 +11,11 @@ is recomputed. The sweeps inside store every finished run too.
 from __future__ import annotations
 
 import hashlib
+import importlib
 import json
 import time
 from pathlib import Path
 
-from drake_ivc.experiments import chapter4
 from drake_ivc.experiments.registry import EXPERIMENTS, PRESETS, Experiment
 from drake_ivc.io import write_json, write_text
 from drake_ivc.report import figures
@@ -39,6 +39,7 @@ FIGURES = {
     "controllers": lambda results, numbers, folder: figures.comparison_figure(
         numbers, folder / "fig" / "fig_controllers.png"
     ),
+    "g1": lambda results, numbers, folder: figures.g1_figures(results, numbers, folder),
 }
 
 
@@ -60,7 +61,7 @@ def experiment_key(experiment: Experiment, settings: dict) -> str:
                 s.robot.model_file: provenance.model_digest(s.robot.model_file)
                 for s in scenarios.values()
             },
-            provenance.source_digest(chapter4.__name__),
+            provenance.source_digest(_module(experiment).__name__),
             provenance.versions(),
         ],
         sort_keys=True,
@@ -93,11 +94,15 @@ def cached(folder: Path, name: str, key: str, compute, *, log, drawn: Path | Non
     return data
 
 
+def _module(experiment: Experiment):
+    return importlib.import_module(f"drake_ivc.experiments.{experiment.module}")
+
+
 def _run(experiment: Experiment, settings: dict, folder: Path, workers):
     kwargs = dict(settings)
     if experiment.sweeps:
         kwargs.update(store=folder / "runs" / experiment.name, workers=workers)
-    output = getattr(chapter4, experiment.compute)(**kwargs)
+    output = getattr(_module(experiment), experiment.compute)(**kwargs)
     numbers, results = output if isinstance(output, tuple) else (output, None)
     if experiment.name in FIGURES:
         FIGURES[experiment.name](results, numbers, folder)

@@ -6,8 +6,8 @@
 # falls (foot unloaded at 1.88 s); invariance control stays balanced although
 # the model's torque limits cut its command on 394 steps (and joints pass
 # their position limits on 995 steps, counted: the plant ignores them); qp,
-# which sees the torque limits, is never cut. At 8 N·s invariance falls and
-# qp still holds.
+# which sees the torque limits, is never cut. At 8 N·s both fall, with the
+# limits or without (the report's "A real humanoid" has the table).
 name: g1_push_forward
 robot:
   name: g1
