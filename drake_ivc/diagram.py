@@ -25,8 +25,10 @@ from pydrake.systems.primitives import (
 )
 
 from drake_ivc.robots.builder import Robot, add_robot
+from drake_ivc.robots.ground import actuation_selector, joint_selector
 from drake_ivc.robots.sole import SolePolygon
 from drake_ivc.scenario import JointVectors, Scenario, bind, torque_limits
+from drake_ivc.systems.foot_sensor import FootSensor
 from drake_ivc.systems.nominal import NominalController
 from drake_ivc.systems.pusher import Pusher
 from drake_ivc.systems.reference import SineReference
@@ -50,10 +52,18 @@ class BalanceDiagram:
     loggers: dict
     structure: str  # structure_key() of the scenarios it serves
     tau_max: np.ndarray | None = None  # the torque limits applied (velocity order), N·m
+    foot_sensor: object = None  # on the ground: the FootSensor
+    state_port: object = None  # the joints' (q, v) in the diagram
 
     @property
     def plant(self):
+        """The controller's joint-space plant (the simulated one when welded)."""
         return self.robot.plant
+
+    @property
+    def sim_plant(self):
+        """The plant in the diagram."""
+        return self.robot.sim_plant
 
     @property
     def sole(self) -> SolePolygon:
@@ -81,9 +91,20 @@ class BalanceDiagram:
         self.nominal.set_gains(mine(self.nominal), kp=np.full(nv, c.kp), kd=np.full(nv, c.kd))
         self.switch.set_config(mine(self.switch), _switch_config(c, joints))
         self.pusher.set_pushes(mine(self.pusher), scenario.pushes)
-        plant_context = mine(self.plant)
-        self.plant.SetPositions(plant_context, joints.q0)
-        self.plant.SetVelocities(plant_context, joints.v0)
+        sim, sim_context = self.sim_plant, mine(self.sim_plant)
+        if sim is self.plant:
+            sim.SetPositions(sim_context, joints.q0)
+            sim.SetVelocities(sim_context, joints.v0)
+            return joints
+        # On the ground: the foot at rest (the floating joint's default
+        # pose, lowered by its resting penetration), the joints as asked.
+        S = joint_selector(sim, self.plant)
+        x = sim.GetPositionsAndVelocities(sim_context)
+        x = x + S.T @ (np.concatenate([joints.q0, joints.v0]) - S @ x)
+        sim.SetPositionsAndVelocities(sim_context, x)
+        if self.robot.foot_inertia is not None:
+            foot = sim.GetBodyByName(self.robot.stance_foot_body)
+            foot.SetSpatialInertiaInBodyFrame(sim_context, self.robot.foot_inertia)
         return joints
 
 
@@ -104,6 +125,9 @@ def structure_key(scenario: Scenario) -> str:
             scenario.zmp.method,
             r.torque_limits,
             r.torque_limits_Nm,
+            r.contact,
+            r.time_step_s,
+            r.friction,
             [(p.body, p.time_s, p.duration_s) for p in scenario.pushes],
         ]
     )
@@ -137,30 +161,35 @@ def _add_reference(builder, joints: JointVectors):
     return reference, split
 
 
-def _add_computed_torque(builder, plant, u_port, tau_max):
-    """τ = M(q) u + n(q, q̇) for the held u, saturated at ±τ_max where limits
-    apply (Drake's continuous plant would clamp at an actuator's limit, but
-    the ones built here are unlimited); returns the commanded and the
-    applied τ ports."""
+def _add_computed_torque(builder, robot: Robot, state_port, u_port, tau_max):
+    """τ = M(q) u + n(q, q̇) for the held u, on the controller's joint-space
+    plant, saturated at ±τ_max where limits apply (Drake's continuous plant
+    would clamp at an actuator's limit, but the ones built here are
+    unlimited); returns the commanded and the applied τ ports."""
+    plant = robot.plant
     computed_torque = builder.AddNamedSystem("computed_torque", InverseDynamics(plant))
-    builder.Connect(plant.get_state_output_port(), computed_torque.get_input_port_estimated_state())
+    builder.Connect(state_port, computed_torque.get_input_port_estimated_state())
     builder.Connect(u_port, computed_torque.get_input_port_desired_acceleration())
     commanded = tau_port = computed_torque.get_output_port_generalized_force()
     if tau_max is not None:
         saturation = builder.AddNamedSystem("torque_limits", Saturation(-tau_max, tau_max))
         builder.Connect(tau_port, saturation.get_input_port())
         tau_port = saturation.get_output_port()
-    connect_actuation(builder, plant, tau_port)
+    connect_actuation(builder, robot.sim_plant, tau_port, joint_plant=plant)
     return commanded, tau_port
 
 
-def connect_actuation(builder, plant, tau_port) -> None:
-    """Generalized forces τ (in velocity order) to the plant's actuation
-    input: through Bᵀ when the actuators are listed in another order than
-    the joints (a re-rooted published model), directly otherwise."""
-    B = plant.MakeActuationMatrix()
-    if not np.array_equal(B, np.eye(plant.num_velocities())):
-        permute = builder.AddNamedSystem("actuator_order", MatrixGain(B.T))
+def connect_actuation(builder, plant, tau_port, *, joint_plant=None) -> None:
+    """Generalized forces τ (in ``joint_plant``'s velocity order, default
+    ``plant``'s) to ``plant``'s actuation input: through a selection when
+    the actuators are listed in another order than the joints (a re-rooted
+    published model, a floating plant), directly otherwise."""
+    if joint_plant is not None and joint_plant is not plant:
+        P = actuation_selector(plant, joint_plant)
+    else:
+        P = plant.MakeActuationMatrix().T
+    if not np.array_equal(P, np.eye(*P.shape)) or P.shape[0] != P.shape[1]:
+        permute = builder.AddNamedSystem("actuator_order", MatrixGain(P))
         builder.Connect(tau_port, permute.get_input_port())
         builder.Connect(permute.get_output_port(), plant.get_actuation_input_port())
     else:
@@ -183,13 +212,14 @@ def _add_loggers(builder, groups: dict, period_s: float) -> dict:
     return loggers
 
 
-def _add_controller(builder, robot: Robot, joints: JointVectors, scenario, split):
-    """The nominal controller, the ZMP estimator and the invariance switch."""
+def _add_controller(builder, robot: Robot, state_port, joints: JointVectors, scenario, split):
+    """The nominal controller, the ZMP estimator and the invariance switch,
+    fed with the joints' state."""
     plant, nv, c = robot.plant, robot.plant.num_velocities(), scenario.controller
     nominal = builder.AddNamedSystem(
         "nominal_controller", NominalController(kp=np.full(nv, c.kp), kd=np.full(nv, c.kd))
     )
-    builder.Connect(plant.get_state_output_port(), nominal.GetInputPort("estimated_state"))
+    builder.Connect(state_port, nominal.GetInputPort("estimated_state"))
     builder.Connect(split.get_output_port(0), nominal.GetInputPort("desired_state"))
     builder.Connect(split.get_output_port(1), nominal.GetInputPort("desired_acceleration"))
 
@@ -201,13 +231,18 @@ def _add_controller(builder, robot: Robot, joints: JointVectors, scenario, split
             zmp_model=robot.zmp_model(scenario.zmp.method), nv=nv, torque_map=tau_max is not None
         ),
     )
-    builder.Connect(plant.get_state_output_port(), zmp_estimator.GetInputPort("estimated_state"))
+    builder.Connect(state_port, zmp_estimator.GetInputPort("estimated_state"))
 
     config = _switch_config(c, joints)
     switch = builder.AddNamedSystem(
         "invariance_switch",
         InvarianceSwitch(
-            sole=robot.sole, nv=nv, config=config, period_s=c.period_s, tau_max=tau_max
+            sole=robot.sole,
+            nv=nv,
+            config=config,
+            period_s=c.period_s,
+            tau_max=tau_max,
+            discrete_plant=robot.sim_plant.time_step() > 0,
         ),
     )
     if tau_max is not None:
@@ -226,25 +261,26 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
     switch + computed torque + pusher, with loggers at the control period."""
     builder = DiagramBuilder()
     robot = add_robot(builder, robot=scenario.robot, gravity=scenario.gravity)
-    plant = robot.plant
+    plant, sim = robot.plant, robot.sim_plant
     joints = bind(scenario, plant)
+    state_port = _joint_state_port(builder, robot)
     reference, split = _add_reference(builder, joints)
-    nominal, switch = _add_controller(builder, robot, joints, scenario, split)
+    nominal, switch = _add_controller(builder, robot, state_port, joints, scenario, split)
     tau_max = torque_limits(scenario, plant, robot.effort_limits)
     tau_port, tau_applied_port = _add_computed_torque(
-        builder, plant, switch.GetOutputPort("u"), tau_max
+        builder, robot, state_port, switch.GetOutputPort("u"), tau_max
     )
 
-    pusher = builder.AddNamedSystem("pusher", Pusher(plant=plant, pushes=scenario.pushes))
+    pusher = builder.AddNamedSystem("pusher", Pusher(plant=sim, pushes=scenario.pushes))
     builder.Connect(
-        pusher.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port()
+        pusher.GetOutputPort("spatial_forces"), sim.get_applied_spatial_force_input_port()
     )
 
     # Signals of the state at t_k, and the switch's (and pusher's) discrete
     # state, which a sample at t_k shows as set at t_{k−1} (simulation.py).
     groups = {
         "state_side": {
-            "x": plant.get_state_output_port(),
+            "x": state_port,
             "reference": reference.GetOutputPort("reference"),
             "u_nom": nominal.GetOutputPort("u_nom"),
         },
@@ -258,6 +294,10 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
             "push_force": pusher.GetOutputPort("force_W"),
         },
     }
+    foot_sensor = None
+    if robot.on_ground:
+        foot_sensor = _add_foot_sensor(builder, robot)
+        groups["state_side"]["foot"] = foot_sensor.GetOutputPort("reading")
     loggers = _add_loggers(builder, groups, scenario.controller.period_s)
     diagram = builder.Build()
     diagram.set_name("invariance_controlled_balance")
@@ -271,4 +311,40 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
         loggers=loggers,
         structure=structure_key(scenario),
         tau_max=tau_max,
+        foot_sensor=foot_sensor,
+        state_port=state_port,
     )
+
+
+def _joint_state_port(builder, robot: Robot):
+    """The joints' (q, v) for the controller: the plant's state when welded;
+    on the ground, selected out of the floating plant's (a C++ MatrixGain)."""
+    if robot.sim_plant is robot.plant:
+        return robot.plant.get_state_output_port()
+    select = builder.AddNamedSystem(
+        "joint_state", MatrixGain(joint_selector(robot.sim_plant, robot.plant))
+    )
+    builder.Connect(robot.sim_plant.get_state_output_port(), select.get_input_port())
+    return select.get_output_port()
+
+
+def _add_foot_sensor(builder, robot: Robot):
+    sim = robot.sim_plant
+    foot = sim.GetBodyByName(robot.stance_foot_body)
+    joint = sim.GetJointByName(f"{robot.stance_foot_body}_floating")
+    sensor = builder.AddNamedSystem(
+        "foot_sensor",
+        FootSensor(
+            plant=sim,
+            floating_joint=joint,
+            contact_points_F=robot.contact_points_F,
+            X_WF_rest=foot.EvalPoseInWorld(sim.CreateDefaultContext()),
+        ),
+    )
+    builder.Connect(sim.get_state_output_port(), sensor.GetInputPort("state"))
+    builder.Connect(
+        sim.get_generalized_contact_forces_output_port(foot.model_instance()),
+        sensor.GetInputPort("generalized_contact_forces"),
+    )
+    builder.Connect(sim.get_contact_results_output_port(), sensor.GetInputPort("contact_results"))
+    return sensor

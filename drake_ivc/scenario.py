@@ -27,6 +27,7 @@ from pydrake.common.yaml import (
 from pydrake.systems.analysis import SimulatorConfig
 
 from drake_ivc.errors import ScenarioError
+from drake_ivc.robots.ground import CONTACTS
 from drake_ivc.robots.zmp_model import ZMP_METHODS
 from drake_ivc.systems.corrective import SOLUTIONS
 from drake_ivc.systems.fall_monitor import FALL_RULES
@@ -96,6 +97,22 @@ class RobotConfig:
     # Where limits apply, the computed torque is saturated in the diagram.
     torque_limits: str = "none"
     torque_limits_Nm: PerJoint = field(default_factory=list)
+    # One of CONTACTS: welded (the thesis: the stance foot welded to the
+    # world) | ground (a floating base, the stance foot resting on a ground
+    # half-space with point contacts, docs/method.md §11).
+    contact: str = "welded"
+    # The plant's time step, s: 0 = the contact's default (continuous when
+    # welded; DEFAULT_GROUND_TIME_STEP_S on the ground); > 0 = a discrete
+    # (SAP) plant, welded or on the ground.
+    time_step_s: float = 0.0
+    # Coulomb friction between the sole and the ground (static = dynamic).
+    friction: float = 1.0
+    # On the ground, the run ends as foot_tipped beyond this tilt of the
+    # foot, deg; as foot_slipped beyond this horizontal slide, m; as
+    # foot_lifted when its lowest contact point rises this far, m.
+    foot_tilt_limit_deg: float = 5.0
+    foot_slip_limit_m: float = 0.005
+    foot_lift_limit_m: float = 0.002
 
 
 @dataclass
@@ -127,7 +144,9 @@ class ControllerConfig:
     period_s: float = 0.001
     # "Inside" means max_i h_i ≤ tolerance_m, m.
     tolerance_m: float = 1e-9
-    # qp only: distance kept inside every edge, m.
+    # Distance kept inside every edge, m (Algorithms 1 and 2 switch at the
+    # sole inset by it and hold the ZMP on the inset edges; the qp mode
+    # keeps it in its edge rows).
     margin_m: float = 0.0
     # qp only: lower bound on the foot's normal force D(u), N.
     min_normal_force_N: float = 1.0
@@ -202,16 +221,25 @@ CHOICES = {
     ("zmp", "method"): ZMP_METHODS,
     ("robot", "fall_rule"): FALL_RULES,
     ("robot", "torque_limits"): ("none", "model"),
+    ("robot", "contact"): CONTACTS,
 }
 # Keys that must be > 0 (and, for the second set, >= 0).
 POSITIVE = (
+    ("robot", "friction"),
+    ("robot", "foot_tilt_limit_deg"),
+    ("robot", "foot_slip_limit_m"),
+    ("robot", "foot_lift_limit_m"),
     ("controller", "kp"),
     ("controller", "kd"),
     ("controller", "period_s"),
     ("controller", "min_normal_force_N"),
     ("duration_s",),
 )
-NON_NEGATIVE = (("controller", "tolerance_m"), ("controller", "margin_m"))
+NON_NEGATIVE = (
+    ("controller", "tolerance_m"),
+    ("controller", "margin_m"),
+    ("robot", "time_step_s"),
+)
 
 
 def builtin_scenarios() -> dict[str, Path]:

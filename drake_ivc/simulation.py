@@ -13,7 +13,8 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from drake_ivc.diagram import BalanceDiagram, build_diagram
 from drake_ivc.errors import ScenarioError
 from drake_ivc.scenario import JointVectors, Scenario
-from drake_ivc.systems.fall_monitor import FallMonitor, Outcome, SettleRule
+from drake_ivc.systems.fall_monitor import FallMonitor, FootRule, Outcome, SettleRule
+from drake_ivc.systems.foot_sensor import FootReading
 from drake_ivc.systems.switch import MODE_NOMINAL, MODE_POINT, Diagnostics
 
 # The ZMP of the applied command counts as "left the sole" beyond this, m.
@@ -25,20 +26,28 @@ TORQUE_LIMIT_RTOL = 1e-9
 def _aligned_logs(balance: BalanceDiagram, context) -> dict[str, np.ndarray]:
     """Logs on the control-step times t_j: the state at t_j and the decision
     taken at t_j. Drake publishes before the discrete updates due at the same
-    time, so a decision-side sample at t_k shows the decision of t_{k−1}: those
-    columns are shifted by one. ``tau`` is the torque over the hold interval
-    starting at t_j, sampled at its end (it is continuous within the interval)."""
+    time, so with a continuous plant a decision-side sample at t_k shows the
+    decision of t_{k−1}: those columns are shifted by one. ``tau`` is the
+    torque over the hold interval starting at t_j, sampled at its end (it is
+    continuous within the interval). With a discrete plant the switch decides
+    just before the plant steps (InvarianceSwitch before_plant_step): no
+    shift; ``foot`` (on the ground) is shifted instead, its contact results
+    being those of the plant's step just taken, so that foot[j] holds the
+    forces over [t_j, t_{j+1}] and the foot's pose at t_{j+1}."""
     state_logger, state_slices = balance.loggers["state_side"]
     decision_logger, decision_slices = balance.loggers["decision_side"]
     state_log = state_logger.FindLog(context)
     times = state_log.sample_times()
     K = len(times) - 1  # the last sample has no decision logged after it
     nv = balance.plant.num_velocities()
+    lag = 0 if balance.sim_plant.time_step() > 0 else 1
     a = state_log.data()[:, :K].T
-    b = decision_logger.FindLog(context).data()[:, 1 : K + 1].T
+    b = decision_logger.FindLog(context).data()[:, lag : K + lag].T
     raw = {name: a[:, sl] for name, sl in state_slices.items()}
     raw.update({name: b[:, sl] for name, sl in decision_slices.items()})
     logs = {"t": times[:K]}
+    if "foot" in state_slices:
+        logs["foot"] = state_log.data()[state_slices["foot"], 1 : K + 1].T
     logs["q"] = raw["x"][:, :nv]
     logs["qdot"] = raw["x"][:, nv:]
     logs["q_des"] = raw["reference"][:, :nv]
@@ -126,10 +135,21 @@ def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, joints) -> FallMo
         after = max((p.time_s + p.duration_s for p in scenario.pushes), default=0.0)
         settle = SettleRule(q_target=joints.q_target, tolerance_rad=settle_tol, after_s=after)
     below_ground = scenario.robot.fall_rule == "link_below_ground"
+    r = scenario.robot
+    foot = None
+    if balance.foot_sensor is not None:
+        foot = FootRule(
+            reading_port=balance.foot_sensor.GetOutputPort("reading"),
+            tilt_deg=r.foot_tilt_limit_deg,
+            slip_m=r.foot_slip_limit_m,
+            lift_m=r.foot_lift_limit_m,
+        )
     return FallMonitor(
         diagram=balance.diagram,
         plant=balance.plant,
+        state_port=balance.state_port,
         switch=balance.switch,
+        foot=foot,
         clearance=balance.robot.ground_clearance() if below_ground else None,
         q0=joints.q0,
         settle=settle,
@@ -207,6 +227,24 @@ def corrective_episode_starts(logs) -> np.ndarray:
     return np.flatnonzero(corrective & ~np.concatenate([[False], corrective[:-1]]))
 
 
+# A step counts as "in contact" above this normal force, N.
+CONTACT_FORCE_MIN_N = 1.0
+
+
+def _foot_summary(logs) -> dict:
+    if "foot" not in logs or not len(logs["t"]):
+        return {"max_foot_tilt_deg": None, "max_cop_error_m": None, "foot_slip_m": None}
+    foot = FootReading(logs["foot"].T)
+    contact = np.asarray(foot.normal_force_N) > CONTACT_FORCE_MIN_N
+    cop = np.column_stack([foot.cop_x, foot.cop_y])
+    error = np.linalg.norm(cop - logs["zmp_applied"], axis=1)[contact]
+    return {
+        "max_foot_tilt_deg": float(np.max(foot.tilt_deg)),
+        "max_cop_error_m": float(np.nanmax(error)) if np.isfinite(error).any() else None,
+        "foot_slip_m": float(np.max(np.hypot(foot.slip_x, foot.slip_y))),
+    }
+
+
 def summarize(
     *, scenario, logs, simulated_s, wall_s, outcome: Outcome, torque_limited_steps=0,
     joint_limit_steps=0,
@@ -244,6 +282,11 @@ def summarize(
         # and steps with a joint beyond the model's limits.
         "torque_limited_steps": int(torque_limited_steps),
         "joint_limit_steps": int(joint_limit_steps),
+        # On the ground (null when welded): the foot's largest tilt and
+        # horizontal slide, and the largest distance between the plant's
+        # centre of pressure and the predicted ZMP of the applied u over the
+        # steps in contact.
+        **_foot_summary(logs),
         "wall_s": float(wall_s),
         "realtime_factor": float(simulated_s / wall_s) if wall_s > 0 else None,
     }

@@ -25,6 +25,9 @@ SUMMARY_TYPES = {
     "final_tracking_error_deg": float,
     "torque_limited_steps": int,
     "joint_limit_steps": int,
+    "max_foot_tilt_deg": (float, type(None)),
+    "max_cop_error_m": (float, type(None)),
+    "foot_slip_m": (float, type(None)),
     "wall_s": float,
     "realtime_factor": float,
 }

@@ -1,28 +1,40 @@
 """The robot builder: one parse of the model gives every plant the diagram
-needs. Today that is the simulated plant, welded at the stance foot, and the
-controller's copies made from it (robots/tree_copy.py): the ZMP model's
-floating-foot copy. A floating-base plant on the ground would be one more
-product of the same parse."""
+needs: the simulated plant (welded at the stance foot, or on the ground with
+a floating base: robots/ground.py) and the controller's models made from it
+(robots/tree_copy.py): its welded-foot plant and the ZMP model's
+floating-foot copy."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
 import numpy as np
+from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.tree import BodyIndex
 
 from drake_ivc.errors import ModelError
 from drake_ivc.robots.clearance import GroundClearance
+from drake_ivc.robots.ground import (
+    DEFAULT_GROUND_TIME_STEP_S,
+    add_ground_contact,
+    float_foot,
+    foot_inertia_fix,
+)
 from drake_ivc.robots.loading import ankle_position, check_fixed_base, parse_robot
 from drake_ivc.robots.sole import SolePolygon
 from drake_ivc.robots.stance import (
     add_missing_actuators,
     filter_self_collisions,
     foot_contact_points,
+    resting_pose,
+    rigid_foot,
     sole_from_points,
     weld_free_foot,
+    weld_pose,
     welded_to_world,
 )
+from drake_ivc.robots.tree_copy import copy_tree
 from drake_ivc.robots.zmp_model import ZmpModel
 
 
@@ -31,14 +43,32 @@ class Robot:
     """A built robot: the simulated plant and what the controller derives
     from it."""
 
-    plant: object  # the finalized MultibodyPlant (stance foot welded)
+    plant: object  # the controller's finalized MultibodyPlant (stance foot welded)
     stance_foot_body: str
     sole: SolePolygon  # in the world (ground) frame
     p_WAnkle: np.ndarray
     sole_F: list = field(default_factory=list)  # the sole used, in the foot's frame (x, y), m
     actuated_joints: list = field(default_factory=list)  # joints given an actuator here
     effort_limits: dict = field(default_factory=dict)  # the model file's, joint name -> N·m
+    # The plant in the diagram: ``plant`` itself when welded; on the ground,
+    # the floating one (its joints' state selected for the controller).
+    sim_plant: object = None
+    contact: str = "welded"
+    # On the ground: the foot's spatial inertia to set in each context when
+    # the model's foot has none to rotate with (ground.foot_inertia_fix).
+    foot_inertia: object = None
+    # On the ground: the foot's contact points in its frame (3, N): its
+    # collision shapes' lowest candidates, or the sole's vertices.
+    contact_points_F: np.ndarray | None = None
     _clearance: GroundClearance | None = field(default=None, repr=False)
+
+    def __post_init__(self):
+        if self.sim_plant is None:
+            self.sim_plant = self.plant
+
+    @property
+    def on_ground(self) -> bool:
+        return self.contact == "ground"
 
     def zmp_model(self, method: str) -> ZmpModel:
         """The controller's ZMP map (a copy of the tree with the foot free)."""
@@ -83,29 +113,67 @@ def add_robot(builder, *, robot, gravity) -> Robot:
     and an actuator added on every joint without one; robot–robot contact
     is filtered; an empty ``robot.sole_polygon`` takes the sole from the
     foot's collision geometry."""
-    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
+    ground = robot.contact == "ground"
+    time_step = robot.time_step_s or (DEFAULT_GROUND_TIME_STEP_S if ground else 0.0)
+    config = MultibodyPlantConfig(time_step=time_step)
+    if time_step > 0:
+        # SAP regularises stiff flat contact ("lagged" and "similar" are
+        # reported unstable there); point contact, one point per sphere.
+        config.discrete_contact_approximation = "sap"
+        config.contact_model = "point"
+    plant, scene_graph = AddMultibodyPlant(config, builder)
     parsed = parse_robot(
         plant, model_file=robot.model_file, stance_foot_body=robot.stance_foot_body
     )
     foot = plant.GetBodyByName(robot.stance_foot_body)
     contact_points_F = foot_contact_points(plant, scene_graph, foot)
-    if not welded_to_world(plant, foot):
+    sole_F = robot.sole_polygon or sole_from_points(contact_points_F)
+    X_WF = weld_pose(plant, foot) if welded_to_world(plant, foot) else None
+    if ground:
+        X_WF = X_WF or resting_pose(contact_points_F)
+        foot_bodies = [body for body, _ in rigid_foot(plant, foot)]
+        mass = sum(
+            plant.get_body(BodyIndex(i)).default_mass() for i in range(1, plant.num_bodies())
+        )
+        resting = add_ground_contact(
+            plant, scene_graph, foot_bodies, sole_F=sole_F, total_mass=mass, gravity=gravity,
+            friction=robot.friction,
+        )  # fmt: skip
+        # Settled, not dropped: the foot starts sunk by its resting penetration.
+        lowered = RigidTransform(X_WF.rotation(), X_WF.translation() - [0, 0, resting])
+        float_foot(plant, foot, lowered)
+    elif X_WF is None:
         weld_free_foot(plant, foot, contact_points_F)
     actuated = add_missing_actuators(plant)
     filter_self_collisions(plant, scene_graph, parsed.instance)
     plant.mutable_gravity_field().set_gravity_vector(np.asarray(gravity, dtype=float))
     plant.Finalize()
-    check_fixed_base(plant, model_file=robot.model_file, stance_foot_body=robot.stance_foot_body)
-    p_WAnkle = ankle_position(plant, plant.CreateDefaultContext(), robot.stance_foot_body)
-    sole_F = robot.sole_polygon or sole_from_points(contact_points_F)
-    vertices_W = sole_in_world(plant, robot.stance_foot_body, sole_F)
+    if ground:
+        control = copy_tree(
+            plant, stance_foot_body=robot.stance_foot_body, weld_foot=True, X_WF=X_WF
+        )
+    else:
+        control = plant
+        check_fixed_base(
+            plant, model_file=robot.model_file, stance_foot_body=robot.stance_foot_body
+        )
+    p_WAnkle = ankle_position(control, control.CreateDefaultContext(), robot.stance_foot_body)
+    vertices_W = sole_in_world(control, robot.stance_foot_body, sole_F)
     sole = SolePolygon(vertices=vertices_W, p_WAnkle_xy=p_WAnkle[:2])
     return Robot(
-        plant=plant,
+        plant=control,
         stance_foot_body=robot.stance_foot_body,
         sole=sole,
         p_WAnkle=p_WAnkle,
         sole_F=[list(v) for v in sole_F],
         actuated_joints=actuated,
         effort_limits=parsed.effort_limits,
+        sim_plant=plant,
+        contact=robot.contact,
+        foot_inertia=foot_inertia_fix(plant, plant.GetBodyByName(robot.stance_foot_body), sole_F)
+        if ground
+        else None,
+        contact_points_F=contact_points_F
+        if contact_points_F.size
+        else np.vstack([np.asarray(sole_F, dtype=float).T, np.zeros(len(sole_F))]),
     )

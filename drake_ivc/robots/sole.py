@@ -89,6 +89,19 @@ def _counter_clockwise_hull(points) -> list[int]:
     return ccw
 
 
+def _clip(points: np.ndarray, n: np.ndarray, d: float) -> np.ndarray:
+    """The convex polygon ``points`` cut by the half-plane n·r ≤ d
+    (Sutherland–Hodgman), counter-clockwise kept."""
+    out = []
+    for a, b in zip(points, np.roll(points, -1, axis=0), strict=True):
+        ha, hb = a @ n - d, b @ n - d
+        if ha <= 0.0:
+            out.append(a)
+        if ha * hb < 0.0:
+            out.append(a + (b - a) * (ha / (ha - hb)))
+    return np.array(out)
+
+
 class SolePolygon:
     """A strictly convex sole polygon in the ground (world) xy plane.
 
@@ -130,6 +143,26 @@ class SolePolygon:
     @property
     def num_edges(self) -> int:
         return len(self.vertices)
+
+    def inset(self, margin_m: float) -> SolePolygon:
+        """The polygon of the points at least margin_m inside every edge: the
+        half-planes n_i·r ≤ d_i − margin_m intersected (an edge shorter than
+        the inset can vanish). Raises PolygonError when nothing is left."""
+        if margin_m <= 0.0:
+            return self
+        points = self.vertices
+        for n, d in zip(self.normals, self.offsets - margin_m, strict=True):
+            points = _clip(points, n, d)
+            if len(points) < 3:
+                raise PolygonError(f"the sole inset by {margin_m} m is empty")
+        # Vertices closer than 1e-9 m merge (a vanished edge's two ends).
+        kept = [points[0]]
+        for point in points[1:]:
+            if np.linalg.norm(point - kept[-1]) > 1e-9:
+                kept.append(point)
+        if np.linalg.norm(kept[-1] - kept[0]) <= 1e-9:
+            kept.pop()
+        return SolePolygon(vertices=np.array(kept))
 
     def h(self, p_WZmp_xy) -> np.ndarray:
         """Signed distances h_i(r) = n_i·r − d_i from every edge: shape (k,)

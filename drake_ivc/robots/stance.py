@@ -111,12 +111,36 @@ def sole_from_points(points_F) -> list[list[float]]:
     return unique[convex_hull_indices(unique)].tolist()
 
 
-def weld_free_foot(plant, foot, contact_points_F) -> RigidTransform:
-    """Welds a floating model's stance foot to the world, its frame level and
-    its lowest contact point on z = 0 (its default pose otherwise keeps
-    its x, y at the origin). Returns X_WF."""
+def resting_pose(contact_points_F) -> RigidTransform:
+    """X_WF of a floating model's stance foot standing on the ground: its
+    frame level, its lowest contact point on z = 0 and its x, y at the
+    origin (the foot frame's origin when it has no contact geometry)."""
     z_min = float(contact_points_F[2].min()) if contact_points_F.size else 0.0
-    X_WF = RigidTransform([0.0, 0.0, -z_min])
+    return RigidTransform([0.0, 0.0, -z_min])
+
+
+def weld_pose(plant, foot) -> RigidTransform:
+    """X_WF of a foot the model file welds to the world (before Finalize)."""
+    world = plant.world_body().index()
+    for j in plant.GetJointIndices():
+        joint = plant.get_joint(j)
+        if joint.num_velocities() == 0 and {
+            joint.parent_body().index(),
+            joint.child_body().index(),
+        } == {world, foot.index()}:
+            X_PC = (
+                joint.frame_on_parent().GetFixedPoseInBodyFrame()
+                @ joint.X_FM()
+                @ joint.frame_on_child().GetFixedPoseInBodyFrame().inverse()
+            )
+            return X_PC if joint.parent_body().index() == world else X_PC.inverse()
+    raise ModelError(f"the stance foot {foot.name()!r} is not welded to the world")
+
+
+def weld_free_foot(plant, foot, contact_points_F) -> RigidTransform:
+    """Welds a floating model's stance foot to the world at its resting pose
+    (resting_pose). Returns X_WF."""
+    X_WF = resting_pose(contact_points_F)
     plant.WeldFrames(plant.world_frame(), foot.body_frame(), X_WF)
     return X_WF
 

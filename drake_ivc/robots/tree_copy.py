@@ -47,14 +47,15 @@ def _joint_copy(joint, frame_on_parent, frame_on_child):
     return twin
 
 
-def copy_tree(plant, *, stance_foot_body: str, weld_foot: bool) -> MultibodyPlant:
+def copy_tree(plant, *, stance_foot_body: str, weld_foot: bool, X_WF=None) -> MultibodyPlant:
     """A new continuous MultibodyPlant with the (finalized) plant's bodies,
     inertias, joints and gravity, and no geometry.
 
-    The joint that welds the stance foot to the world is dropped; with
-    ``weld_foot`` the foot is welded back at its default pose, otherwise it
-    is left free (a QuaternionFloatingJoint from the world named
-    ``<foot>_floating``, listed last).
+    The joint between the stance foot and the world (a weld, or the floating
+    joint of a plant on the ground) is dropped; with ``weld_foot`` the foot
+    is welded back at X_WF (default: its default pose), otherwise it is left
+    free (a QuaternionFloatingJoint from the world named ``<foot>_floating``,
+    listed last).
     """
     copy = MultibodyPlant(0.0)
     world = plant.world_body()
@@ -81,15 +82,15 @@ def copy_tree(plant, *, stance_foot_body: str, weld_foot: bool) -> MultibodyPlan
     for joint_index in plant.GetJointIndices():
         joint = plant.get_joint(joint_index)
         ends = {joint.parent_body().index(), joint.child_body().index()}
-        if ends == {world.index(), foot.index()} and joint.num_velocities() == 0:
-            continue  # the stance weld: re-made below, or left free
+        if ends == {world.index(), foot.index()}:
+            continue  # the stance weld or floating joint: re-made below
         copy.AddJoint(
             _joint_copy(
                 joint, frame_copy(joint.frame_on_parent()), frame_copy(joint.frame_on_child())
             )
         )
     if weld_foot:
-        X_WF = foot.EvalPoseInWorld(plant.CreateDefaultContext())
+        X_WF = X_WF if X_WF is not None else foot.EvalPoseInWorld(plant.CreateDefaultContext())
         copy.WeldFrames(copy.world_frame(), bodies[foot.index()].body_frame(), X_WF)
     else:
         # The foot is the floating base whatever way the joints are written.

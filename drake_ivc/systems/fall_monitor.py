@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import EventStatus
 
+from drake_ivc.systems.foot_sensor import FootReading
 from drake_ivc.systems.switch import MODE_NOMINAL, Diagnostics
 
 FALL_RULES = ("joint_beyond_90deg", "link_below_ground")
@@ -30,6 +31,17 @@ class Outcome:
 
 
 @dataclass(frozen=True)
+class FootRule:
+    """On the ground: the foot sensor's reading port and the limits beyond
+    which the foot counts as tipped, slipped or lifted."""
+
+    reading_port: object
+    tilt_deg: float
+    slip_m: float
+    lift_m: float
+
+
+@dataclass(frozen=True)
 class SettleRule:
     """Stop early (balanced) once |q − q_target| and |q̇| are below
     tolerance_rad after ``after_s``, with u_nom in charge."""
@@ -44,7 +56,8 @@ class FallMonitor:
 
     Args:
         diagram: the root diagram (for ReachedTermination).
-        plant: the simulated plant.
+        plant: the controller's joint-space plant.
+        state_port: the diagram's port of the joints' (q, v).
         switch: the InvarianceSwitch.
         clearance: a GroundClearance for the link_below_ground rule, else
             None (the 90° rule).
@@ -52,12 +65,21 @@ class FallMonitor:
             arms at −90°, are not counted by the 90° rule).
         settle: a SettleRule, or None.
         stop_on_unloaded: end the run when the foot would unload.
+        foot: a FootRule on the ground, else None.
     """
 
-    def __init__(self, *, diagram, plant, switch, clearance, q0, settle, stop_on_unloaded):
+    def __init__(
+        self, *, diagram, plant, state_port, switch, clearance, q0, settle, stop_on_unloaded,
+        foot=None,
+    ):  # fmt: skip
         self.outcome = Outcome()
         self._diagram = diagram
         self._plant = plant
+        self._foot = foot
+        self._in_diagram = state_port.get_system() is plant
+        # The plant's context for the ground check when it is not the
+        # diagram's (on the ground: positions set before each check).
+        self._own_context = None if self._in_diagram else plant.CreateDefaultContext()
         self._switch = switch
         self._clearance = clearance
         self._settle = settle
@@ -66,8 +88,11 @@ class FallMonitor:
         # |q| beyond these counts for the 90° rule (noted, not stopping, when
         # the fall rule is another one).
         self._limits = np.where(np.abs(q0) >= _RIGHT_ANGLE - 1e-9, np.inf, _RIGHT_ANGLE)
-        self._state_port = plant.get_state_output_port()
-        self._diagnostics_port = switch.GetOutputPort("diagnostics")
+        self._state_port = state_port
+        # The stored decision's diagnostics (with a discrete plant the
+        # switch's output port would compute the next decision, after the
+        # plant's step, for nothing).
+        self._diagnostics_index = switch.diagnostics_state_index
         self._contexts = {}  # the subsystem contexts, looked up once per root context
         self._did_nothing = EventStatus.DidNothing()  # returned after most steps
 
@@ -76,8 +101,11 @@ class FallMonitor:
         if key not in self._contexts:
             self._contexts.clear()
             self._contexts[key] = (
-                self._plant.GetMyContextFromRoot(root_context),
+                self._state_port.get_system().GetMyContextFromRoot(root_context),
                 self._switch.GetMyContextFromRoot(root_context),
+                None
+                if self._foot is None
+                else self._foot.reading_port.get_system().GetMyContextFromRoot(root_context),
             )
         return self._contexts[key]
 
@@ -88,8 +116,12 @@ class FallMonitor:
         if self._clearance is None:
             if any_beyond:
                 return "joint_beyond_90deg"
-        elif self._clearance.below_ground(plant_context, x[: self._nq]):
-            return "link_below_ground"
+        else:
+            if self._own_context is not None:
+                self._plant.SetPositions(self._own_context, x[: self._nq])
+                plant_context = self._own_context
+            if self._clearance.below_ground(plant_context, x[: self._nq]):
+                return "link_below_ground"
         if diagnostics.unloaded:
             # D(u) ≤ 0: the foot would have to pull on the ground; it lifts off.
             if outcome.foot_unloaded_s is None:
@@ -109,14 +141,32 @@ class FallMonitor:
             == MODE_NOMINAL
         )
 
+    def _foot_reason(self, sensor_context):
+        rule = self._foot
+        r = FootReading(rule.reading_port.Eval(sensor_context))
+        if r.other_contacts > 0 and self._clearance is not None:
+            return "link_below_ground"  # a link's own geometry on the ground
+        if r.tilt_deg > rule.tilt_deg:
+            return "foot_tipped"
+        if math.hypot(r.slip_x, r.slip_y) > rule.slip_m:
+            return "foot_slipped"
+        if r.lift_m > rule.lift_m:
+            return "foot_lifted"
+        return None
+
     def __call__(self, root_context):
-        # Runs after every integrator step. The two ports read here are state
-        # copies the loggers have just evaluated (cached), no Python calc.
-        plant_context, switch_context = self._subcontexts(root_context)
+        # Runs after every integrator step: the joints' state port (a state
+        # copy the loggers have just evaluated) and the switch's state, no
+        # Python calc.
+        plant_context, switch_context, sensor_context = self._subcontexts(root_context)
         x = self._state_port.Eval(plant_context)
-        diagnostics = Diagnostics(self._diagnostics_port.Eval(switch_context))
+        diagnostics = Diagnostics(
+            switch_context.get_discrete_state(self._diagnostics_index).get_value()
+        )
         any_beyond = bool((np.abs(x[: self._nq]) > self._limits).any())
         reason = self._fall_reason(root_context, plant_context, x, diagnostics, any_beyond)
+        if reason is None and sensor_context is not None:
+            reason = self._foot_reason(sensor_context)
         outcome = self.outcome
         if any_beyond and outcome.joint_beyond_90deg_s is None:
             outcome.joint_beyond_90deg_s = root_context.get_time()

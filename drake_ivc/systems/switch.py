@@ -16,12 +16,14 @@ the current state; u_cur is discrete state in the Context.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from operator import attrgetter
 
 import numpy as np
 from pydrake.common.containers import namedview
+from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_ivc.systems.corrective import SingularConstraint, line_gram, point_gram_solve
@@ -104,7 +106,7 @@ class SwitchConfig:
     solution: str  # one of corrective.SOLUTIONS
     weights: np.ndarray  # diagonal of W
     tolerance_m: float  # "inside" means max h ≤ tolerance_m
-    margin_m: float = 0.0  # the QP's distance kept inside every edge, m
+    margin_m: float = 0.0  # distance kept inside every edge, m
     min_normal_force_N: float = 1.0  # the QP's lower bound on D(u), N
 
 
@@ -126,11 +128,25 @@ def _make(u, mode, edges, p, h, p_nom, max_h_nom, **flags) -> Decision:
 
 
 def decide(
-    *, zmp_map: ZmpAffineMap, sole, u_nom, u_cur, config: SwitchConfig, torque=None
-) -> Decision:
+    *, zmp_map: ZmpAffineMap, sole, u_nom, u_cur, config: SwitchConfig, torque=None,
+    held_sole=None,
+) -> Decision:  # fmt: skip
     """One step of Algorithm 1/2, the QP filter, or pass-through, as a pure
     function of the map at the current state, u_nom and the held u_cur.
-    ``torque``: (M, n, τ_max) at the state, for the QP's torque rows."""
+    ``torque``: (M, n, τ_max) at the state, for the QP's torque rows.
+    ``held_sole``: Algorithms 1 and 2's polygon, the sole inset by the
+    margin (sole.inset(config.margin_m)); the ZMPs and h reported are the
+    sole's."""
+    if config.mode in ("basic", "invariance") and config.margin_m > 0:
+        held = held_sole if held_sole is not None else sole.inset(config.margin_m)
+        d = decide(
+            zmp_map=zmp_map, sole=held, u_nom=u_nom, u_cur=u_cur,
+            config=dataclasses.replace(config, margin_m=0.0),
+        )  # fmt: skip
+        _, h = zmp_distances(zmp_map, sole, d.u)
+        _, h_nom = zmp_distances(zmp_map, sole, u_nom)
+        d.max_h, d.nominal_max_h = float(h.max()), float(h_nom.max())
+        return d
     p_nom, h_nom = zmp_distances(zmp_map, sole, u_nom)
     max_h_nom = float(h_nom.max())
     if config.mode == "nominal" or (config.mode != "qp" and max_h_nom <= config.tolerance_m):
@@ -278,14 +294,27 @@ class InvarianceSwitch(LeafSystem):
         period_s: control period (s).
         tau_max: the torque limits (nv, N·m) for the QP's torque rows: an
             input port ``torque_map`` (M then n, the estimator's) is declared.
+        discrete_plant: for a plant that steps at t_k itself (reading its
+            inputs as the context is before the updates due at t_k): the
+            outputs are then the decision of t_k, computed from the inputs
+            (cached, once per step), and the update at t_k stores it as the
+            memory of the next decision. A sample at t_k shows the decision
+            applied from t_k.
     """
 
-    def __init__(self, *, sole, nv, config: SwitchConfig, period_s, tau_max=None):
+    def __init__(
+        self, *, sole, nv, config: SwitchConfig, period_s, tau_max=None, discrete_plant=False
+    ):
         super().__init__()
         self._sole = sole
         self._nv = nv
         self._mode, self._solution = config.mode, config.solution
         self._parameters = self.DeclareNumericParameter(BasicVector(self._parameter_vector(config)))
+        # Algorithms 1 and 2's polygon: the sole inset by the margin, made
+        # when the margin is set (set_config), not at every step.
+        self._held_sole = self.DeclareAbstractParameter(
+            Value[object](sole.inset(config.margin_m) if config.margin_m > 0 else sole)
+        )
         self._u_nom_port = self.DeclareVectorInputPort("u_nom", nv)
         # The map as ZmpAffineMap.to_vector() lays it out.
         self._map_port = self.DeclareVectorInputPort("zmp_affine_map", 3 * (nv + 1))
@@ -302,10 +331,34 @@ class InvarianceSwitch(LeafSystem):
         initial.corner_vertex = -1
         self._diagnostics_state = self.DeclareDiscreteState(initial[:])
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._Update)
-        self._u_port = self.DeclareStateOutputPort("u", self._u_state)
-        self._mode_port = self.DeclareStateOutputPort("mode", self._mode_state)
-        self._edges_port = self.DeclareStateOutputPort("active_edges", self._edges_state)
-        self._diagnostics_port = self.DeclareStateOutputPort("diagnostics", self._diagnostics_state)
+        self._decision_port = None
+        if not discrete_plant:
+            self._u_port = self.DeclareStateOutputPort("u", self._u_state)
+            self._mode_port = self.DeclareStateOutputPort("mode", self._mode_state)
+            self._edges_port = self.DeclareStateOutputPort("active_edges", self._edges_state)
+            self._diagnostics_port = self.DeclareStateOutputPort(
+                "diagnostics", self._diagnostics_state
+            )
+            return
+        # (u, mode, edges, diagnostics) of t_k, then one port per part.
+        sizes = [nv, 1, 2, len(Diagnostics.get_fields())]
+        self._decision_port = self.DeclareVectorOutputPort(
+            "decision", int(np.sum(sizes)), self._CalcDecision
+        )
+        bounds = np.cumsum([0, *sizes])
+        ports = []
+        names = ("u", "mode", "active_edges", "diagnostics")
+        for name, lo, hi in zip(names, bounds[:-1], bounds[1:], strict=True):
+            ports.append(
+                self.DeclareVectorOutputPort(
+                    name,
+                    int(hi - lo),
+                    lambda context, out, lo=lo, hi=hi: out.SetFromVector(
+                        self._decision_port.Eval(context)[lo:hi]
+                    ),
+                )
+            )
+        self._u_port, self._mode_port, self._edges_port, self._diagnostics_port = ports
 
     @staticmethod
     def _parameter_vector(config: SwitchConfig) -> np.ndarray:
@@ -321,6 +374,8 @@ class InvarianceSwitch(LeafSystem):
         context.get_mutable_numeric_parameter(self._parameters).SetFromVector(
             self._parameter_vector(config)
         )
+        held = self._sole.inset(config.margin_m) if config.margin_m > 0 else self._sole
+        context.get_mutable_abstract_parameter(self._held_sole).set_value(held)
 
     def _config(self, context) -> SwitchConfig:
         p = context.get_numeric_parameter(self._parameters).get_value()
@@ -335,27 +390,64 @@ class InvarianceSwitch(LeafSystem):
     def mode_state_index(self):
         return self._mode_state
 
-    def _Update(self, context, discrete_state):
-        u_cur = self._u_port.Eval(context)  # the held u (a state copy)
+    def _decide(self, context) -> Decision | None:
+        """The decision at this context (None if an input is not finite)."""
+        u_cur = self._u_state_value(context)  # the held u
         u_nom = self._u_nom_port.Eval(context)
         zmp_map = ZmpAffineMap.from_vector(self._map_port.Eval(context), self._nv)
-        # (The update buffers are written through numpy views.)
-        diagnostics = discrete_state.get_mutable_value(self._diagnostics_state)
         if not (math.isfinite(u_nom.sum()) and zmp_map.is_finite()):
-            view = Diagnostics(diagnostics)
-            diagnostics[:] = 0.0
-            view.corner_vertex = -1
-            view.nonfinite = 1
-            return
+            return None
         config = self._config(context)
         torque = None
         if self._torque_port is not None:
             nv = self._nv
             vector = self._torque_port.Eval(context)
             torque = (vector[: nv * nv].reshape(nv, nv), vector[nv * nv :], self._tau_max)
-        d = decide(
-            zmp_map=zmp_map, sole=self._sole, u_nom=u_nom, u_cur=u_cur, config=config, torque=torque
-        )
+        return decide(
+            zmp_map=zmp_map, sole=self._sole, u_nom=u_nom, u_cur=u_cur, config=config,
+            torque=torque, held_sole=context.get_abstract_parameter(self._held_sole).get_value(),
+        )  # fmt: skip
+
+    def _u_state_value(self, context):
+        return context.get_discrete_state(self._u_state).get_value()
+
+    def _CalcDecision(self, context, output):
+        d = self._decide(context)
+        vector = output.get_mutable_value()
+        nv = self._nv
+        if d is None:
+            # u held at its last value, flagged.
+            vector[:nv] = self._u_state_value(context)
+            vector[nv] = context.get_discrete_state(self._mode_state).GetAtIndex(0)
+            vector[nv + 1 : nv + 3] = -1.0
+            view = Diagnostics(vector[nv + 3 :])
+            vector[nv + 3 :] = 0.0
+            view.corner_vertex = -1
+            view.nonfinite = 1
+            return
+        vector[:nv] = d.u
+        vector[nv] = d.mode
+        vector[nv + 1 : nv + 3] = d.active_edges
+        vector[nv + 3 :] = d.diagnostics()
+
+    def _Update(self, context, discrete_state):
+        # (The update buffers are written through numpy views.)
+        diagnostics = discrete_state.get_mutable_value(self._diagnostics_state)
+        if self._decision_port is not None:
+            # The decision of t_k, as the plant stepping at t_k read it.
+            vector, nv = self._decision_port.Eval(context), self._nv
+            discrete_state.set_value(self._u_state, vector[:nv])
+            discrete_state.set_value(self._mode_state, vector[nv : nv + 1])
+            discrete_state.set_value(self._edges_state, vector[nv + 1 : nv + 3])
+            diagnostics[:] = vector[nv + 3 :]
+            return
+        d = self._decide(context)
+        if d is None:
+            view = Diagnostics(diagnostics)
+            diagnostics[:] = 0.0
+            view.corner_vertex = -1
+            view.nonfinite = 1
+            return
         discrete_state.set_value(self._u_state, d.u)
         discrete_state.set_value(self._mode_state, (d.mode,))
         discrete_state.set_value(self._edges_state, d.active_edges)

@@ -1,0 +1,155 @@
+"""The stance foot on real ground (robot.contact: ground, docs/method.md §11).
+
+The simulated plant is discrete (SAP) with a floating base at the stance
+foot, which rests flat on a ground half-space through point contacts: the
+model's own foot collision geometry where it has some (G1's four spheres),
+else spheres at the sole polygon's vertices. The controller keeps its
+welded-foot model, a copy of the same tree with the foot welded where it
+rests (robots/tree_copy.py), fed with the joint positions and velocities
+selected from the floating state.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.geometry import (
+    AddContactMaterial,
+    Box,
+    ProximityProperties,
+    RoleAssign,
+    Sphere,
+)
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import CoulombFriction
+from pydrake.multibody.tree import BodyIndex, QuaternionFloatingJoint, SpatialInertia
+
+CONTACTS = ("welded", "ground")
+# The plant's step on the ground when the scenario leaves it at 0, s
+# (docs/method.md §11: the thesis scenarios' outcomes do not change at half
+# of it).
+DEFAULT_GROUND_TIME_STEP_S = 1e-3
+# The contact stiffness is chosen so that the whole weight on two contact
+# points (the ZMP on an edge) sinks them this far, m; at rest, on all of
+# them, they sink less (≤ 0.1 mm asked). Softer, the foot rocks: 0.5° with
+# the ZMP 1 mm from an edge of the thesis's sole at 0.37 mm on two points.
+EDGE_PENETRATION_M = 1e-4
+# Radius of the spheres put at a sole's vertices when the foot has no
+# collision geometry of its own, m (their lowest points are the vertices).
+SOLE_SPHERE_RADIUS_M = 0.005
+# The ground is this many times stiffer than the foot: rigid, to the contact.
+GROUND_STIFFNESS_FACTOR = 1e4
+GROUND_SIZE_M, GROUND_DEPTH_M = 40.0, 1.0
+
+
+def float_foot(plant, foot, X_WF: RigidTransform):
+    """Replaces a weld of the foot to the world (a foot-rooted model) by a
+    floating joint; a floating-base model gets one at the foot, so the tree
+    is rooted there whatever way its joints are written. Its default pose is
+    X_WF. Returns the joint."""
+    world = plant.world_body().index()
+    for j in list(plant.GetJointIndices()):
+        joint = plant.get_joint(j)
+        ends = {joint.parent_body().index(), joint.child_body().index()}
+        if ends == {world, foot.index()}:
+            plant.RemoveJoint(joint)
+    joint = plant.AddJoint(
+        QuaternionFloatingJoint(f"{foot.name()}_floating", plant.world_frame(), foot.body_frame())
+    )
+    joint.SetDefaultPose(X_WF)
+    return joint
+
+
+def _contact_properties(*, stiffness, friction) -> ProximityProperties:
+    properties = ProximityProperties()
+    AddContactMaterial(None, stiffness, CoulombFriction(friction, friction), properties)
+    return properties
+
+
+def add_ground_contact(plant, scene_graph, foot_bodies, *, sole_F, total_mass, gravity, friction):
+    """The ground half-space on the world body, and the foot's contact
+    geometry: its own collision shapes (their proximity properties replaced)
+    or spheres at the sole's vertices. The stiffness puts the penetration
+    at EDGE_PENETRATION_M under the robot's weight on two contact points.
+    Returns the resting penetration (the weight shared by all of them)."""
+    own = [(body, g) for body in foot_bodies for g in plant.GetCollisionGeometriesForBody(body)]
+    count = len(own) if own else len(sole_F)
+    weight = total_mass * float(np.linalg.norm(gravity))
+    stiffness = weight / (2 * EDGE_PENETRATION_M)
+    properties = _contact_properties(stiffness=stiffness, friction=friction)
+    if own:
+        for _, g in own:
+            scene_graph.AssignRole(plant.get_source_id(), g, properties, RoleAssign.kReplace)
+    else:
+        foot = foot_bodies[0]
+        r = SOLE_SPHERE_RADIUS_M
+        for i, (x, y) in enumerate(sole_F):
+            plant.RegisterCollisionGeometry(
+                foot, RigidTransform([x, y, r]), Sphere(r), f"sole_contact_{i}", properties
+            )
+    # Every other collision shape of the robot (a link that may reach the
+    # ground) the same material: Drake's point contact aborts the process on
+    # a shape without a stiffness.
+    inspector = scene_graph.model_inspector()
+    foot_ids = {g for _, g in own}
+    for i in range(plant.num_bodies()):
+        for g in plant.GetCollisionGeometriesForBody(plant.get_body(BodyIndex(i))):
+            if g in foot_ids:
+                continue
+            props = inspector.GetProximityProperties(g)
+            if props is None or not props.HasProperty("material", "point_contact_stiffness"):
+                scene_graph.AssignRole(plant.get_source_id(), g, properties, RoleAssign.kReplace)
+    ground = _contact_properties(stiffness=GROUND_STIFFNESS_FACTOR * stiffness, friction=friction)
+    # A 40 m slab, top at z = 0: the half-space as far as a foot can tell
+    # (Drake warns about a HalfSpace, which deformable contact cannot use).
+    plant.RegisterCollisionGeometry(
+        plant.world_body(),
+        RigidTransform([0.0, 0.0, -GROUND_DEPTH_M / 2]),
+        Box(GROUND_SIZE_M, GROUND_SIZE_M, GROUND_DEPTH_M),
+        "ground",
+        ground,
+    )
+    return weight / (count * stiffness)
+
+
+def foot_inertia_fix(plant, foot, sole_F):
+    """The foot's spatial inertia to set in a context when the model gives it
+    none to rotate with (the thesis's point-mass foot): a uniform slab of the
+    sole's extent, 25 mm thick, of the foot's mass about its own mass centre
+    (mass and CoM unchanged; a welded foot never needed it). None when the
+    model's foot can rotate already."""
+    M = foot.default_spatial_inertia()
+    inertia = M.CalcRotationalInertia().CopyToFullMatrix3()
+    if np.linalg.eigvalsh(inertia).min() > 1e-9 or M.get_mass() <= 0:
+        return None
+    points = np.asarray(sole_F, dtype=float)
+    lx, ly = np.ptp(points[:, 0]), np.ptp(points[:, 1])
+    slab = SpatialInertia.SolidBoxWithMass(M.get_mass(), lx, ly, 0.025)
+    return SpatialInertia.MakeFromCentralInertia(
+        M.get_mass(), M.get_com(), slab.CalcRotationalInertia()
+    )
+
+
+def joint_selector(sim_plant, control_plant) -> np.ndarray:
+    """S with x_joints = S x_sim: the control plant's (q, v), by joint name,
+    out of the floating plant's state."""
+    nq, nv = control_plant.num_positions(), control_plant.num_velocities()
+    S = np.zeros((nq + nv, sim_plant.num_positions() + sim_plant.num_velocities()))
+    for j in control_plant.GetJointIndices():
+        joint = control_plant.get_joint(j)
+        if joint.num_velocities() != 1:
+            continue
+        twin = sim_plant.GetJointByName(joint.name())
+        S[joint.position_start(), twin.position_start()] = 1.0
+        S[nq + joint.velocity_start(), sim_plant.num_positions() + twin.velocity_start()] = 1.0
+    return S
+
+
+def actuation_selector(sim_plant, control_plant) -> np.ndarray:
+    """P with actuation = P τ: each of the floating plant's actuators takes
+    the generalized force of its joint in the control plant's order."""
+    P = np.zeros((sim_plant.num_actuators(), control_plant.num_velocities()))
+    for a in sim_plant.GetJointActuatorIndices():
+        actuator = sim_plant.get_joint_actuator(a)
+        twin = control_plant.GetJointByName(actuator.joint().name())
+        P[actuator.input_start(), twin.velocity_start()] = 1.0
+    return P

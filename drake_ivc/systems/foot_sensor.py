@@ -1,0 +1,102 @@
+"""What the plant measures of a stance foot on the ground (robot.contact:
+ground): its tilt, slip and lift, and the contact force's centre of
+pressure from ContactResults (docs/method.md §11)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.common.containers import namedview
+from pydrake.common.value import Value
+from pydrake.multibody.plant import ContactResults
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+# The output, by name.
+FootReading = namedview(
+    "FootReading",
+    [
+        "tilt_deg",  # angle between the foot's z axis and the world's
+        "slip_x",  # the foot origin's horizontal displacement from its rest, m
+        "slip_y",
+        "lift_m",  # how far its lowest contact point rose above its rest, m
+        "normal_force_N",  # Σ f_z of the foot's contacts with the ground
+        "cop_x",  # Σ p f_z / Σ f_z, m (nan without contact)
+        "cop_y",
+        "other_contacts",  # contact pairs not on the foot (a link on the ground)
+    ],
+)
+
+
+class FootSensor(LeafSystem):
+    """Inputs: the plant's state, the generalized contact forces on the
+    robot's model instance and the contact results. With the foot as the
+    floating base (ground.float_foot), the foot's pose is its joint's
+    quaternion and position, and the contact wrench on the foot about its
+    origin is that joint's share of the generalized contact forces, so
+    nothing here loops over contacts in Python. The contact quantities of a
+    discrete plant are those of its last step (Drake samples them): a
+    reading at t_k carries the forces that acted over [t_{k−1}, t_k].
+
+    Args:
+        plant: the floating plant on the ground.
+        floating_joint: the foot's QuaternionFloatingJoint.
+        contact_points_F: the foot's contact points in its frame (3, N).
+        X_WF_rest: the foot's rest pose (t = 0).
+    """
+
+    def __init__(self, *, plant, floating_joint, contact_points_F, X_WF_rest):
+        super().__init__()
+        self._q0 = floating_joint.position_start()
+        instance = floating_joint.child_body().model_instance()
+        # The floating joint's place among its model instance's velocities.
+        velocities = np.zeros(plant.num_velocities())
+        velocities[floating_joint.velocity_start()] = 1.0
+        self._v0 = int(np.argmax(plant.GetVelocitiesFromArray(instance, velocities)))
+        self._p_FC = np.asarray(contact_points_F, dtype=float)
+        self._foot_contacts = self._p_FC.shape[1]
+        self._p_WF_rest = X_WF_rest.translation().copy()
+        self._z_rest = float((X_WF_rest @ self._p_FC)[2].min())
+        self._state_port = self.DeclareVectorInputPort(
+            "state", plant.num_positions() + plant.num_velocities()
+        )
+        self._forces_port = self.DeclareVectorInputPort(
+            "generalized_contact_forces", plant.num_velocities(instance)
+        )
+        self._contact_port = self.DeclareAbstractInputPort(
+            "contact_results", Value(ContactResults())
+        )
+        self.DeclareVectorOutputPort(
+            "reading",
+            BasicVector(len(FootReading.get_fields())),
+            self._CalcReading,
+            {self.all_input_ports_ticket()},
+        )
+
+    def _CalcReading(self, context, output):
+        x = self._state_port.Eval(context)
+        w, qx, qy, qz = x[self._q0 : self._q0 + 4] / np.linalg.norm(x[self._q0 : self._q0 + 4])
+        p_WF = x[self._q0 + 4 : self._q0 + 7]
+        # The third row of R_WF from the quaternion.
+        R_z = np.array(
+            [2 * (qx * qz - w * qy), 2 * (qy * qz + w * qx), 1 - 2 * (qx * qx + qy * qy)]
+        )
+        reading = FootReading(output.get_mutable_value())
+        reading.tilt_deg = math.degrees(math.acos(min(1.0, R_z[2])))
+        reading.slip_x = p_WF[0] - self._p_WF_rest[0]
+        reading.slip_y = p_WF[1] - self._p_WF_rest[1]
+        reading.lift_m = max(0.0, float((R_z @ self._p_FC).min()) + p_WF[2] - self._z_rest)
+        # The contact wrench on the foot about its origin (world frame), then
+        # about the world origin: its centre of pressure on z = 0.
+        wrench = self._forces_port.Eval(context)[self._v0 : self._v0 + 6]
+        n, f = wrench[:3], wrench[3:]
+        # (n + p × f)_x and _y, written out (np.cross costs ~20 µs).
+        n_Ox = n[0] + p_WF[1] * f[2] - p_WF[2] * f[1]
+        n_Oy = n[1] + p_WF[2] * f[0] - p_WF[0] * f[2]
+        reading.normal_force_N = f[2]
+        if f[2] > 0:
+            reading.cop_x, reading.cop_y = -n_Oy / f[2], n_Ox / f[2]
+        else:
+            reading.cop_x = reading.cop_y = np.nan
+        pairs = self._contact_port.Eval(context).num_point_pair_contacts()
+        reading.other_contacts = max(0, pairs - self._foot_contacts)
