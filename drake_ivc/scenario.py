@@ -541,6 +541,12 @@ def check(scenario: Scenario) -> None:
         raise ScenarioError("duration_s / controller.period_s exceeds 1e8 control steps")
     if len(scenario.gravity) != 3:
         raise ScenarioError(f"gravity must be [gx, gy, gz], got {scenario.gravity}")
+    h = scenario.robot.time_step_s
+    if h > 0 and abs(c.period_s / h - round(c.period_s / h)) > 1e-6 * c.period_s / h:
+        raise ScenarioError(
+            f"robot.time_step_s ({h}) must divide controller.period_s ({c.period_s}): the "
+            "plant steps at every control instant"
+        )
     _check_pushes(scenario.pushes)
     _check_simulator_config(scenario.simulator_config)
 

@@ -241,7 +241,7 @@ def _foot_summary(logs) -> dict:
     return {
         "max_foot_tilt_deg": float(np.max(foot.tilt_deg)),
         "max_cop_error_m": float(np.nanmax(error)) if np.isfinite(error).any() else None,
-        "foot_slip_m": float(np.max(np.hypot(foot.slip_x, foot.slip_y))),
+        "foot_slip_m": float(np.max(foot.slip_m)),
     }
 
 

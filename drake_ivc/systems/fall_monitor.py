@@ -148,7 +148,7 @@ class FallMonitor:
             return "link_below_ground"  # a link's own geometry on the ground
         if r.tilt_deg > rule.tilt_deg:
             return "foot_tipped"
-        if math.hypot(r.slip_x, r.slip_y) > rule.slip_m:
+        if r.slip_m > rule.slip_m:
             return "foot_slipped"
         if r.lift_m > rule.lift_m:
             return "foot_lifted"

@@ -17,8 +17,9 @@ FootReading = namedview(
     "FootReading",
     [
         "tilt_deg",  # angle between the foot's z axis and the world's
-        "slip_x",  # the foot origin's horizontal displacement from its rest, m
-        "slip_y",
+        # The horizontal slide of the foot's least-moved contact point since
+        # t = 0, m: a foot rocking on an edge does not slip.
+        "slip_m",
         "lift_m",  # how far its lowest contact point rose above its rest, m
         "normal_force_N",  # Σ f_z of the foot's contacts with the ground
         "cop_x",  # Σ p f_z / Σ f_z, m (nan without contact)
@@ -55,8 +56,8 @@ class FootSensor(LeafSystem):
         self._v0 = int(np.argmax(plant.GetVelocitiesFromArray(instance, velocities)))
         self._p_FC = np.asarray(contact_points_F, dtype=float)
         self._foot_contacts = self._p_FC.shape[1]
-        self._p_WF_rest = X_WF_rest.translation().copy()
-        self._z_rest = float((X_WF_rest @ self._p_FC)[2].min())
+        self._p_WC_rest = X_WF_rest @ self._p_FC
+        self._z_rest = float(self._p_WC_rest[2].min())
         self._state_port = self.DeclareVectorInputPort(
             "state", plant.num_positions() + plant.num_velocities()
         )
@@ -77,15 +78,20 @@ class FootSensor(LeafSystem):
         x = self._state_port.Eval(context)
         w, qx, qy, qz = x[self._q0 : self._q0 + 4] / np.linalg.norm(x[self._q0 : self._q0 + 4])
         p_WF = x[self._q0 + 4 : self._q0 + 7]
-        # The third row of R_WF from the quaternion.
-        R_z = np.array(
-            [2 * (qx * qz - w * qy), 2 * (qy * qz + w * qx), 1 - 2 * (qx * qx + qy * qy)]
+        # R_WF from the unit quaternion.
+        R = np.array(
+            [
+                [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - w * qz), 2 * (qx * qz + w * qy)],
+                [2 * (qx * qy + w * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - w * qx)],
+                [2 * (qx * qz - w * qy), 2 * (qy * qz + w * qx), 1 - 2 * (qx * qx + qy * qy)],
+            ]
         )
+        p_WC = R @ self._p_FC + p_WF[:, None]
         reading = FootReading(output.get_mutable_value())
-        reading.tilt_deg = math.degrees(math.acos(min(1.0, R_z[2])))
-        reading.slip_x = p_WF[0] - self._p_WF_rest[0]
-        reading.slip_y = p_WF[1] - self._p_WF_rest[1]
-        reading.lift_m = max(0.0, float((R_z @ self._p_FC).min()) + p_WF[2] - self._z_rest)
+        reading.tilt_deg = math.degrees(math.acos(min(1.0, R[2, 2])))
+        moved = p_WC[:2] - self._p_WC_rest[:2]
+        reading.slip_m = float(np.sqrt((moved * moved).sum(axis=0)).min())
+        reading.lift_m = max(0.0, float(p_WC[2].min()) - self._z_rest)
         # The contact wrench on the foot about its origin (world frame), then
         # about the world origin: its centre of pressure on z = 0.
         wrench = self._forces_port.Eval(context)[self._v0 : self._v0 + 6]

@@ -308,6 +308,7 @@ class InvarianceSwitch(LeafSystem):
         super().__init__()
         self._sole = sole
         self._nv = nv
+        self._period_s = period_s
         self._mode, self._solution = config.mode, config.solution
         self._parameters = self.DeclareNumericParameter(BasicVector(self._parameter_vector(config)))
         # Algorithms 1 and 2's polygon: the sole inset by the margin, made
@@ -412,9 +413,18 @@ class InvarianceSwitch(LeafSystem):
         return context.get_discrete_state(self._u_state).get_value()
 
     def _CalcDecision(self, context, output):
-        d = self._decide(context)
         vector = output.get_mutable_value()
         nv = self._nv
+        t = context.get_time() / self._period_s
+        if abs(t - round(t)) > 1e-6:
+            # Between control instants (a plant step shorter than the
+            # period): the decision of the last instant, held.
+            vector[:nv] = self._u_state_value(context)
+            vector[nv] = context.get_discrete_state(self._mode_state).GetAtIndex(0)
+            vector[nv + 1 : nv + 3] = context.get_discrete_state(self._edges_state).get_value()
+            vector[nv + 3 :] = context.get_discrete_state(self._diagnostics_state).get_value()
+            return
+        d = self._decide(context)
         if d is None:
             # u held at its last value, flagged.
             vector[:nv] = self._u_state_value(context)
