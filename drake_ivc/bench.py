@@ -28,7 +28,7 @@ from pydrake.systems.primitives import (
 )
 
 from drake_ivc.diagram import connect_actuation
-from drake_ivc.experiments.registry import BENCH, BENCH_DANCE
+from drake_ivc.experiments.registry import BENCH, BENCH_DANCE, BENCH_GROUND
 from drake_ivc.robots.builder import add_robot
 from drake_ivc.scenario import bind
 from drake_ivc.simulation import simulate
@@ -151,6 +151,26 @@ def step_breakdown_us(variant, *, physics_us: float) -> dict:
     return parts
 
 
+def ground_benchmark(*, repeats: int = 3, log=print) -> dict:
+    """Per robot of registry.BENCH_GROUND, the step cost of its run with
+    the stance foot on the ground over the same run welded (one bench)."""
+    out = {}
+    for robot, variant in BENCH_GROUND.items():
+        walls = {}
+        for contact in ("welded", "ground"):
+            runs = [
+                simulate(variant.build({"robot.contact": contact})).summary for _ in range(repeats)
+            ]
+            walls[contact] = statistics.median(r["wall_s"] / r["simulated_s"] for r in runs)
+        out[f"{robot}_ground_realtime_factor"] = 1.0 / walls["ground"]
+        out[f"{robot}_ground_ratio_to_welded"] = walls["ground"] / walls["welded"]
+        log(
+            f"{robot} on the ground: {walls['ground']:.3f} s per simulated s, welded "
+            f"{walls['welded']:.3f}"
+        )
+    return out
+
+
 def run_benchmark(*, repeats: int = 3, basin: bool = True, log=print) -> dict:
     from drake_ivc.experiments.registry import TAPES
     from drake_ivc.experiments.tapes import TAPE_DIR, load_tape, tape_differences
@@ -188,6 +208,7 @@ def run_benchmark(*, repeats: int = 3, basin: bool = True, log=print) -> dict:
     out["seven_dof_dance_realtime_factor"] = statistics.median(
         d["simulated_s"] / d["wall_s"] for d in dance
     )
+    out.update(ground_benchmark(repeats=repeats, log=log))
     out["ratio_to_cpp_floor"] = out["seven_dof_ratio_to_cpp_floor"]
     out["control_step_us"] = out["seven_dof_control_step_us"]
     # The fast path must not change results: compare with the committed tapes.

@@ -75,7 +75,7 @@ def _parser() -> argparse.ArgumentParser:
     sweep = sub.add_parser("sweep", help="map where balance holds")
     sweep_sub = sweep.add_subparsers(dest="sweep", required=True)
     basin = sweep_sub.add_parser("basin", help="basin map over upright starts (fig. 4.17)")
-    basin.add_argument("--robot", default="two_dof", choices=["two_dof"])
+    basin.add_argument("--robot", default="two_dof", choices=["two_dof", "two_dof_ground"])
     basin.add_argument("--grid", type=int, default=21, help="cells per axis")
     basin.add_argument("--range-deg", type=float, default=20.0, help="q(0) in [-R, R]^2")
     basin.add_argument(

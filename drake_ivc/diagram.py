@@ -225,10 +225,24 @@ def _add_controller(builder, robot: Robot, state_port, joints: JointVectors, sce
 
     # The QP's torque rows need M and n: only with torque limits, in QP mode.
     tau_max = torque_limits(scenario, plant, robot.effort_limits) if c.mode == "qp" else None
+    zmp_model = robot.zmp_model(scenario.zmp.method)
+    contact = None
+    if c.mode == "qp" and robot.on_ground:
+        # The QP's contact-wrench rows: friction and the sole's yaw disc.
+        centre = robot.sole.area_centroid()
+        contact = dict(
+            friction=scenario.robot.friction,
+            p_WFo=zmp_model.p_WFo,
+            centre=centre,
+            yaw_radius_m=float(-np.max(robot.sole.h(centre))),
+        )
     zmp_estimator = builder.AddNamedSystem(
         "zmp_estimator",
         ZmpEstimator(
-            zmp_model=robot.zmp_model(scenario.zmp.method), nv=nv, torque_map=tau_max is not None
+            zmp_model=zmp_model,
+            nv=nv,
+            torque_map=tau_max is not None,
+            wrench_map=contact is not None,
         ),
     )
     builder.Connect(state_port, zmp_estimator.GetInputPort("estimated_state"))
@@ -243,8 +257,14 @@ def _add_controller(builder, robot: Robot, state_port, joints: JointVectors, sce
             period_s=c.period_s,
             tau_max=tau_max,
             discrete_plant=robot.sim_plant.time_step() > 0,
+            contact=contact,
         ),
     )
+    if contact is not None:
+        builder.Connect(
+            zmp_estimator.GetOutputPort("contact_wrench_map"),
+            switch.GetInputPort("contact_wrench_map"),
+        )
     if tau_max is not None:
         builder.Connect(
             zmp_estimator.GetOutputPort("torque_map"), switch.GetInputPort("torque_map")
@@ -298,6 +318,8 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
     if robot.on_ground:
         foot_sensor = _add_foot_sensor(builder, robot)
         groups["state_side"]["foot"] = foot_sensor.GetOutputPort("reading")
+        # The floating plant's whole state (the foot's pose too), for replays.
+        groups["state_side"]["x_sim"] = sim.get_state_output_port()
     loggers = _add_loggers(builder, groups, scenario.controller.period_s)
     diagram = builder.Build()
     diagram.set_name("invariance_controlled_balance")

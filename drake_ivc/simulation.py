@@ -48,6 +48,7 @@ def _aligned_logs(balance: BalanceDiagram, context) -> dict[str, np.ndarray]:
     logs = {"t": times[:K]}
     if "foot" in state_slices:
         logs["foot"] = state_log.data()[state_slices["foot"], 1 : K + 1].T
+        logs["q_sim"] = raw["x_sim"][:, : balance.sim_plant.num_positions()]
     logs["q"] = raw["x"][:, :nv]
     logs["qdot"] = raw["x"][:, nv:]
     logs["q_des"] = raw["reference"][:, :nv]

@@ -163,3 +163,53 @@ def test_a_plant_step_that_does_not_divide_the_period_is_one_line(capsys):
     assert main(["run", "two_dof_sine", "--set", GROUND, "--set", "robot.time_step_s=0.003"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "must divide controller.period_s" in err[0]
+
+
+def test_qp_contact_wrench_rows_hold_the_friction_cone_and_agree_with_a_solver(rng):
+    """On the 7-DOF robot's own ZMP model at random states: the wrench map's
+    CoP is the ZMP map's (an independent product of the same dynamics), and
+    the QP with the friction-pyramid and yaw rows (μ = 0.2, so that they
+    bind) gives Drake MathematicalProgram's optimum and keeps the rows."""
+    from pydrake.solvers import MathematicalProgram, Solve
+
+    from drake_ivc.diagram import build_diagram
+    from drake_ivc.systems.qp import contact_wrench_constraints, qp_filter, zmp_constraints
+
+    balance = build_diagram(load_scenario("seven_dof_dance", [GROUND, "controller.mode=qp"]))
+    robot = balance.robot
+    model = robot.zmp_model("point_mass")
+    sole = robot.sole
+    centre = sole.area_centroid()
+    contact = dict(
+        friction=0.2, p_WFo=model.p_WFo, centre=centre,
+        yaw_radius_m=float(-np.max(sole.h(centre))),
+    )  # fmt: skip
+    offset = np.radians([5, 20, -20, 0, 20, -90, -90])
+    bound, checked = 0, 0
+    for _ in range(30):
+        x = np.concatenate([offset + rng.uniform(-0.3, 0.3, 7), rng.uniform(-1, 1, 7)])
+        zmp_map = model.calc(x)
+        W_u, w_0 = model.calc_wrench(x)
+        u_nom = rng.normal(size=7) * 20
+        # The wrench's CoP on the ground is the map's ZMP.
+        w = W_u @ u_nom + w_0
+        n_O = w[:3] + np.cross(model.p_WFo, w[3:])
+        np.testing.assert_allclose([-n_O[1] / w[5], n_O[0] / w[5]], zmp_map.zmp(u_nom), atol=1e-9)
+        A_w, b_w = contact_wrench_constraints(W_u, w_0, **contact)
+        weights = np.ones(7)
+        u, _, feasible = qp_filter(zmp_map, sole, u_nom=u_nom, weights=weights, wrench=(A_w, b_w))
+        A, b = zmp_constraints(zmp_map, sole, margin_m=0.0, min_normal_force_N=1.0)
+        prog = MathematicalProgram()
+        v = prog.NewContinuousVariables(7)
+        prog.AddQuadraticCost(2 * np.eye(7), -2 * u_nom, v)
+        prog.AddLinearConstraint(np.vstack([A, A_w]), np.full(len(b) + len(b_w), -np.inf),
+                                 np.concatenate([b, b_w]), v)  # fmt: skip
+        result = Solve(prog)
+        assert result.is_success() == feasible
+        if not feasible:
+            continue
+        checked += 1
+        np.testing.assert_allclose(u, result.GetSolution(v), atol=1e-5)
+        assert np.all(A_w @ u <= b_w + 1e-8)
+        bound += bool(np.any(A_w @ u_nom > b_w))
+    assert checked >= 10 and bound >= 5  # the rows were binding, not idle

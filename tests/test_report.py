@@ -31,7 +31,7 @@ def test_page_loads_without_errors_and_every_image_resolves(report):
     assert not failed, failed
     assert images and all(ok for _, ok in images), [src for src, ok in images if not ok]
     assert sections == len(claims)
-    assert len(links) == 4 and all((folder / href).is_file() for href in links)
+    assert len(links) == 5 and all((folder / href).is_file() for href in links)
 
 
 def test_every_claim_has_a_verdict_and_numbers(report):

@@ -58,9 +58,14 @@ BENCH = {
     "g1": Variant("g1_one_leg_dance"),
 }
 BENCH_DANCE = SEVEN_DOF["seven_dof_dance"]
+# The ground's cost over the welded run (bench.ground_benchmark).
+BENCH_GROUND = {"seven_dof": SEVEN_DOF["seven_dof_dance"], "g1": Variant("g1_one_leg_dance")}
 
 # The sweeps' base scenarios, per robot.
-BASIN = {"two_dof": Variant("two_dof_upright")}
+BASIN = {
+    "two_dof": Variant("two_dof_upright"),
+    "two_dof_ground": Variant("two_dof_upright", {"robot.contact": "ground"}),
+}
 
 # Beyond the thesis: Unitree G1 as published (experiments.humanoid).
 G1_DANCE = Variant("g1_one_leg_dance")
@@ -87,6 +92,29 @@ G1_TORQUE_LIMIT_CASES = {
     for J in (6.0, 8.0)
     for mode in ("invariance", "qp")
     for limits in ("model", "none")
+}
+
+# Beyond the thesis: the stance foot on real ground (experiments.ground).
+GROUND_SCENARIOS = (
+    "two_dof_sine",
+    "two_dof_upright",
+    "seven_dof_dance",
+    "seven_dof_two_pushes",
+    "seven_dof_strong_push",
+)
+GROUND_MODES = ("nominal", "invariance", "qp")
+# Algorithm 2 holding the sine's ZMP on the sole, at these margins (m).
+GROUND_SINE = Variant("two_dof_sine", {"robot.contact": "ground"})
+GROUND_MARGINS_M = (0.0, 0.002, 0.005)
+# A nominal run whose ZMP leaves the sole and tips the foot.
+GROUND_TIPPING = Variant(
+    "two_dof_upright",
+    {"robot.contact": "ground", "controller.mode": "nominal", "initial_q_deg": [9.0, 9.0]},
+)
+GROUND_DANCE_PLANTS = {
+    "continuous": {"duration_s": 2.0},
+    "discrete": {"duration_s": 2.0, "robot.time_step_s": 0.001},
+    "ground": {"duration_s": 2.0, "robot.contact": "ground"},
 }
 
 
@@ -232,5 +260,13 @@ EXPERIMENTS = (
         ("g1_one_leg_dance", "g1_push_forward", "g1_push_lateral"),
         sweeps=True,
         module="humanoid",
+    ),
+    Experiment(
+        "ground",
+        "on_real_ground",
+        lambda p, n: {"grid": p.comparison_grid},
+        ("two_dof_sine", "two_dof_upright", *SEVEN_DOF),
+        sweeps=True,
+        module="ground",
     ),
 )

@@ -438,6 +438,104 @@ def _claims_g1(g: dict) -> list[Claim]:
     return claims
 
 
+def _outcome(r: dict) -> str:
+    if r["fall_reason"]:
+        return f"fell ({r['fall_reason']} at {r['fall_time_s']:.2f} s)"
+    return "balanced"
+
+
+def _claims_ground(g: dict) -> list[Claim]:
+    section = "On real ground"
+    table, agreement = g["side_by_side"], g["basin_agreement"]
+    numbers, same, changed = {}, 0, []
+    for name, modes in table.items():
+        for mode, pair in modes.items():
+            welded, ground = pair["welded"], pair["ground"]
+            numbers[f"{name} / {mode}"] = (
+                f"welded: {_outcome(welded)} | ground: {_outcome(ground)}, tilt "
+                f"{ground['max_foot_tilt_deg']:.2f}°, CoP error "
+                f"{_mm(ground['max_cop_error_m']):.2f} mm"
+            )
+            if welded["outcome"] == ground["outcome"]:
+                same += 1
+            else:
+                changed.append(f"{name} / {mode}")
+    shares = g["dance_shares"]
+    numbers["seven_dof_dance 2 s: integrator's share (continuous vs discrete welded), rad"] = (
+        shares["integrator_rad"]
+    )
+    numbers["seven_dof_dance 2 s: contact's share (discrete welded vs ground), rad"] = shares[
+        "contact_rad"
+    ]
+    claims = [
+        Claim(
+            section,
+            "The thesis's scenarios with the stance foot on the ground (SAP, point contacts at "
+            "the sole's vertices, friction 1) instead of welded, under each controller.",
+            numbers,
+            ["fig/fig_ground_tilt_cop.png"],
+            "new",
+            f"{same} of {same + len(changed)} runs end alike (balanced, or fell, both ways); "
+            f"{', '.join(changed) or 'none'} end otherwise: a welded foot supplies any "
+            "moment, so where it 'falls' only by a rule (a link on the ground, D(u) ≤ 0) or "
+            "survives with the ZMP on the edge, a real foot tips first. Where the ZMP stays "
+            "inside the sole, the welded-foot conclusions hold: the plant's CoP follows the "
+            "predicted ZMP and the foot stays flat.",
+        )
+    ]
+    margins = g["sine_tilt_by_margin"]
+    tilts = [r["max_foot_tilt_deg"] for r in margins.values()]
+    claims.append(
+        Claim(
+            section,
+            "Holding the ZMP exactly on the sole's edge is the tipping boundary on real ground: "
+            "Algorithm 2's foot rocks, less with a sole margin (controller.margin_m).",
+            {
+                f"two_dof_sine, margin {label}": f"tilt {r['max_foot_tilt_deg']:.3f}°, CoP "
+                f"error {_mm(r['max_cop_error_m']):.2f} mm, {_outcome(r)}"
+                for label, r in margins.items()
+            },
+            ["fig/fig_ground_tilt_cop.png"],
+            "new" if all(a > b for a, b in zip(tilts[:-1], tilts[1:], strict=True)) else "differs",
+            "'differs' would mean a margin did not reduce the tilt",
+        )
+    )
+    tipping = g["tipping"]
+    claims.append(
+        Claim(
+            section,
+            "The method's premise, tested physically: a nominal run whose ZMP leaves the sole "
+            "tips the foot.",
+            {
+                "two_dof_upright from (9°, 9°), nominal": _outcome(tipping),
+                "ZMP beyond the sole (mm)": _mm(tipping["max_zmp_violation_m"]),
+                "largest tilt (deg)": tipping["max_foot_tilt_deg"],
+            },
+            ["replay_ground_tipping.html"],
+            "new" if tipping["fall_reason"] == "foot_tipped" else "differs",
+        )
+    )
+    claims.append(
+        Claim(
+            section,
+            "The 2-DOF upright basin on the ground against the welded one.",
+            {
+                "cells classed alike (%)": agreement["agreement_percent"],
+                "cells": agreement["cells"],
+                "welded counts": g["basin"]["welded"]["counts"],
+                "ground counts": g["basin"]["ground"]["counts"],
+                "cells that differ": [
+                    f"({c['q1_deg']:g}, {c['q2_deg']:g}): {c['welded']} -> {c['ground']}"
+                    for c in agreement["differing_cells"]
+                ],
+            },
+            ["fig/fig_ground_basin.png", "fig/fig_4_17_basin.png"],
+            "new",
+        )
+    )
+    return claims
+
+
 # Each claim builder with the experiments (report/data/<name>_<preset>.json) it reads,
 # in the report's order.
 CLAIMS = (
@@ -450,6 +548,7 @@ CLAIMS = (
     (_claims_envelope, ("envelope",)),
     (_claims_comparison, ("controllers",)),
     (_claims_g1, ("g1",)),
+    (_claims_ground, ("ground",)),
 )
 
 

@@ -398,3 +398,45 @@ def _g1_torque_figure(r, path) -> None:
         ax.set_xlabel("t (s)")
     save_figure(fig, path)
     plt.close(fig)
+
+
+def ground_figures(results: dict, numbers: dict, folder) -> None:
+    """The 'On real ground' section (experiments.ground.on_real_ground): the
+    foot's tilt and the CoP against the predicted ZMP over time, the basin on
+    the ground, and a replay of a nominal run that tips the foot."""
+    from drake_ivc.report.replay import write_replay
+
+    folder = Path(folder)
+    _ground_tilt_figure(results, folder / "fig" / "fig_ground_tilt_cop.png")
+    basin_figure(
+        numbers["basin"]["ground"],
+        folder / "fig" / "fig_ground_basin.png",
+        title="Basin of balance on the ground (fell = tipped, unloaded, past 90°)",
+    )
+    write_replay(results["tipping"], folder / "replay_ground_tipping.html")
+
+
+def _ground_tilt_figure(results: dict, path) -> None:
+    from drake_ivc.systems.foot_sensor import FootReading
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    runs = {k: r for k, r in results.items() if k.startswith("sine_margin_")}
+    for label, r in runs.items():
+        foot = FootReading(r.logs["foot"].T)
+        axes[0].plot(r.logs["t"], foot.tilt_deg, lw=0.8, label=label.replace("sine_", ""))
+    axes[0].set_xlabel("t (s)")
+    axes[0].set_ylabel("foot tilt (deg)")
+    axes[0].set_title("two_dof_sine on the ground, Algorithm 2", fontsize=9)
+    axes[0].legend(fontsize=7)
+    r = runs["sine_margin_0mm"]
+    foot = FootReading(r.logs["foot"].T)
+    axes[1].plot(r.logs["t"], 1000 * r.logs["zmp_applied"][:, 0], lw=1.2, label="predicted ZMP x")
+    axes[1].plot(r.logs["t"], 1000 * np.asarray(foot.cop_x), lw=0.8, ls="--", label="plant CoP x")
+    axes[1].plot(r.logs["t"], 1000 * r.logs["zmp_applied"][:, 1], lw=1.2, label="predicted ZMP y")
+    axes[1].plot(r.logs["t"], 1000 * np.asarray(foot.cop_y), lw=0.8, ls="--", label="plant CoP y")
+    axes[1].set_xlabel("t (s)")
+    axes[1].set_ylabel("mm")
+    axes[1].set_title("CoP from ContactResults against the predicted ZMP (margin 0)", fontsize=9)
+    axes[1].legend(fontsize=7)
+    save_figure(fig, path)
+    plt.close(fig)

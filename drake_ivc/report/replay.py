@@ -176,6 +176,8 @@ class _MeshRobot:
         self.animation = self._visualizer.StartRecording(set_transforms_while_recording=False)
 
     def pose(self, time_s, q) -> None:
+        """Poses the copy at the run's positions (on the ground: the
+        floating plant's, the foot's pose included)."""
         self._context.SetTime(time_s)
         self.plant.SetPositions(self._plant_context, q)
         self._visualizer.ForcedPublish(self._visualizer_context)
@@ -188,7 +190,10 @@ class _MeshRobot:
 def write_replay(result, path, *, frames_per_second: int = 30, meshes=None) -> list[str]:
     """Writes the replay HTML of a SimulationResult; returns the object paths.
     ``meshes``: draw the model's visual geometry (default: when it has meshes)."""
-    plant = result.balance.plant
+    # On the ground, the floating plant: the foot tilts and slides.
+    ground = "q_sim" in result.logs
+    plant = result.balance.sim_plant if ground else result.balance.plant
+    positions = result.logs["q_sim"] if ground else result.logs["q"]
     logs = result.logs
     meshcat = _quiet_meshcat()
     if meshes is None:
@@ -208,9 +213,9 @@ def write_replay(result, path, *, frames_per_second: int = 30, meshes=None) -> l
     for index, time_s in enumerate(frame_times):
         frame = frame_of(time_s) if robot else index
         k = min(int(np.searchsorted(t, time_s)), len(t) - 1)
-        plant.SetPositions(context, logs["q"][k])
+        plant.SetPositions(context, positions[k])
         if robot:
-            robot.pose(time_s, logs["q"][k])
+            robot.pose(time_s, positions[k])
         for body, shapes in parts:
             X_WB = plant.EvalBodyPoseInWorld(context, body)
             for name, X_BS, _, _ in shapes:

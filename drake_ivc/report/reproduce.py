@@ -40,6 +40,7 @@ FIGURES = {
         numbers, folder / "fig" / "fig_controllers.png"
     ),
     "g1": lambda results, numbers, folder: figures.g1_figures(results, numbers, folder),
+    "ground": lambda results, numbers, folder: figures.ground_figures(results, numbers, folder),
 }
 
 

@@ -85,6 +85,7 @@ class ZmpModel:
         # Moment about the world origin n_O = n_Fo + p_WFo × f; the CoP on z = 0
         # is x = −n_Oy / f_z, y = n_Ox / f_z: rows (N_x, N_y, D) of a 3×6 map.
         p = X_WF.translation()
+        self._p_WFo = p.copy()
         skew = np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
         to_origin = np.hstack([np.eye(3), skew])  # n_O = to_origin @ (n_Fo, f)
         self._wrench_to_zmp = np.vstack([-to_origin[1], to_origin[0], np.eye(6)[5]])
@@ -104,6 +105,23 @@ class ZmpModel:
         M = copy.CalcMassMatrix(context)[columns][:, columns]
         n = (copy.CalcBiasTerm(context) - copy.CalcGravityGeneralizedForces(context))[columns]
         return M, n
+
+    def calc_wrench(self, x) -> tuple[np.ndarray, np.ndarray]:
+        """(W_u, w_0): the ground's wrench on the held foot, w = W_u u + w_0,
+        rows (n_Fo, f) in the world frame, moment about the foot's origin:
+        the floating copy's base rows of M and of C v − τ_g (the foot held,
+        the base's equation of motion gives what the ground must supply)."""
+        self._qv_full[self._qv_index] = x
+        copy, context = self._copy, self._context
+        copy.SetPositionsAndVelocities(context, self._qv_full)
+        M = copy.CalcMassMatrix(context)
+        tau_0 = copy.CalcBiasTerm(context) - copy.CalcGravityGeneralizedForces(context)
+        return M[self._base, self._joint_columns].copy(), tau_0[self._base].copy()
+
+    @property
+    def p_WFo(self) -> np.ndarray:
+        """The held foot's origin in the world (the wrench's moment point)."""
+        return self._p_WFo
 
     def calc(self, x) -> ZmpAffineMap:
         """The affine map at the welded robot's state x = (q, v); all NaN if x

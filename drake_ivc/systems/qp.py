@@ -95,13 +95,43 @@ def torque_constraints(M, n, tau_max):
     return np.vstack([M, -M]), np.concatenate([tau_max - n, tau_max + n])
 
 
-def qp_filter(zmp_map, sole, *, u_nom, weights, margin_m=0.0, min_normal_force_N=1.0, torque=None):
+def contact_wrench_constraints(W_u, w_0, *, friction, p_WFo, centre, yaw_radius_m):
+    """Rows (A, b) of A u ≤ b keeping the ground's wrench w = W_u u + w_0 on
+    the foot (rows n about the foot origin p_WFo, then f; world frame)
+    inside what a flat sole with Coulomb friction μ can supply, beside the
+    ZMP rows: the inner friction pyramid |f_x|, |f_y| ≤ μ f_z / √2, and the
+    yaw moment about the sole's centre |n_z| ≤ μ f_z r (r: the centre's
+    distance to the nearest edge, a disc of friction the sole surely
+    holds)."""
+    n_u, f_u = W_u[:3], W_u[3:]
+    n_0, f_0 = w_0[:3], w_0[3:]
+    # The moment about the centre c: n_c = n + (p_WFo − c) × f; its z row.
+    r = np.asarray(p_WFo, dtype=float) - np.array([*centre, 0.0])
+    nz_u = n_u[2] + r[0] * f_u[1] - r[1] * f_u[0]
+    nz_0 = n_0[2] + r[0] * f_0[1] - r[1] * f_0[0]
+    k = friction / np.sqrt(2.0)
+    rows, rhs = [], []
+    for sign in (1.0, -1.0):
+        for axis in (0, 1):  # ±f_axis − k f_z ≤ 0
+            rows.append(sign * f_u[axis] - k * f_u[2])
+            rhs.append(-(sign * f_0[axis] - k * f_0[2]))
+        rows.append(sign * nz_u - friction * yaw_radius_m * f_u[2])
+        rhs.append(-(sign * nz_0 - friction * yaw_radius_m * f_0[2]))
+    return np.array(rows), np.array(rhs)
+
+
+def qp_filter(
+    zmp_map, sole, *, u_nom, weights, margin_m=0.0, min_normal_force_N=1.0, torque=None,
+    wrench=None,
+):  # fmt: skip
     """The filtered u, the active edges, and whether it was feasible.
 
     ``torque``: (M, n, τ_max) adds |M u + n| ≤ τ_max (the computed torque
-    within the limits). When the set is empty, the foot-load bound is dropped,
-    then the torque rows: the solution returned keeps the ZMP edges (the
-    least-violating choice) and feasible = False.
+    within the limits). ``wrench``: (A, b) rows of the contact wrench
+    (contact_wrench_constraints), on the ground. When the set is empty, the
+    foot-load bound is dropped, then the torque and wrench rows: the
+    solution returned keeps the ZMP edges (the least-violating choice) and
+    feasible = False.
     """
     s = np.asarray(weights, dtype=float)
     A, b = zmp_constraints(zmp_map, sole, margin_m=margin_m, min_normal_force_N=min_normal_force_N)
@@ -109,12 +139,14 @@ def qp_filter(zmp_map, sole, *, u_nom, weights, margin_m=0.0, min_normal_force_N
     if torque is not None:
         A_t, b_t = torque_constraints(*torque)
         A, b = np.vstack([A, A_t]), np.concatenate([b, b_t])
+    if wrench is not None:
+        A, b = np.vstack([A, wrench[0]]), np.concatenate([b, wrench[1]])
     G = A * s  # A W
     g = b - A @ u_nom
     result = least_distance(G, g)
     feasible = result.feasible
-    if not feasible and torque is not None:
-        # Without the load bound, the torque rows kept.
+    if not feasible and len(b) > k:
+        # Without the load bound, the torque and wrench rows kept.
         keep = np.r_[0 : k - 1, k : len(b)]
         result = least_distance(G[keep], g[keep])
         result.active = [int(keep[i]) for i in result.active]

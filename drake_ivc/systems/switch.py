@@ -27,7 +27,7 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_ivc.systems.corrective import SingularConstraint, line_gram, point_gram_solve
-from drake_ivc.systems.qp import qp_filter
+from drake_ivc.systems.qp import contact_wrench_constraints, qp_filter
 from drake_ivc.systems.zmp import ZmpAffineMap
 
 MODES = ("nominal", "basic", "invariance", "qp")
@@ -129,11 +129,12 @@ def _make(u, mode, edges, p, h, p_nom, max_h_nom, **flags) -> Decision:
 
 def decide(
     *, zmp_map: ZmpAffineMap, sole, u_nom, u_cur, config: SwitchConfig, torque=None,
-    held_sole=None,
+    held_sole=None, wrench=None,
 ) -> Decision:  # fmt: skip
     """One step of Algorithm 1/2, the QP filter, or pass-through, as a pure
     function of the map at the current state, u_nom and the held u_cur.
-    ``torque``: (M, n, τ_max) at the state, for the QP's torque rows.
+    ``torque``: (M, n, τ_max) at the state, for the QP's torque rows;
+    ``wrench``: the QP's contact-wrench rows (A, b) on the ground.
     ``held_sole``: Algorithms 1 and 2's polygon, the sole inset by the
     margin (sole.inset(config.margin_m)); the ZMPs and h reported are the
     sole's."""
@@ -153,11 +154,11 @@ def decide(
         # The common case, kept short: it runs at every control step.
         return _make(u_nom, MODE_NOMINAL, (-1, -1), p_nom, h_nom, p_nom, max_h_nom)
     if config.mode == "qp":
-        return _qp_decision(zmp_map, sole, u_nom, config, p_nom, max_h_nom, torque)
+        return _qp_decision(zmp_map, sole, u_nom, config, p_nom, max_h_nom, torque, wrench)
     return _CorrectiveCandidates(zmp_map, sole, u_nom, config, p_nom, h_nom).choose(u_cur)
 
 
-def _qp_decision(zmp_map, sole, u_nom, config, p_nom, max_h_nom, torque) -> Decision:
+def _qp_decision(zmp_map, sole, u_nom, config, p_nom, max_h_nom, torque, wrench) -> Decision:
     u, edges, feasible = qp_filter(
         zmp_map,
         sole,
@@ -166,6 +167,7 @@ def _qp_decision(zmp_map, sole, u_nom, config, p_nom, max_h_nom, torque) -> Deci
         margin_m=config.margin_m,
         min_normal_force_N=config.min_normal_force_N,
         torque=torque,
+        wrench=wrench,
     )
     p, h = zmp_distances(zmp_map, sole, u)
     mode = (MODE_NOMINAL, MODE_LINE, MODE_POINT)[min(len(edges), 2)]
@@ -294,6 +296,10 @@ class InvarianceSwitch(LeafSystem):
         period_s: control period (s).
         tau_max: the torque limits (nv, N·m) for the QP's torque rows: an
             input port ``torque_map`` (M then n, the estimator's) is declared.
+        contact: on the ground, for the QP's contact-wrench rows: a dict of
+            contact_wrench_constraints' friction, p_WFo, centre and
+            yaw_radius_m; an input port ``contact_wrench_map`` (W_u row by
+            row, then w_0, the estimator's) is declared.
         discrete_plant: for a plant that steps at t_k itself (reading its
             inputs as the context is before the updates due at t_k): the
             outputs are then the decision of t_k, computed from the inputs
@@ -303,8 +309,9 @@ class InvarianceSwitch(LeafSystem):
     """
 
     def __init__(
-        self, *, sole, nv, config: SwitchConfig, period_s, tau_max=None, discrete_plant=False
-    ):
+        self, *, sole, nv, config: SwitchConfig, period_s, tau_max=None, discrete_plant=False,
+        contact=None,
+    ):  # fmt: skip
         super().__init__()
         self._sole = sole
         self._nv = nv
@@ -322,6 +329,12 @@ class InvarianceSwitch(LeafSystem):
         self._tau_max = None if tau_max is None else np.asarray(tau_max, dtype=float)
         self._torque_port = (
             self.DeclareVectorInputPort("torque_map", nv * nv + nv) if tau_max is not None else None
+        )
+        self._contact = contact
+        self._wrench_port = (
+            self.DeclareVectorInputPort("contact_wrench_map", 6 * nv + 6)
+            if contact is not None
+            else None
         )
         # u_cur starts at zero ("hold still"); the first update is at t = 0,
         # before the plant integrates at all.
@@ -404,9 +417,16 @@ class InvarianceSwitch(LeafSystem):
             nv = self._nv
             vector = self._torque_port.Eval(context)
             torque = (vector[: nv * nv].reshape(nv, nv), vector[nv * nv :], self._tau_max)
+        wrench = None
+        if self._wrench_port is not None:
+            vector, nv = self._wrench_port.Eval(context), self._nv
+            wrench = contact_wrench_constraints(
+                vector[: 6 * nv].reshape(6, nv), vector[6 * nv :], **self._contact
+            )
         return decide(
             zmp_map=zmp_map, sole=self._sole, u_nom=u_nom, u_cur=u_cur, config=config,
             torque=torque, held_sole=context.get_abstract_parameter(self._held_sole).get_value(),
+            wrench=wrench,
         )  # fmt: skip
 
     def _u_state_value(self, context):

@@ -124,7 +124,7 @@ class ZmpEstimator(LeafSystem):
         nv: number of generalised velocities.
     """
 
-    def __init__(self, *, zmp_model, nv, torque_map=False):
+    def __init__(self, *, zmp_model, nv, torque_map=False, wrench_map=False):
         super().__init__()
         self._zmp_model = zmp_model
         self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * nv)
@@ -137,9 +137,19 @@ class ZmpEstimator(LeafSystem):
             self.DeclareVectorOutputPort(
                 "torque_map", nv * nv + nv, self._CalcTorqueMap, prerequisites_of_calc=state
             )
+        if wrench_map:
+            # The ground's wrench on the held foot, affine in u, for the QP's
+            # contact-wrench rows on the ground.
+            self.DeclareVectorOutputPort(
+                "contact_wrench_map", 6 * nv + 6, self._CalcWrenchMap, prerequisites_of_calc=state
+            )
 
     def _CalcMap(self, context, output: BasicVector):
         output.SetFromVector(self._zmp_model.calc_vector(self._state_port.Eval(context)))
+
+    def _CalcWrenchMap(self, context, output: BasicVector):
+        W_u, w_0 = self._zmp_model.calc_wrench(self._state_port.Eval(context))
+        output.SetFromVector(np.concatenate([W_u.ravel(), w_0]))
 
     def _CalcTorqueMap(self, context, output: BasicVector):
         M, n = self._zmp_model.calc_dynamics(self._state_port.Eval(context))
