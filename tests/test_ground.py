@@ -213,3 +213,12 @@ def test_qp_contact_wrench_rows_hold_the_friction_cone_and_agree_with_a_solver(r
         assert np.all(A_w @ u <= b_w + 1e-8)
         bound += bool(np.any(A_w @ u_nom > b_w))
     assert checked >= 10 and bound >= 5  # the rows were binding, not idle
+
+
+def test_g1_as_published_stands_on_its_own_foot_spheres():
+    """The published G1 on the ground: its four foot spheres are the contact
+    (no spheres added), and the dance keeps the foot flat."""
+    r = simulate(load_scenario("g1_one_leg_dance", [GROUND, "duration_s=1.5"]))
+    assert r.balance.robot.contact_points_F.shape[1] == 4
+    assert r.summary["outcome"] == "balanced" and r.summary["corrective_steps"] > 0
+    assert r.summary["max_foot_tilt_deg"] < 0.5 and r.summary["max_cop_error_m"] < 0.002
