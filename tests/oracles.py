@@ -66,3 +66,14 @@ def solve(A, b, *, u_nom, solution: str, weights=None) -> np.ndarray:
             raise SingularConstraint(f"constraint matrix rank-deficient (singular values {sigma})")
         y = np.linalg.solve(G, residual)
     return u0 + s * (AS.T @ y)
+
+
+def reaction_zmp(plant, plant_context, weld) -> np.ndarray:
+    """CoP on z = 0 of the plant's own reaction force at the stance weld
+    (world <- foot): CoP_x = −M_y/F_z, CoP_y = M_x/F_z about the origin."""
+    F = plant.get_reaction_forces_output_port().Eval(plant_context)[int(weld.index())]
+    X_WJ = weld.frame_on_child().CalcPoseInWorld(plant_context)
+    R = X_WJ.rotation().matrix()
+    f_W, n_W = R @ F.translational(), R @ F.rotational()
+    n_O = n_W + np.cross(X_WJ.translation(), f_W)
+    return np.array([-n_O[1], n_O[0]]) / f_W[2]

@@ -265,6 +265,8 @@ def test_g1_zmp_methods_against_the_plants_reaction_force():
     from drake_ivc.robots.zmp_model import ZmpModel
     from drake_ivc.scenario import load_scenario
 
+    from .oracles import reaction_zmp
+
     scenario = load_scenario("g1_one_leg_dance", ["robot.torque_limits=none"])
     balance = build_diagram(scenario)
     plant = balance.plant
@@ -296,16 +298,6 @@ def test_g1_zmp_methods_against_the_plants_reaction_force():
     # Measured: the point-mass formula is off by up to 0.43 mm on this slow
     # dance (the links' I ω̇ + ω × I ω); bounds that fail if the methods merge.
     assert 1e-4 < max(point_mass_error) < 5e-3, max(point_mass_error)
-
-
-def reaction_zmp(plant, plant_context, weld):
-    """CoP of the plant's own reaction force at the weld (world <- foot)."""
-    F = plant.get_reaction_forces_output_port().Eval(plant_context)[int(weld.index())]
-    X_WJ = weld.frame_on_child().CalcPoseInWorld(plant_context)
-    R = X_WJ.rotation().matrix()
-    f_W, n_W = R @ F.translational(), R @ F.rotational()
-    n_O = n_W + np.cross(X_WJ.translation(), f_W)
-    return np.array([-n_O[1], n_O[0]]) / f_W[2]
 
 
 ICUB_URL = "package://example-robot-data/robots/icub_description/robots/icub_reduced.urdf"

@@ -14,6 +14,8 @@ from drake_ivc.scenario import load_scenario
 from drake_ivc.simulation import simulate
 from drake_ivc.systems.switch import MODE_NOMINAL
 
+from .oracles import reaction_zmp
+
 ROD = "package://drake_ivc/two_dof_rod.sdf"
 
 
@@ -42,15 +44,8 @@ def test_methods_agree_on_the_point_mass_robot(rng):
             np.testing.assert_allclose(zmp_model.calc(x).zmp(u), loop, atol=1e-9)
 
 
-def reaction_zmp(plant, plant_context):
-    """CoP of the plant's own reaction force at the weld (world <- foot)."""
-    weld = plant.GetJointByName("stance_weld")
-    F = plant.get_reaction_forces_output_port().Eval(plant_context)[int(weld.index())]
-    X_WJ = weld.frame_on_child().CalcPoseInWorld(plant_context)
-    R = X_WJ.rotation().matrix()
-    f_W, n_W = R @ F.translational(), R @ F.rotational()
-    n_O = n_W + np.cross(X_WJ.translation(), f_W)
-    return np.array([-n_O[1], n_O[0]]) / f_W[2]
+def weld_reaction_zmp(plant, plant_context):
+    return reaction_zmp(plant, plant_context, plant.GetJointByName("stance_weld"))
 
 
 @pytest.fixture(scope="module")
@@ -74,7 +69,7 @@ def rod_run():
         u = switch_context.get_discrete_state(0).get_value()
         samples.append(
             {
-                "reaction": reaction_zmp(plant, plant_context),
+                "reaction": weld_reaction_zmp(plant, plant_context),
                 "wrench": zmp_model["wrench"].calc(x).zmp(u),
                 "point_mass": zmp_model["point_mass"].calc(x).zmp(u),
             }
@@ -113,5 +108,5 @@ def test_invariance_with_wrench_keeps_the_plants_own_zmp_on_the_sole():
         plant.SetPositions(plant_context, logs["q"][k])
         plant.SetVelocities(plant_context, logs["qdot"][k])
         switch_context.SetDiscreteState(0, logs["u"][k])
-        worst = max(worst, float(np.max(balance.sole.h(reaction_zmp(plant, plant_context)))))
+        worst = max(worst, float(np.max(balance.sole.h(weld_reaction_zmp(plant, plant_context)))))
     assert worst <= 1e-9
