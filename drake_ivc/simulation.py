@@ -29,11 +29,11 @@ def _aligned_logs(balance: BalanceDiagram, context) -> dict[str, np.ndarray]:
     time, so with a continuous plant a decision-side sample at t_k shows the
     decision of t_{k−1}: those columns are shifted by one. ``tau`` is the
     torque over the hold interval starting at t_j, sampled at its end (it is
-    continuous within the interval). With a discrete plant the switch decides
-    just before the plant steps (InvarianceSwitch before_plant_step): no
-    shift; ``foot`` (on the ground) is shifted instead, its contact results
-    being those of the plant's step just taken, so that foot[j] holds the
-    forces over [t_j, t_{j+1}] and the foot's pose at t_{j+1}."""
+    continuous within the interval). With a discrete plant the switch's
+    outputs are the decision of t_k (InvarianceSwitch discrete_plant): no
+    shift; ``foot`` (on the ground) holds the foot's pose at t_j and the
+    contact forces over [t_j, t_{j+1}] (the plant's contact results are
+    computed for the step about to be taken, robots/builder.py)."""
     state_logger, state_slices = balance.loggers["state_side"]
     decision_logger, decision_slices = balance.loggers["decision_side"]
     state_log = state_logger.FindLog(context)
@@ -47,7 +47,7 @@ def _aligned_logs(balance: BalanceDiagram, context) -> dict[str, np.ndarray]:
     raw.update({name: b[:, sl] for name, sl in decision_slices.items()})
     logs = {"t": times[:K]}
     if "foot" in state_slices:
-        logs["foot"] = state_log.data()[state_slices["foot"], 1 : K + 1].T
+        logs["foot"] = raw["foot"]
         logs["q_sim"] = raw["x_sim"][:, : balance.sim_plant.num_positions()]
     logs["q"] = raw["x"][:, :nv]
     logs["qdot"] = raw["x"][:, nv:]

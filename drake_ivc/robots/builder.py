@@ -121,6 +121,12 @@ def add_robot(builder, *, robot, gravity) -> Robot:
         # reported unstable there); point contact, one point per sphere.
         config.discrete_contact_approximation = "sap"
         config.contact_model = "point"
+        # Contact results computed from the context as it is (the step about
+        # to be taken, with its input), not stored after each step: a reading
+        # at t_k is then the forces over [t_k, t_{k+1}] under the decision of
+        # t_k, and the plant's step reuses the same solve (15 % faster than
+        # the sampled copy, measured on the 7-DOF dance).
+        config.use_sampled_output_ports = False
     plant, scene_graph = AddMultibodyPlant(config, builder)
     parsed = parse_robot(
         plant, model_file=robot.model_file, stance_foot_body=robot.stance_foot_body

@@ -35,9 +35,10 @@ class FootSensor(LeafSystem):
     floating base (ground.float_foot), the foot's pose is its joint's
     quaternion and position, and the contact wrench on the foot about its
     origin is that joint's share of the generalized contact forces, so
-    nothing here loops over contacts in Python. The contact quantities of a
-    discrete plant are those of its last step (Drake samples them): a
-    reading at t_k carries the forces that acted over [t_{k−1}, t_k].
+    nothing here loops over contacts in Python. The plant's contact
+    quantities are computed for the step about to be taken (its output ports
+    are not sampled: robots/builder.py), so a reading at t_k carries the
+    forces that act over [t_k, t_{k+1}].
 
     Args:
         plant: the floating plant on the ground.
