@@ -76,10 +76,11 @@ class FallMonitor:
         self._diagram = diagram
         self._plant = plant
         self._foot = foot
-        self._in_diagram = state_port.get_system() is plant
         # The plant's context for the ground check when it is not the
         # diagram's (on the ground: positions set before each check).
-        self._own_context = None if self._in_diagram else plant.CreateDefaultContext()
+        self._own_context = (
+            None if state_port.get_system() is plant else plant.CreateDefaultContext()
+        )
         self._switch = switch
         self._clearance = clearance
         self._settle = settle
