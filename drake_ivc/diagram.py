@@ -25,14 +25,14 @@ from pydrake.systems.primitives import (
 )
 
 from drake_ivc.robots.builder import Robot, add_robot
-from drake_ivc.robots.ground import actuation_selector, joint_selector
+from drake_ivc.robots.ground import actuation_selector, joint_selector, settled_pose
 from drake_ivc.robots.sole import SolePolygon
 from drake_ivc.scenario import JointVectors, Scenario, bind, torque_limits
 from drake_ivc.systems.foot_sensor import FootSensor
 from drake_ivc.systems.nominal import NominalController
 from drake_ivc.systems.pusher import Pusher
 from drake_ivc.systems.reference import SineReference
-from drake_ivc.systems.switch import InvarianceSwitch, SwitchConfig
+from drake_ivc.systems.switch import Diagnostics, InvarianceSwitch, SwitchConfig
 from drake_ivc.systems.zmp import ZmpEstimator
 
 
@@ -96,15 +96,27 @@ class BalanceDiagram:
             sim.SetPositions(sim_context, joints.q0)
             sim.SetVelocities(sim_context, joints.v0)
             return joints
-        # On the ground: the foot at rest (the floating joint's default
-        # pose, lowered by its resting penetration), the joints as asked.
+        # On the ground: the joints as asked, the foot settled under them
+        # (sunk and turned as its contact springs carry the weight with the
+        # centre of pressure at the ZMP of the first decision: not dropped).
+        robot = self.robot
         S = joint_selector(sim, self.plant)
         x = sim.GetPositionsAndVelocities(sim_context)
         x = x + S.T @ (np.concatenate([joints.q0, joints.v0]) - S @ x)
         sim.SetPositionsAndVelocities(sim_context, x)
-        if self.robot.foot_inertia is not None:
-            foot = sim.GetBodyByName(self.robot.stance_foot_body)
-            foot.SetSpatialInertiaInBodyFrame(sim_context, self.robot.foot_inertia)
+        foot = sim.GetBodyByName(robot.stance_foot_body)
+        if robot.foot_inertia is not None:
+            foot.SetSpatialInertiaInBodyFrame(sim_context, robot.foot_inertia)
+        first = Diagnostics(self.switch.GetOutputPort("diagnostics").Eval(mine(self.switch)))
+        p_WCop = np.array([first.zmp_x, first.zmp_y])
+        if not np.all(np.isfinite(p_WCop)):
+            p_WCop = sim.CalcCenterOfMassPositionInWorld(sim_context)[:2]
+        weight = sim.CalcTotalMass(sim_context) * float(np.linalg.norm(scenario.gravity))
+        X_WF = settled_pose(
+            robot.X_WF_flat, robot.contact_points_F, p_WCop, weight=weight,
+            stiffness=robot.contact_stiffness,
+        )  # fmt: skip
+        sim.SetFreeBodyPose(sim_context, foot, X_WF)
         return joints
 
 

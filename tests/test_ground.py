@@ -66,7 +66,10 @@ def test_ground_against_discrete_welded_is_the_contacts_share(dance_runs):
     foot = FootReading(ground.logs["foot"].T)
     cop = np.column_stack([foot.cop_x, foot.cop_y])
     assert np.linalg.norm(cop - ground.logs["zmp_applied"], axis=1).max() < 0.002
-    assert ground.summary["max_cop_error_m"] < 0.002
+    # Measured 6.2e-5 m, the first step's: the foot starts settled on the
+    # plane of penetrations that carries the first decision's ZMP (0.97 mm
+    # with the weight shared evenly).
+    assert ground.summary["max_cop_error_m"] < 2e-4
 
 
 def test_the_cop_is_that_of_the_contact_points():

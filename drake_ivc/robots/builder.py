@@ -9,7 +9,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import BodyIndex
 
@@ -58,8 +57,11 @@ class Robot:
     # the model's foot has none to rotate with (ground.foot_inertia_fix).
     foot_inertia: object = None
     # On the ground: the foot's contact points in its frame (3, N): its
-    # collision shapes' lowest candidates, or the sole's vertices.
+    # collision shapes' lowest candidates, or the sole's vertices; the
+    # stiffness of each (N/m); the foot's pose flat with them on z = 0.
     contact_points_F: np.ndarray | None = None
+    contact_stiffness: float = 0.0
+    X_WF_flat: object = None
     _clearance: GroundClearance | None = field(default=None, repr=False)
 
     def __post_init__(self):
@@ -141,13 +143,12 @@ def add_robot(builder, *, robot, gravity) -> Robot:
         mass = sum(
             plant.get_body(BodyIndex(i)).default_mass() for i in range(1, plant.num_bodies())
         )
-        resting = add_ground_contact(
+        stiffness = add_ground_contact(
             plant, scene_graph, foot_bodies, sole_F=sole_F, total_mass=mass, gravity=gravity,
             friction=robot.friction,
         )  # fmt: skip
-        # Settled, not dropped: the foot starts sunk by its resting penetration.
-        lowered = RigidTransform(X_WF.rotation(), X_WF.translation() - [0, 0, resting])
-        float_foot(plant, foot, lowered)
+        # Its default pose flat; each run starts it settled (diagram.configure).
+        float_foot(plant, foot, X_WF)
     elif X_WF is None:
         weld_free_foot(plant, foot, contact_points_F)
     actuated = add_missing_actuators(plant)
@@ -182,4 +183,6 @@ def add_robot(builder, *, robot, gravity) -> Robot:
         contact_points_F=contact_points_F
         if contact_points_F.size
         else np.vstack([np.asarray(sole_F, dtype=float).T, np.zeros(len(sole_F))]),
+        contact_stiffness=stiffness if ground else 0.0,
+        X_WF_flat=X_WF if ground else None,
     )

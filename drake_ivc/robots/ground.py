@@ -70,9 +70,8 @@ def add_ground_contact(plant, scene_graph, foot_bodies, *, sole_F, total_mass, g
     geometry: its own collision shapes (their proximity properties replaced)
     or spheres at the sole's vertices. The stiffness puts the penetration
     at EDGE_PENETRATION_M under the robot's weight on two contact points.
-    Returns the resting penetration (the weight shared by all of them)."""
+    Returns the stiffness of each point, N/m."""
     own = [(body, g) for body in foot_bodies for g in plant.GetCollisionGeometriesForBody(body)]
-    count = len(own) if own else len(sole_F)
     weight = total_mass * float(np.linalg.norm(gravity))
     stiffness = weight / (2 * EDGE_PENETRATION_M)
     properties = _contact_properties(stiffness=stiffness, friction=friction)
@@ -108,7 +107,30 @@ def add_ground_contact(plant, scene_graph, foot_bodies, *, sole_F, total_mass, g
         "ground",
         ground,
     )
-    return weight / (count * stiffness)
+    return stiffness
+
+
+def settled_pose(X_WF_flat, p_FC, p_WCop_xy, *, weight, stiffness) -> RigidTransform:
+    """The foot's pose under the robot's weight with the centre of pressure
+    at p_WCop_xy: each contact point on a linear spring, the penetrations a
+    plane δ(x, y) = a + b x + c y (x, y from the foot's origin) whose forces
+    k δ_i sum to the weight and have their centre at p_WCop_xy. The foot
+    sinks by a and turns by (−c, b) about its x and y axes from X_WF_flat
+    (its frame level, the contact points on z = 0). With the centre beyond
+    the contact points (a start that cannot stand), the weight is shared
+    evenly."""
+    p = np.asarray(p_FC, dtype=float)[:2].T  # in the foot frame = world axes, flat
+    c = np.asarray(p_WCop_xy, dtype=float) - X_WF_flat.translation()[:2]
+    A = np.column_stack([np.ones(len(p)), p])
+    G = A.T @ A  # Σ [1, x, y]ᵀ [1, x, y]
+    a, b, cy = np.linalg.solve(G, (weight / stiffness) * np.array([1.0, *c]))
+    depth = A @ np.array([a, b, cy])
+    if np.any(depth < 0) or not np.all(np.isfinite(depth)):
+        a, b, cy = weight / (stiffness * len(p)), 0.0, 0.0
+    from pydrake.math import RollPitchYaw
+
+    turn = RigidTransform(RollPitchYaw(-cy, b, 0.0), [0.0, 0.0, -a])
+    return RigidTransform(X_WF_flat.translation()) @ turn @ RigidTransform(X_WF_flat.rotation())
 
 
 def foot_inertia_fix(plant, foot, sole_F):
