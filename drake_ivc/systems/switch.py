@@ -282,11 +282,14 @@ class InvarianceSwitch(LeafSystem):
         - active_edges
         - diagnostics
 
-    Every output is discrete state written by the periodic update (the only
-    Python code the switch runs), so between updates the plant sees a held u.
-    ``diagnostics`` holds the Diagnostics fields. Outputs sampled at t_k (by a
+    With a continuous plant every output is discrete state written by the
+    periodic update (the only Python code the switch runs), so between
+    updates the plant sees a held u, and outputs sampled at t_k (by a
     logger) show the decision taken at t_{k−1}: Drake publishes before it
-    runs the discrete updates due at the same time.
+    runs the discrete updates due at the same time. With a discrete plant
+    (``discrete_plant``) the outputs are the decision of t_k itself,
+    computed once per step from the inputs; the update stores it.
+    ``diagnostics`` holds the Diagnostics fields.
 
     Args:
         sole: the SolePolygon.
