@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from drake_ivc.experiments import registry
-from drake_ivc.experiments.runner import run_scenarios
+from drake_ivc.experiments.runner import pick, run_scenarios
 from drake_ivc.experiments.sweeps import basin_map
 from drake_ivc.simulation import simulate
 
@@ -22,10 +22,6 @@ KEYS = (
     "max_cop_error_m",
     "foot_slip_m",
 )
-
-
-def _short(summary: dict) -> dict:
-    return {key: summary[key] for key in KEYS}
 
 
 def _side_by_side(store, workers) -> dict:
@@ -47,7 +43,7 @@ def _side_by_side(store, workers) -> dict:
     )
     table: dict = {}
     for (name, mode, contact), s in zip(cases, summaries, strict=True):
-        table.setdefault(name, {}).setdefault(mode, {})[contact] = _short(s)
+        table.setdefault(name, {}).setdefault(mode, {})[contact] = pick(s, KEYS)
     return table
 
 
@@ -83,11 +79,11 @@ def on_real_ground(*, grid: int, store, workers=None) -> tuple:
     margins = {}
     for margin in registry.GROUND_MARGINS_M:
         r = simulate(registry.GROUND_SINE.build({"controller.margin_m": margin}))
-        margins[f"{1000 * margin:g} mm"] = _short(r.summary)
+        margins[f"{1000 * margin:g} mm"] = pick(r.summary, KEYS)
         results[f"sine_margin_{1000 * margin:g}mm"] = r
     numbers["sine_tilt_by_margin"] = margins
     results["tipping"] = simulate(registry.GROUND_TIPPING.build())
-    numbers["tipping"] = _short(results["tipping"].summary)
+    numbers["tipping"] = pick(results["tipping"].summary, KEYS)
     # The contact's share and the integrator's, on 2 s of the dance.
     dance = {
         label: simulate(registry.Variant("seven_dof_dance", changes).build())

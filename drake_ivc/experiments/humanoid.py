@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from drake_ivc.experiments import registry
-from drake_ivc.experiments.runner import run_scenarios
+from drake_ivc.experiments.runner import pick, run_scenarios
 from drake_ivc.experiments.sweeps import push_envelope
 from drake_ivc.robots.zmp_model import ZmpModel
 from drake_ivc.simulation import simulate
@@ -27,10 +27,6 @@ KEYS = (
     "joint_limit_steps",
     "realtime_factor",
 )
-
-
-def _short(summary: dict) -> dict:
-    return {key: summary[key] for key in KEYS}
 
 
 def _point_mass_error_m(result, every: int = 10) -> float:
@@ -58,7 +54,7 @@ def g1_humanoid(*, directions: int, tolerance_Ns: float, store, workers=None) ->
         mode: simulate(registry.G1_DANCE.build({"controller.mode": mode}))
         for mode in registry.G1_MODES
     }
-    numbers = {"dance": {mode: _short(r.summary) for mode, r in results.items()}}
+    numbers = {"dance": {mode: pick(r.summary, KEYS) for mode, r in results.items()}}
     numbers["dance_point_mass_zmp_error_m"] = _point_mass_error_m(results["invariance"])
     results["push_forward"] = simulate(registry.G1_PUSH_FORWARD.build())
     labels = list(registry.G1_TORQUE_LIMIT_CASES)
@@ -69,7 +65,7 @@ def g1_humanoid(*, directions: int, tolerance_Ns: float, store, workers=None) ->
         description="G1 torque limits",
     )
     numbers["torque_limits"] = {
-        label: _short(s) for label, s in zip(labels, summaries, strict=True)
+        label: pick(s, KEYS) for label, s in zip(labels, summaries, strict=True)
     }
     numbers["envelope"] = push_envelope(
         robot="g1", directions=directions, tol=tolerance_Ns, store=store / "envelope",

@@ -239,6 +239,11 @@ def _run_dask(todo, scheduler, finish, reuse):
             finish(futures[future], future.result())
 
 
+def pick(summary: dict, keys) -> dict:
+    """The summary's values at keys (what a report table shows of a run)."""
+    return {key: summary[key] for key in keys}
+
+
 def run_scenarios(scenarios, *, store, **options) -> list[dict]:
     """run_tasks for a list of Scenario objects (options as run_tasks)."""
     return run_tasks([Task.of(s) for s in scenarios], store=store, **options)

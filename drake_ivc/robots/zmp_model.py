@@ -94,28 +94,37 @@ class ZmpModel:
             [copy.GetPositions(context), np.zeros(copy.num_velocities())]
         )
         self._qv_index = np.concatenate([q_index, copy.num_positions() + v_index])
+        self._last_x, self._last_dynamics = None, None
+
+    def _floating_dynamics(self, x):
+        """(M, C v − τ_g) of the floating copy at the welded robot's state x,
+        its foot held. The estimator's ports (ZMP map, torque map, contact
+        wrench map) all ask at the same x in a control step: the last answer
+        is kept and reused for an equal x (a cache of a pure function, so the
+        results are the same with or without it)."""
+        if self._last_x is not None and np.array_equal(x, self._last_x):
+            return self._last_dynamics
+        self._qv_full[self._qv_index] = x
+        copy, context = self._copy, self._context
+        copy.SetPositionsAndVelocities(context, self._qv_full)
+        M = copy.CalcMassMatrix(context)
+        tau_0 = copy.CalcBiasTerm(context) - copy.CalcGravityGeneralizedForces(context)
+        self._last_x, self._last_dynamics = np.array(x, dtype=float), (M, tau_0)
+        return M, tau_0
 
     def calc_dynamics(self, x):
         """(M, n) of the welded robot at x: the copy's joint block of the mass
         matrix and joint rows of C v − τ_g, its foot held (zero base motion)."""
-        self._qv_full[self._qv_index] = x
-        copy, context = self._copy, self._context
-        copy.SetPositionsAndVelocities(context, self._qv_full)
+        M, tau_0 = self._floating_dynamics(x)
         columns = self._joint_columns
-        M = copy.CalcMassMatrix(context)[columns][:, columns]
-        n = (copy.CalcBiasTerm(context) - copy.CalcGravityGeneralizedForces(context))[columns]
-        return M, n
+        return M[columns][:, columns].copy(), tau_0[columns].copy()
 
     def calc_wrench(self, x) -> tuple[np.ndarray, np.ndarray]:
         """(W_u, w_0): the ground's wrench on the held foot, w = W_u u + w_0,
         rows (n_Fo, f) in the world frame, moment about the foot's origin:
         the floating copy's base rows of M and of C v − τ_g (the foot held,
         the base's equation of motion gives what the ground must supply)."""
-        self._qv_full[self._qv_index] = x
-        copy, context = self._copy, self._context
-        copy.SetPositionsAndVelocities(context, self._qv_full)
-        M = copy.CalcMassMatrix(context)
-        tau_0 = copy.CalcBiasTerm(context) - copy.CalcGravityGeneralizedForces(context)
+        M, tau_0 = self._floating_dynamics(x)
         return M[self._base, self._joint_columns].copy(), tau_0[self._base].copy()
 
     @property
@@ -138,11 +147,7 @@ class ZmpModel:
             return flat
         # Runs every control step: one SetPositionsAndVelocities, three
         # C++ dynamics calls, two small products.
-        self._qv_full[self._qv_index] = x
-        copy, context = self._copy, self._context
-        copy.SetPositionsAndVelocities(context, self._qv_full)
-        M = copy.CalcMassMatrix(context)
-        tau_0 = copy.CalcBiasTerm(context) - copy.CalcGravityGeneralizedForces(context)
+        M, tau_0 = self._floating_dynamics(x)
         if not math.isfinite(tau_0.sum()):
             flat.fill(np.nan)  # velocities so large they overflow
             return flat
