@@ -32,7 +32,7 @@ from drake_ivc.systems.foot_sensor import FootSensor
 from drake_ivc.systems.nominal import NominalController
 from drake_ivc.systems.pusher import Pusher
 from drake_ivc.systems.reference import SineReference
-from drake_ivc.systems.switch import Diagnostics, InvarianceSwitch, SwitchConfig
+from drake_ivc.systems.switch import QP_MODES, Diagnostics, InvarianceSwitch, SwitchConfig
 from drake_ivc.systems.zmp import ZmpEstimator
 
 
@@ -153,6 +153,7 @@ def _switch_config(c, joints: JointVectors) -> SwitchConfig:
         tolerance_m=c.tolerance_m,
         margin_m=c.margin_m,
         min_normal_force_N=c.min_normal_force_N,
+        capture_rate=c.capture_rate,
     )
 
 
@@ -235,11 +236,15 @@ def _add_controller(builder, robot: Robot, state_port, joints: JointVectors, sce
     builder.Connect(split.get_output_port(0), nominal.GetInputPort("desired_state"))
     builder.Connect(split.get_output_port(1), nominal.GetInputPort("desired_acceleration"))
 
-    # The QP's torque rows need M and n: only with torque limits, in QP mode.
-    tau_max = torque_limits(scenario, plant, robot.effort_limits) if c.mode == "qp" else None
+    # The QP's torque rows need M and n: only with torque limits, in the QP
+    # modes; the capture mode's barrier rows need the CoM state and the
+    # ground's wrench map (for c̈(u)), on the weld too.
+    qp_mode = c.mode in QP_MODES
+    capture = c.mode == "capture"
+    tau_max = torque_limits(scenario, plant, robot.effort_limits) if qp_mode else None
     zmp_model = robot.zmp_model(scenario.zmp.method)
     contact = None
-    if c.mode == "qp" and robot.on_ground:
+    if qp_mode and robot.on_ground:
         # The QP's contact-wrench rows: friction and the sole's yaw disc.
         centre = robot.sole.area_centroid()
         contact = dict(
@@ -254,7 +259,8 @@ def _add_controller(builder, robot: Robot, state_port, joints: JointVectors, sce
             zmp_model=zmp_model,
             nv=nv,
             torque_map=tau_max is not None,
-            wrench_map=contact is not None,
+            wrench_map=contact is not None or capture,
+            com_state=capture,
         ),
     )
     builder.Connect(state_port, zmp_estimator.GetInputPort("estimated_state"))
@@ -270,9 +276,12 @@ def _add_controller(builder, robot: Robot, state_port, joints: JointVectors, sce
             tau_max=tau_max,
             discrete_plant=robot.sim_plant.time_step() > 0,
             contact=contact,
+            gravity=zmp_model.gravity if capture else None,
         ),
     )
-    if contact is not None:
+    if capture:
+        builder.Connect(zmp_estimator.GetOutputPort("com_state"), switch.GetInputPort("com_state"))
+    if contact is not None or capture:
         builder.Connect(
             zmp_estimator.GetOutputPort("contact_wrench_map"),
             switch.GetInputPort("contact_wrench_map"),

@@ -129,7 +129,9 @@ class ReferenceConfig:
 
 @dataclass
 class ControllerConfig:
-    # One of MODES: nominal | basic (Algorithm 1) | invariance (Algorithm 2) | qp.
+    # One of MODES: nominal | basic (Algorithm 1) | invariance (Algorithm 2) |
+    # qp (every edge at once) | capture (qp plus soft capture-point barrier
+    # rows, docs/method.md §12).
     mode: str = "invariance"
     # One of SOLUTIONS: least_norm | least_deviation | weighted.
     solution: str = "weighted"
@@ -148,8 +150,10 @@ class ControllerConfig:
     # sole inset by it and hold the ZMP on the inset edges; the qp mode
     # keeps it in its edge rows).
     margin_m: float = 0.0
-    # qp only: lower bound on the foot's normal force D(u), N.
+    # qp and capture: lower bound on the foot's normal force D(u), N.
     min_normal_force_N: float = 1.0
+    # capture only: the barrier's rate γ, 1/s (0 = ω = √(g / z_CoM) at the state).
+    capture_rate: float = 0.0
 
 
 @dataclass
@@ -238,6 +242,7 @@ POSITIVE = (
 NON_NEGATIVE = (
     ("controller", "tolerance_m"),
     ("controller", "margin_m"),
+    ("controller", "capture_rate"),
     ("robot", "time_step_s"),
 )
 

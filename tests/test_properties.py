@@ -14,9 +14,9 @@ from drake_ivc.robots.zmp_model import ZmpModel
 from drake_ivc.scenario import THESIS_SOLE_POLYGON
 from drake_ivc.systems.corrective import SingularConstraint
 from drake_ivc.systems.qp import qp_filter
-from drake_ivc.systems.switch import MODE_LINE, MODE_NOMINAL
+from drake_ivc.systems.switch import MODE_LINE, MODE_NOMINAL, decide
 
-from .decisions import algorithm_2
+from .decisions import algorithm_2, switch_config
 from .oracles import line_constraint, point_constraint, solve
 
 SETTINGS = settings(max_examples=150, deadline=None, derandomize=True)
@@ -101,6 +101,31 @@ def test_qp_success_means_every_edge_with_margin(case, margin):
     if feasible:
         assert zmp_map.denominator(u) >= 1.0 - 1e-9
         assert np.max(SOLE.h(zmp_map.zmp(u))) <= -margin + 1e-9
+
+
+@SETTINGS
+@given(st.sampled_from(sorted(MODELS)), st.data(), st.floats(0.0, 0.02), st.floats(0.0, 8.0))
+def test_capture_never_puts_the_zmp_off_the_sole(robot, data, margin, rate):
+    """The capture mode's barrier rows are soft: whatever they ask, the ZMP
+    rows (with margin) and the load bound hold where the QP is feasible."""
+    model, nv = zmp_model(robot)
+    x = np.concatenate([data.draw(vectors(nv, 1.0)), data.draw(vectors(nv, 2.0))])
+    u_nom = data.draw(vectors(nv, 40.0))
+    weights = data.draw(st.lists(st.floats(0.2, 15.0), min_size=nv, max_size=nv).map(np.array))
+    zmp_map = model.calc(x)
+    mass, p_WCcm, v_WCcm = model.calc_com(x)
+    W_u, w_0 = model.calc_wrench(x)
+    d = decide(
+        zmp_map=zmp_map, sole=SOLE, u_nom=u_nom, u_cur=u_nom,
+        config=switch_config("capture", weights=weights, margin_m=margin, capture_rate=rate),
+        capture=dict(mass=mass, p_WCcm=p_WCcm, v_WCcm=v_WCcm, W_u=W_u, w_0=w_0,
+                     gravity=model.gravity),
+    )  # fmt: skip
+    if not d.infeasible:
+        assert zmp_map.denominator(d.u) >= 1.0 - 1e-9
+        assert np.max(SOLE.h(zmp_map.zmp(d.u))) <= -margin + 1e-9
+        assert d.max_h <= -margin + 1e-9
+    assert (d.mode == MODE_NOMINAL) == np.array_equal(d.u, u_nom)
 
 
 @st.composite

@@ -95,6 +95,18 @@ class ZmpModel:
         )
         self._qv_index = np.concatenate([q_index, copy.num_positions() + v_index])
         self._last_x, self._last_dynamics = None, None
+        self._context_x = None  # the welded robot's state the context holds
+        self._mass = copy.CalcTotalMass(context)
+        self._gravity = np.array(copy.gravity_field().gravity_vector(), dtype=float)
+
+    def _set_state(self, x) -> None:
+        """The copy's context at the welded robot's state x (set only when x
+        differs from the state it holds)."""
+        if self._context_x is not None and np.array_equal(x, self._context_x):
+            return
+        self._qv_full[self._qv_index] = x
+        self._copy.SetPositionsAndVelocities(self._context, self._qv_full)
+        self._context_x = np.array(x, dtype=float)
 
     def _floating_dynamics(self, x):
         """(M, C v − τ_g) of the floating copy at the welded robot's state x,
@@ -104,9 +116,8 @@ class ZmpModel:
         results are the same with or without it)."""
         if self._last_x is not None and np.array_equal(x, self._last_x):
             return self._last_dynamics
-        self._qv_full[self._qv_index] = x
+        self._set_state(x)
         copy, context = self._copy, self._context
-        copy.SetPositionsAndVelocities(context, self._qv_full)
         M = copy.CalcMassMatrix(context)
         tau_0 = copy.CalcBiasTerm(context) - copy.CalcGravityGeneralizedForces(context)
         self._last_x, self._last_dynamics = np.array(x, dtype=float), (M, tau_0)
@@ -126,6 +137,22 @@ class ZmpModel:
         the base's equation of motion gives what the ground must supply)."""
         M, tau_0 = self._floating_dynamics(x)
         return M[self._base, self._joint_columns].copy(), tau_0[self._base].copy()
+
+    def calc_com(self, x) -> tuple[float, np.ndarray, np.ndarray]:
+        """(m, p_WCcm, v_WCcm): the total mass and the centre of mass's
+        position and velocity in the world at the welded robot's state x (the
+        copy with its foot held at the weld: the welded plant's numbers; the
+        point-mass copy keeps every body's mass and CoM)."""
+        self._set_state(x)
+        copy, context = self._copy, self._context
+        p_WCcm = copy.CalcCenterOfMassPositionInWorld(context)
+        v_WCcm = copy.CalcCenterOfMassTranslationalVelocityInWorld(context)
+        return self._mass, np.array(p_WCcm, dtype=float), np.array(v_WCcm, dtype=float)
+
+    @property
+    def gravity(self) -> np.ndarray:
+        """The gravity vector g_W (m/s²) the model's dynamics use."""
+        return self._gravity
 
     @property
     def p_WFo(self) -> np.ndarray:

@@ -17,11 +17,15 @@ enumeration of active sets and against Drake's MathematicalProgram.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 FEASIBILITY_TOL = 1e-12  # scaled constraint units
+# The capture mode's slack weight ρ: a soft row's violation s costs ½ρs²
+# beside ½‖y‖² (y = W⁻¹(u − u_nom), rad/s²; s in m/s).
+SLACK_WEIGHT = 1e6
 
 
 @dataclass
@@ -120,9 +124,46 @@ def contact_wrench_constraints(W_u, w_0, *, friction, p_WFo, centre, yaw_radius_
     return np.array(rows), np.array(rhs)
 
 
+def capture_point_map(*, mass, p_WCcm, v_WCcm, W_u, w_0, gravity):
+    """(ω, ξ, J, ξ̇_0): the capture point ξ = c_xy + ċ_xy/ω, ω = √(−g_z / c_z)
+    (the sole on z = 0), and its rate ξ̇(u) = J u + ξ̇_0; None when the CoM is
+    not above the ground.
+
+    c̈ is affine in u through the ground's force on the foot, c̈ = f/m + g,
+    f the rows 3..5 of w = W_u u + w_0 (ZmpModel.calc_wrench); then
+    ξ̇ = ċ_xy + c̈_xy/ω + ċ_xy ċ_z/(2 ω c_z), the last term from ω's own rate
+    (ω̇ = −ω ċ_z / (2 c_z))."""
+    c, v = np.asarray(p_WCcm, dtype=float), np.asarray(v_WCcm, dtype=float)
+    g_z = float(gravity[2])
+    if not (c[2] > 0.0 and g_z < 0.0):
+        return None
+    omega = math.sqrt(-g_z / c[2])
+    xi = c[:2] + v[:2] / omega
+    J = W_u[3:5] / (mass * omega)
+    xi_dot_0 = (
+        v[:2] * (1.0 + v[2] / (2.0 * omega * c[2]))
+        + (w_0[3:5] / mass + np.asarray(gravity[:2], dtype=float)) / omega
+    )
+    return omega, xi, J, xi_dot_0
+
+
+def capture_constraints(*, sole, margin_m=0.0, rate=0.0, **com):
+    """Rows (A, b) of A u ≤ b: the capture point's control-barrier condition
+    n_i·ξ̇(u) ≤ γ (d_i − margin − n_i·ξ) for every sole edge i (docs/method.md
+    §12); no rows when the CoM is not above the ground. ``com``:
+    capture_point_map's arguments. γ = ``rate`` (1/s), or ω when rate is 0."""
+    cp = capture_point_map(**com)
+    if cp is None:
+        return np.zeros((0, np.shape(com["W_u"])[1])), np.zeros(0)
+    omega, xi, J, xi_dot_0 = cp
+    gamma = rate if rate > 0.0 else omega
+    n = sole.normals
+    return n @ J, gamma * (sole.offsets - margin_m - n @ xi) - n @ xi_dot_0
+
+
 def qp_filter(
     zmp_map, sole, *, u_nom, weights, margin_m=0.0, min_normal_force_N=1.0, torque=None,
-    wrench=None,
+    wrench=None, soft=None, slack_weight=SLACK_WEIGHT,
 ):  # fmt: skip
     """The filtered u, the active edges, and whether it was feasible.
 
@@ -132,6 +173,12 @@ def qp_filter(
     foot-load bound is dropped, then the torque and wrench rows: the
     solution returned keeps the ZMP edges (the least-violating choice) and
     feasible = False.
+
+    ``soft``: (A_s, b_s) rows A_s u ≤ b_s + s_j kept softly (the capture
+    mode's), one slack s_j ≥ 0 each, costing ½ ρ s_j² beside ½‖y‖²
+    (ρ = ``slack_weight``): solved in the same least-distance problem with
+    the scaled slacks √ρ s_j as extra columns of y and rows −√ρ s_j ≤ 0.
+    They never make it infeasible and are kept in every fallback.
     """
     s = np.asarray(weights, dtype=float)
     A, b = zmp_constraints(zmp_map, sole, margin_m=margin_m, min_normal_force_N=min_normal_force_N)
@@ -143,15 +190,47 @@ def qp_filter(
         A, b = np.vstack([A, wrench[0]]), np.concatenate([b, wrench[1]])
     G = A * s  # A W
     g = b - A @ u_nom
+    hard = len(b)
+    if soft is not None and len(soft[1]):
+        G, g = _with_slacks(G, g, soft[0] * s, soft[1] - soft[0] @ u_nom, slack_weight)
+    always = np.arange(hard, len(g))  # the soft rows and their slacks' signs
     result = least_distance(G, g)
     feasible = result.feasible
-    if not feasible and len(b) > k:
+    if not feasible and hard > k:
         # Without the load bound, the torque and wrench rows kept.
-        keep = np.r_[0 : k - 1, k : len(b)]
-        result = least_distance(G[keep], g[keep])
-        result.active = [int(keep[i]) for i in result.active]
+        keep = np.r_[0 : k - 1, k:hard, always]
+        result = _solve_rows(G, g, keep)
     if not result.feasible:
-        result = least_distance(G[: k - 1], g[: k - 1])
-    u = u_nom + s * result.y
+        result = _solve_rows(G, g, np.r_[0 : k - 1, always])
+    if len(always) and result.active:
+        # A soft row and the hard ZMP row of the same edge are nearly
+        # parallel in y (apart from the small slack column): the active set's
+        # rows are ill-conditioned and the iteration's incremental steps leave
+        # them off by up to 1e-6. The optimum is the least-norm solution of
+        # the active rows as equalities: computed afresh.
+        active = result.active
+        result.y = np.linalg.lstsq(G[active], g[active], rcond=None)[0]
+    u = u_nom + s * result.y[: len(s)]
     edges = sorted(i for i in result.active if i < sole.num_edges)
     return u, edges, feasible
+
+
+def _with_slacks(G, g, G_soft, g_soft, slack_weight):
+    """The least-distance rows with one scaled slack column per soft row:
+    G_soft y − y_s,j / √ρ ≤ g_soft,j and −y_s,j ≤ 0 (hard rows: zeros)."""
+    m, j = G.shape[0], len(g_soft)
+    slack = np.eye(j) / math.sqrt(slack_weight)
+    G = np.block(
+        [
+            [G, np.zeros((m, j))],
+            [G_soft, -slack],
+            [np.zeros((j, G.shape[1])), -np.eye(j)],
+        ]
+    )
+    return G, np.concatenate([g, g_soft, np.zeros(j)])
+
+
+def _solve_rows(G, g, keep) -> QpResult:
+    result = least_distance(G[keep], g[keep])
+    result.active = [int(keep[i]) for i in result.active]
+    return result

@@ -9,6 +9,8 @@ Modes, selected by ``controller.mode``:
 - ``invariance`` (Algorithm 2): u_nom if inside; else try the line of edge
   I1 = argmax h_cur, then the line of I2 = argmax h(u1), then the corner.
 - ``qp``: every edge at once (docs/method.md §6).
+- ``capture``: the qp filter plus a soft control-barrier row per edge on the
+  capture point (docs/method.md §12).
 
 h_cur is the ZMP distance of u_cur, the previous control step's output, at
 the current state; u_cur is discrete state in the Context.
@@ -27,10 +29,12 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_ivc.systems.corrective import SingularConstraint, line_gram, point_gram_solve
-from drake_ivc.systems.qp import contact_wrench_constraints, qp_filter
+from drake_ivc.systems.qp import capture_constraints, contact_wrench_constraints, qp_filter
 from drake_ivc.systems.zmp import ZmpAffineMap
 
-MODES = ("nominal", "basic", "invariance", "qp")
+MODES = ("nominal", "basic", "invariance", "qp", "capture")
+# The modes that solve the QP filter at every step.
+QP_MODES = ("qp", "capture")
 
 # What the switch applies (the ``mode`` output): u_nom, a line, a corner.
 MODE_NOMINAL, MODE_LINE, MODE_POINT = 0, 1, 2
@@ -108,6 +112,7 @@ class SwitchConfig:
     tolerance_m: float  # "inside" means max h ≤ tolerance_m
     margin_m: float = 0.0  # distance kept inside every edge, m
     min_normal_force_N: float = 1.0  # the QP's lower bound on D(u), N
+    capture_rate: float = 0.0  # capture: the barrier's rate γ, 1/s (0: ω at the state)
 
 
 def _make(u, mode, edges, p, h, p_nom, max_h_nom, **flags) -> Decision:
@@ -129,12 +134,14 @@ def _make(u, mode, edges, p, h, p_nom, max_h_nom, **flags) -> Decision:
 
 def decide(
     *, zmp_map: ZmpAffineMap, sole, u_nom, u_cur, config: SwitchConfig, torque=None,
-    held_sole=None, wrench=None,
+    held_sole=None, wrench=None, capture=None,
 ) -> Decision:  # fmt: skip
     """One step of Algorithm 1/2, the QP filter, or pass-through, as a pure
     function of the map at the current state, u_nom and the held u_cur.
     ``torque``: (M, n, τ_max) at the state, for the QP's torque rows;
-    ``wrench``: the QP's contact-wrench rows (A, b) on the ground.
+    ``wrench``: the QP's contact-wrench rows (A, b) on the ground;
+    ``capture`` (capture mode): a dict of qp.capture_constraints' mass,
+    p_WCcm, v_WCcm, W_u, w_0 and gravity at the state.
     ``held_sole``: Algorithms 1 and 2's polygon, the sole inset by the
     margin (sole.inset(config.margin_m)); the ZMPs and h reported are the
     sole's."""
@@ -150,15 +157,26 @@ def decide(
         return d
     p_nom, h_nom = zmp_distances(zmp_map, sole, u_nom)
     max_h_nom = float(h_nom.max())
-    if config.mode == "nominal" or (config.mode != "qp" and max_h_nom <= config.tolerance_m):
+    if config.mode == "nominal" or (
+        config.mode not in QP_MODES and max_h_nom <= config.tolerance_m
+    ):
         # The common case, kept short: it runs at every control step.
         return _make(u_nom, MODE_NOMINAL, (-1, -1), p_nom, h_nom, p_nom, max_h_nom)
-    if config.mode == "qp":
-        return _qp_decision(zmp_map, sole, u_nom, config, p_nom, max_h_nom, torque, wrench)
+    if config.mode in QP_MODES:
+        soft = None
+        if config.mode == "capture":
+            if capture is None:
+                raise ValueError("decide: the capture mode needs the CoM state (capture=)")
+            soft = capture_constraints(
+                **capture, sole=sole, margin_m=config.margin_m, rate=config.capture_rate
+            )
+        return _qp_decision(zmp_map, sole, u_nom, config, p_nom, max_h_nom, torque, wrench, soft)
     return _CorrectiveCandidates(zmp_map, sole, u_nom, config, p_nom, h_nom).choose(u_cur)
 
 
-def _qp_decision(zmp_map, sole, u_nom, config, p_nom, max_h_nom, torque, wrench) -> Decision:
+def _qp_decision(
+    zmp_map, sole, u_nom, config, p_nom, max_h_nom, torque, wrench, soft=None
+) -> Decision:  # fmt: skip
     u, edges, feasible = qp_filter(
         zmp_map,
         sole,
@@ -168,9 +186,15 @@ def _qp_decision(zmp_map, sole, u_nom, config, p_nom, max_h_nom, torque, wrench)
         min_normal_force_N=config.min_normal_force_N,
         torque=torque,
         wrench=wrench,
+        soft=soft,
     )
     p, h = zmp_distances(zmp_map, sole, u)
     mode = (MODE_NOMINAL, MODE_LINE, MODE_POINT)[min(len(edges), 2)]
+    if config.mode == "capture" and mode == MODE_NOMINAL and not np.array_equal(u, u_nom):
+        # Corrective exactly when u ≠ u_nom: a barrier (or torque, wrench,
+        # load) row active without a ZMP edge is reported as a line step
+        # with no active edge.
+        mode = MODE_LINE
     padded = (*edges, -1, -1)[:2]
     return _make(u, mode, padded, p, h, p_nom, max_h_nom, infeasible=not feasible)
 
@@ -276,6 +300,9 @@ class InvarianceSwitch(LeafSystem):
         input_ports:
         - u_nom
         - zmp_affine_map
+        - torque_map (optional)
+        - contact_wrench_map (optional)
+        - com_state (optional)
         output_ports:
         - u
         - mode
@@ -303,6 +330,9 @@ class InvarianceSwitch(LeafSystem):
             contact_wrench_constraints' friction, p_WFo, centre and
             yaw_radius_m; an input port ``contact_wrench_map`` (W_u row by
             row, then w_0, the estimator's) is declared.
+        gravity: g_W (m/s²), for the capture mode, which declares the input
+            ports ``com_state`` (m, p_WCcm, v_WCcm: the estimator's) and
+            ``contact_wrench_map`` (for c̈(u), on the weld too).
         discrete_plant: for a plant that steps at t_k itself (reading its
             inputs as the context is before the updates due at t_k): the
             outputs are then the decision of t_k, computed from the inputs
@@ -313,9 +343,12 @@ class InvarianceSwitch(LeafSystem):
 
     def __init__(
         self, *, sole, nv, config: SwitchConfig, period_s, tau_max=None, discrete_plant=False,
-        contact=None,
+        contact=None, gravity=None,
     ):  # fmt: skip
         super().__init__()
+        capture = config.mode == "capture"
+        if capture and gravity is None:
+            raise ValueError("InvarianceSwitch: the capture mode needs gravity")
         self._sole = sole
         self._nv = nv
         self._period_s = period_s
@@ -336,9 +369,11 @@ class InvarianceSwitch(LeafSystem):
         self._contact = contact
         self._wrench_port = (
             self.DeclareVectorInputPort("contact_wrench_map", 6 * nv + 6)
-            if contact is not None
+            if contact is not None or capture
             else None
         )
+        self._gravity = None if gravity is None else np.asarray(gravity, dtype=float)
+        self._com_port = self.DeclareVectorInputPort("com_state", 7) if capture else None
         # u_cur starts at zero ("hold still"); the first update is at t = 0,
         # before the plant integrates at all.
         self._u_state = self.DeclareDiscreteState(nv)
@@ -380,7 +415,15 @@ class InvarianceSwitch(LeafSystem):
     @staticmethod
     def _parameter_vector(config: SwitchConfig) -> np.ndarray:
         return np.concatenate(
-            [config.weights, [config.tolerance_m, config.margin_m, config.min_normal_force_N]]
+            [
+                config.weights,
+                [
+                    config.tolerance_m,
+                    config.margin_m,
+                    config.min_normal_force_N,
+                    config.capture_rate,
+                ],
+            ]
         )
 
     def set_config(self, context, config: SwitchConfig) -> None:
@@ -397,7 +440,9 @@ class InvarianceSwitch(LeafSystem):
     def _config(self, context) -> SwitchConfig:
         p = context.get_numeric_parameter(self._parameters).get_value()
         nv = self._nv
-        return SwitchConfig(self._mode, self._solution, p[:nv], p[nv], p[nv + 1], p[nv + 2])
+        return SwitchConfig(
+            self._mode, self._solution, p[:nv], p[nv], p[nv + 1], p[nv + 2], p[nv + 3]
+        )
 
     @property
     def diagnostics_state_index(self):
@@ -420,16 +465,24 @@ class InvarianceSwitch(LeafSystem):
             nv = self._nv
             vector = self._torque_port.Eval(context)
             torque = (vector[: nv * nv].reshape(nv, nv), vector[nv * nv :], self._tau_max)
-        wrench = None
+        wrench = capture = None
         if self._wrench_port is not None:
             vector, nv = self._wrench_port.Eval(context), self._nv
-            wrench = contact_wrench_constraints(
-                vector[: 6 * nv].reshape(6, nv), vector[6 * nv :], **self._contact
-            )
+            W_u, w_0 = vector[: 6 * nv].reshape(6, nv), vector[6 * nv :]
+            if self._contact is not None:
+                wrench = contact_wrench_constraints(W_u, w_0, **self._contact)
+            if self._com_port is not None:
+                com = self._com_port.Eval(context)
+                if not math.isfinite(com.sum() + w_0.sum()):
+                    return None
+                capture = dict(
+                    mass=com[0], p_WCcm=com[1:4], v_WCcm=com[4:7], W_u=W_u, w_0=w_0,
+                    gravity=self._gravity,
+                )  # fmt: skip
         return decide(
             zmp_map=zmp_map, sole=self._sole, u_nom=u_nom, u_cur=u_cur, config=config,
             torque=torque, held_sole=context.get_abstract_parameter(self._held_sole).get_value(),
-            wrench=wrench,
+            wrench=wrench, capture=capture,
         )  # fmt: skip
 
     def _u_state_value(self, context):

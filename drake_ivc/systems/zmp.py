@@ -114,17 +114,23 @@ class ZmpEstimator(LeafSystem):
         - estimated_state
         output_ports:
         - zmp_affine_map
+        - torque_map (optional)
+        - contact_wrench_map (optional)
+        - com_state (optional)
 
     ``zmp_affine_map`` is laid out as ZmpAffineMap.to_vector() (a vector
     port: no Python object crosses into Drake each step). With
-    ``torque_map``, a second port carries M(q) (row by row) and n(q, q̇).
+    ``torque_map``, a second port carries M(q) (row by row) and n(q, q̇);
+    with ``wrench_map``, ``contact_wrench_map`` carries the ground's wrench
+    on the held foot (W_u row by row, then w_0); with ``com_state``, that
+    port carries (m, p_WCcm, v_WCcm), all NaN for a non-finite state.
 
     Args:
         zmp_model: the controller's ZmpModel of the robot.
         nv: number of generalised velocities.
     """
 
-    def __init__(self, *, zmp_model, nv, torque_map=False, wrench_map=False):
+    def __init__(self, *, zmp_model, nv, torque_map=False, wrench_map=False, com_state=False):
         super().__init__()
         self._zmp_model = zmp_model
         self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * nv)
@@ -143,6 +149,19 @@ class ZmpEstimator(LeafSystem):
             self.DeclareVectorOutputPort(
                 "contact_wrench_map", 6 * nv + 6, self._CalcWrenchMap, prerequisites_of_calc=state
             )
+        if com_state:
+            # The capture mode's mass, CoM position and velocity (world).
+            self.DeclareVectorOutputPort(
+                "com_state", 7, self._CalcComState, prerequisites_of_calc=state
+            )
+
+    def _CalcComState(self, context, output: BasicVector):
+        x = self._state_port.Eval(context)
+        if not math.isfinite(x.sum()):
+            output.SetFromVector(np.full(7, np.nan))  # (Drake aborts on it)
+            return
+        mass, p_WCcm, v_WCcm = self._zmp_model.calc_com(x)
+        output.SetFromVector(np.concatenate([[mass], p_WCcm, v_WCcm]))
 
     def _CalcMap(self, context, output: BasicVector):
         output.SetFromVector(self._zmp_model.calc_vector(self._state_port.Eval(context)))
