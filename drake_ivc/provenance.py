@@ -194,15 +194,15 @@ def cached_model_digest(model_file: str) -> str:
     return model_digest(model_file)
 
 
-def run_key(scenario_text: str, model_file: str) -> str:
+def run_key(scenario_text: str, model_file: str, module: str = SIMULATION_MODULE) -> str:
     """The key of one stored run: the resolved scenario (as canonical text),
-    the model and what it references, the simulation's source and the
-    versions."""
+    the model and what it references, the source of the module that runs it
+    (the simulation's by default) and the versions."""
     text = json.dumps(
         [
             scenario_text,
             cached_model_digest(model_file),
-            _cached_source_digest(SIMULATION_MODULE),
+            _cached_source_digest(module),
             versions(),
         ]
     )

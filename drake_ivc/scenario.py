@@ -180,6 +180,34 @@ class PushConfig:
 
 
 @dataclass
+class LimitConfig:
+    """The limit of balance (docs/method.md §13): what "recoverable" means
+    and how the trajectory optimization looks for it."""
+
+    # Horizon T: a state is recoverable when some admissible command history
+    # brings it to rest within T, s.
+    horizon_s: float = 3.0
+    # "At rest": every joint within this of the mean posture (the
+    # reference's offsets), deg, and slower than this, deg/s.
+    rest_tolerance_deg: float = 0.5
+    rest_tolerance_deg_s: float = 0.5
+    # Knots: u held over knot_s (whole control periods) for the first
+    # fine_s, then over coarse_knot_s.
+    knot_s: float = 0.02
+    fine_s: float = 1.0
+    coarse_knot_s: float = 0.1
+    # The ZMP kept this far inside every edge in the optimization (it moves
+    # between knots; the certificate checks the sole itself), m.
+    margin_m: float = 0.001
+    # SNOPT's major iterations per solve.
+    solver_iterations: int = 300
+    # The flywheel bound's upper body where the model has no limits
+    # (0 = the model's own): its rotation θ_max, deg, and torque τ_max, N·m.
+    flywheel_theta_max_deg: float = 0.0
+    flywheel_tau_max_Nm: float = 0.0
+
+
+@dataclass
 class Scenario:
     # Reported as "scenario" in the summary.
     name: str = "custom"
@@ -195,6 +223,8 @@ class Scenario:
     start_on_reference: bool = False
     # Pushes on the robot.
     pushes: list[PushConfig] = field(default_factory=list)
+    # The limit of balance (drake-ivc limit).
+    limit: LimitConfig = field(default_factory=LimitConfig)
     # Simulated time, s.
     duration_s: float = 5.0
     # Stop early (outcome balanced) once |q − q_des| and |q̇| are below this,
@@ -238,12 +268,22 @@ POSITIVE = (
     ("controller", "period_s"),
     ("controller", "min_normal_force_N"),
     ("duration_s",),
+    ("limit", "horizon_s"),
+    ("limit", "rest_tolerance_deg"),
+    ("limit", "rest_tolerance_deg_s"),
+    ("limit", "knot_s"),
+    ("limit", "coarse_knot_s"),
+    ("limit", "solver_iterations"),
 )
 NON_NEGATIVE = (
     ("controller", "tolerance_m"),
     ("controller", "margin_m"),
     ("controller", "capture_rate"),
     ("robot", "time_step_s"),
+    ("limit", "fine_s"),
+    ("limit", "margin_m"),
+    ("limit", "flywheel_theta_max_deg"),
+    ("limit", "flywheel_tau_max_Nm"),
 )
 
 

@@ -279,6 +279,11 @@ def summarize(
         "qp_infeasible_steps": int(np.count_nonzero(logs["qp_infeasible"])),
         "max_torque_jump_Nm": jump,
         "final_tracking_error_deg": final_error,
+        # The fastest joint at the end, deg/s (with final_tracking_error_deg:
+        # "at rest" for the limit of balance).
+        "final_max_speed_deg_s": float(np.degrees(np.max(np.abs(logs["qdot"][-1]))))
+        if len(t)
+        else 0.0,
         # Steps where the torque limits cut the command (0 without limits),
         # and steps with a joint beyond the model's limits.
         "torque_limited_steps": int(torque_limited_steps),

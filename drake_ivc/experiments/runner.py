@@ -30,12 +30,19 @@ MAX_TASKS_PER_CHILD = 400
 _ONE_THREAD = {v: "1" for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
 
 
+# The module that runs a task with a job (its source is in the task's key).
+JOB_MODULE = "drake_ivc.limit.jobs"
+
+
 @dataclass(frozen=True)
 class Task:
     """One simulation: a resolved scenario as plain data
-    (scenario.scenario_to_data: picklable, JSON-able, floats exact)."""
+    (scenario.scenario_to_data: picklable, JSON-able, floats exact); with a
+    ``job`` (plain data too), one limit-of-balance job on that scenario
+    instead (limit/jobs.py)."""
 
     scenario: dict
+    job: dict | None = None
 
     @staticmethod
     def of(scenario) -> Task:
@@ -49,8 +56,11 @@ class Task:
         result does (scenario, model files, simulation source, versions)."""
         from drake_ivc.provenance import run_key
 
-        text = json.dumps(self.scenario, sort_keys=True)
-        return run_key(text, self.scenario["robot"]["model_file"])
+        model_file = self.scenario["robot"]["model_file"]
+        if self.job is None:
+            return run_key(json.dumps(self.scenario, sort_keys=True), model_file)
+        text = json.dumps([self.scenario, self.job], sort_keys=True)
+        return run_key(text, model_file, JOB_MODULE)
 
 
 class _WorkerDiagrams:
@@ -93,13 +103,22 @@ def run_task_measured(task: Task, *, reuse: bool = True) -> dict:
     from drake_ivc.simulation import simulate
 
     scenario = scenario_from_data(task.scenario)
-    with _DIAGRAMS.lock:
-        balance = _DIAGRAMS.get(scenario) if reuse else None
-        result = simulate(scenario, balance=balance)
+    if task.job is not None:
+        from drake_ivc.limit.jobs import run_job
+
+        cpu_start = time.process_time()
+        with _DIAGRAMS.lock:
+            summary = run_job(scenario, task.job)
+        advance_cpu_s = time.process_time() - cpu_start
+    else:
+        with _DIAGRAMS.lock:
+            balance = _DIAGRAMS.get(scenario) if reuse else None
+            result = simulate(scenario, balance=balance)
+        summary, advance_cpu_s = result.summary, result.details["advance_cpu_s"]
     return {
-        "summary": result.summary,
-        "key": Task(scenario=task.scenario).key,
-        "advance_cpu_s": result.details["advance_cpu_s"],
+        "summary": summary,
+        "key": Task(scenario=task.scenario, job=task.job).key,
+        "advance_cpu_s": advance_cpu_s,
         "pid": os.getpid(),
         "rss_mb": _rss_mb(),
     }
@@ -195,9 +214,10 @@ def run_tasks(
         summary = measured["summary"]
         # Stored under the key of the code that ran it (a worker spawned after
         # an edit, or a Dask worker of another install, differs from ours).
-        write_json(
-            store / f"{measured['key']}.json", {"scenario": task.scenario, "summary": summary}
-        )
+        record = {"scenario": task.scenario, "summary": summary}
+        if task.job is not None:
+            record["job"] = task.job
+        write_json(store / f"{measured['key']}.json", record)
         results[task.key] = summary
         if runs is not None:
             runs.append({k: v for k, v in measured.items() if k != "summary"})

@@ -20,3 +20,9 @@ controller:
   period_s: 0.001
 initial_q_deg: [8.0, 8.0]
 duration_s: 5.0
+limit:
+  # The limit of balance's rest criterion over 6 s, not the default 3 s: the
+  # thesis's soft gains (kp 5, kd 2.5: decay 1.25/s) take about 4 s to bring
+  # a 20° start within 0.5°, so over 3 s no controller "recovers" what it
+  # plainly holds.
+  horizon_s: 6.0

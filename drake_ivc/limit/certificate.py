@@ -1,0 +1,205 @@
+"""The certificate that a found recovery is real (docs/method.md §13):
+
+1. ``check_fine``: the trajectory meets the dynamics and every constraint on
+   a grid ten times finer than its knots, with the controller's own float
+   ZMP model (not the optimizer's AutoDiff rows) and the sole itself (not
+   the optimizer's inset).
+2. ``replay``: the Drake plant (continuous, the scenario's integrator) run
+   from the start state under computed torque with u = u_ff(t) +
+   K_P (q_ref − q) + K_D (v_ref − v) held per control period: open loop would
+   diverge like e^{ωT}. It must keep the ZMP of every applied u on the sole,
+   the foot loaded, the torques within their limits, every link above the
+   ground, and come to rest within the rest tolerance at the horizon.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import LogVectorOutput
+
+from drake_ivc.limit.transcription import RecoveryProblem, Trajectory
+
+# The sole is left beyond this, m (as simulation.ZMP_EXIT_TOLERANCE_M).
+ZMP_TOLERANCE_M = 1e-6
+# The replay's feedback around the found trajectory: ω_n = 20 rad/s, ζ = 1.
+REPLAY_KP, REPLAY_KD = 400.0, 40.0
+FINE = 10  # sub-steps per knot interval of the fine check
+
+
+@dataclass
+class Check:
+    passed: bool
+    reason: str  # the first failure, "" when passed
+    worst_zmp_h_m: float  # max over the checked points of max_i h_i (≤ 0: inside)
+    min_load_N: float
+
+
+def _admissible(zmp_model, sole, problem: RecoveryProblem, clearance, plant, context, q, v, u):
+    """(max h of the ZMP, D, worst torque ratio, lowest link z) at one point."""
+    x = np.concatenate([q, v])
+    zmp_map = zmp_model.calc(x)
+    ND = zmp_map.ND_u @ u + zmp_map.ND_0
+    D = float(ND[2])
+    max_h = float(np.max(sole.h(ND[:2] / D))) if D > 0 else math.inf
+    ratio = 0.0
+    if problem.tau_max is not None:
+        M, n = zmp_model.calc_dynamics(x)
+        tau = M @ u + n
+        limited = np.isfinite(problem.tau_max)
+        if limited.any():
+            ratio = float(np.max(np.abs(tau[limited]) / problem.tau_max[limited]))
+    lowest = math.inf
+    if clearance is not None:
+        plant.SetPositions(context, q)
+        lowest = clearance.lowest_z(context)
+    return max_h, D, ratio, lowest
+
+
+def _limits_reason(problem: RecoveryProblem, q, v) -> str:
+    tol = 1e-9
+    if np.any(q < problem.q_lower - tol) or np.any(q > problem.q_upper + tol):
+        return "joint limit"
+    if np.any(np.abs(v) > problem.v_limit + tol):
+        return "velocity limit"
+    return ""
+
+
+def _point_reason(problem, max_h, D, ratio, lowest) -> str:
+    if not D >= problem.min_normal_force_N - 1e-6:
+        return "foot unloaded"
+    if max_h > ZMP_TOLERANCE_M:
+        return "ZMP off the sole"
+    if ratio > 1.0 + 1e-9:
+        return "torque limit"
+    if lowest < 0.0:
+        return "link below ground"
+    return ""
+
+
+def _rest_reason(problem: RecoveryProblem, q, v) -> str:
+    if (
+        np.max(np.abs(q - problem.q_mean)) > problem.rest_q_rad
+        or np.max(np.abs(v)) > problem.rest_v_rad_s
+    ):
+        return "not at rest at the horizon"
+    return ""
+
+
+def check_fine(trajectory: Trajectory, *, problem, zmp_model, sole, clearance, plant) -> Check:
+    """Dynamics and constraints on a grid FINE times finer than the knots."""
+    rolled = trajectory.rolled_out()
+    defect = max(
+        float(np.max(np.abs(rolled.q - trajectory.q))),
+        float(np.max(np.abs(rolled.v - trajectory.v))),
+    )
+    context = plant.CreateDefaultContext()
+    worst, min_load = -math.inf, math.inf
+
+    def result(reason):
+        return Check(passed=not reason, reason=reason, worst_zmp_h_m=worst, min_load_N=min_load)
+
+    if defect > 1e-6:
+        return result(f"dynamics defect {defect:.2g}")
+    t = rolled.t
+    for k in range(len(rolled.u)):
+        for j in range(FINE + 1):
+            s = t[k] + (t[k + 1] - t[k]) * j / FINE
+            q, v, _ = rolled.state_at(s)
+            u = rolled.u[k]  # held to the interval's end
+            reason = _limits_reason(problem, q, v)
+            if reason:
+                return result(reason)
+            max_h, D, ratio, lowest = _admissible(
+                zmp_model, sole, problem, clearance, plant, context, q, v, u
+            )
+            worst, min_load = max(worst, max_h), min(min_load, D)
+            reason = _point_reason(problem, max_h, D, ratio, lowest)
+            if reason:
+                return result(f"{reason} at t = {s:.3f} s")
+    return result(_rest_reason(problem, rolled.q[-1], rolled.v[-1]))
+
+
+class _Tracker(LeafSystem):
+    """Computed torque around the found trajectory, held per control period;
+    its discrete state is (τ, max h of the applied u's ZMP, D, torque ratio,
+    lowest link z) of the last control step."""
+
+    def __init__(self, *, trajectory, problem, zmp_model, sole, clearance, plant):
+        super().__init__()
+        n = plant.num_velocities()
+        self._n = n
+        self._args = (zmp_model, sole, problem, clearance, plant, plant.CreateDefaultContext())
+        self._trajectory = trajectory
+        self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * n)
+        index = self.DeclareDiscreteState(n + 4)
+        self.DeclarePeriodicDiscreteUpdateEvent(problem.period_s, 0.0, self._Update)
+        self.DeclareStateOutputPort("state", index)
+        self._tau = self.DeclareVectorOutputPort("tau", n, self._CalcTau)
+
+    def _CalcTau(self, context, output: BasicVector):
+        output.SetFromVector(context.get_discrete_state_vector().value()[: self._n])
+
+    def _Update(self, context, discrete_state):
+        x = self._state_port.Eval(context)
+        n = self._n
+        q, v = x[:n], x[n:]
+        t = context.get_time()
+        q_ref, v_ref, u_ff = self._trajectory.state_at(min(t, self._trajectory.t[-1]))
+        u = u_ff + REPLAY_KP * (q_ref - q) + REPLAY_KD * (v_ref - v)
+        zmp_model = self._args[0]
+        M, bias = zmp_model.calc_dynamics(x)
+        max_h, D, ratio, lowest = _admissible(*self._args[:5], self._args[5], q, v, u)
+        discrete_state.set_value(np.concatenate([M @ u + bias, [max_h, D, ratio, lowest]]))
+
+
+def replay(trajectory: Trajectory, *, scenario, problem, zmp_model, clearance=False) -> Check:
+    """The Drake plant under feedback around ``trajectory`` from its start
+    (``clearance``: check the link_below_ground rule too)."""
+    from drake_ivc.diagram import connect_actuation
+    from drake_ivc.robots.builder import add_robot
+
+    builder = DiagramBuilder()
+    robot = add_robot(builder, robot=scenario.robot, gravity=scenario.gravity)
+    plant = robot.plant
+    if robot.on_ground:
+        raise ValueError("replay: the kernel is defined for the welded foot")
+    tracker = builder.AddNamedSystem(
+        "tracker",
+        _Tracker(
+            trajectory=trajectory, problem=problem, zmp_model=zmp_model, sole=robot.sole,
+            clearance=robot.ground_clearance() if clearance else None, plant=plant,
+        ),
+    )  # fmt: skip
+    builder.Connect(plant.get_state_output_port(), tracker.GetInputPort("estimated_state"))
+    connect_actuation(builder, plant, tracker.GetOutputPort("tau"))
+    check_log = LogVectorOutput(tracker.GetOutputPort("state"), builder, problem.period_s)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    from pydrake.systems.analysis import ApplySimulatorConfig
+
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    context = simulator.get_mutable_context()
+    n = plant.num_velocities()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    plant.SetPositions(plant_context, trajectory.q[0])
+    plant.SetVelocities(plant_context, trajectory.v[0])
+    simulator.AdvanceTo(trajectory.t[-1])
+    checks = check_log.FindLog(context).data()[n:]  # (4, K): state after each step
+    worst = float(np.max(checks[0][1:])) if checks.shape[1] > 1 else -math.inf
+    load = float(np.min(checks[1][1:])) if checks.shape[1] > 1 else math.inf
+
+    def result(reason):
+        return Check(passed=not reason, reason=reason, worst_zmp_h_m=worst, min_load_N=load)
+
+    times = check_log.FindLog(context).sample_times()
+    for j in range(1, checks.shape[1]):
+        reason = _point_reason(problem, *checks[:, j])
+        if reason:
+            return result(f"{reason} at t = {times[j]:.3f} s")
+    q, v = plant.GetPositions(plant_context), plant.GetVelocities(plant_context)
+    return result(_limits_reason(problem, q, v) or _rest_reason(problem, q, v))

@@ -1,0 +1,205 @@
+"""One limit-of-balance job: is this start state (or this post-push state)
+recoverable? Run by the sweeps' runner (a pool or Dask worker; stored by
+key, so reruns resume): experiments/runner.py Task with a ``job``.
+
+A job is plain data:
+
+- ``{"kind": "recover", "q": [...], "v": [...]}`` (rad, rad/s): a start state;
+- ``{"kind": "push", "angle_deg": θ, "impulse_Ns": J, "push": i}``: the state
+  at the scenario's push i under its own controller until then, plus the
+  velocity change of an impulse J along θ at that push's body point.
+
+The answer: ``recoverable`` (found and certified), with how (``found``,
+``reason`` of the last failed check, solver status, times).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+
+import numpy as np
+
+from drake_ivc.limit.certificate import check_fine, replay
+from drake_ivc.limit.transcription import WrenchRows, problem_of, solve_recovery, warm_start
+from drake_ivc.scenario import Scenario, bind, vary
+
+# The controllers whose runs warm-start a second attempt, in order.
+WARM_MODES = ("capture", "invariance")
+
+
+class _Models:
+    """A worker's robot, ZMP model, recovery problem and AutoDiff rows, by
+    what decides them (a few kept)."""
+
+    def __init__(self, size: int = 4):
+        self._size = size
+        self._built: dict[str, tuple] = {}
+
+    def get(self, scenario: Scenario, *, margin_m: float):
+        from pydrake.systems.framework import DiagramBuilder
+
+        from drake_ivc.diagram import structure_key
+        from drake_ivc.robots.builder import add_robot
+
+        key = json.dumps([structure_key(scenario), repr(scenario.limit), margin_m])
+        if key not in self._built:
+            if len(self._built) >= self._size:
+                self._built.pop(next(iter(self._built)))
+            robot = add_robot(DiagramBuilder(), robot=scenario.robot, gravity=scenario.gravity)
+            joints = bind(scenario, robot.plant)
+            problem = problem_of(scenario, robot, q_mean=joints.offset)
+            if margin_m != problem.margin_m:
+                import dataclasses
+
+                problem = dataclasses.replace(problem, margin_m=margin_m)
+            zmp_model = robot.zmp_model(scenario.zmp.method)
+            rows = WrenchRows(zmp_model=zmp_model, sole=robot.sole, problem=problem)
+            clearance = (
+                robot.ground_clearance()
+                if scenario.robot.fall_rule == "link_below_ground"
+                else None
+            )
+            self._built[key] = (robot, zmp_model, problem, rows, clearance)
+        return self._built[key]
+
+
+_MODELS = _Models()
+
+
+def post_push_state(scenario: Scenario, *, push: int, angle_deg: float, impulse_Ns: float):
+    """(x, fell): the state at push ``push``'s time under the scenario's own
+    controller (earlier pushes as they are), plus the velocity change
+    Δv = M⁻¹ Jᵀ ι of an impulse ι = J (cos θ, sin θ, 0) at its body point."""
+    from drake_ivc.simulation import simulate
+
+    p = scenario.pushes[push]
+    period = scenario.controller.period_s
+    before = vary(scenario, {"pushes": scenario.pushes[:push], "duration_s": p.time_s + period})
+    result = simulate(before)
+    logs = result.logs
+    k = int(np.argmin(np.abs(logs["t"] - p.time_s)))
+    fell = result.summary["outcome"] == "fell" or abs(logs["t"][k] - p.time_s) > 1e-9
+    q, v = logs["q"][k].copy(), logs["qdot"][k].copy()
+    plant = result.balance.plant
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q)
+    plant.SetVelocities(context, v)
+    from pydrake.multibody.tree import JacobianWrtVariable
+
+    frame = plant.GetBodyByName(p.body).body_frame()
+    world = plant.world_frame()
+    J = plant.CalcJacobianTranslationalVelocity(
+        context, JacobianWrtVariable.kV, frame, np.asarray(p.p_BoBq_B, float), world, world
+    )
+    theta = math.radians(angle_deg)
+    iota = impulse_Ns * np.array([math.cos(theta), math.sin(theta), 0.0])
+    dv = np.linalg.solve(plant.CalcMassMatrix(context), J.T @ iota)
+    return np.concatenate([q, v + dv]), fell
+
+
+def _controller_logs(scenario: Scenario, x0, mode: str, horizon_s: float):
+    """A controller's run from x0 over the horizon (its logs), the warm start."""
+    from drake_ivc.simulation import simulate
+
+    n = len(x0) // 2
+    start = vary(
+        scenario,
+        {
+            "controller.mode": mode,
+            "initial_q_deg": [float(a) for a in np.degrees(x0[:n])],
+            "initial_qdot_deg_s": [float(a) for a in np.degrees(x0[n:])],
+            "start_on_reference": False,
+            "pushes": [],
+            "reference.amplitude_deg": [0.0] * n,
+            "duration_s": horizon_s,
+        },
+    )
+    return simulate(start).logs
+
+
+def recover(scenario: Scenario, x0) -> dict:
+    """Whether x0 is recoverable: a found trajectory that passes both
+    certificates. Attempts: from a blend to rest; from each warm mode's run;
+    from that run again with three times the ZMP margin."""
+    start = time.perf_counter()
+    x0 = np.asarray(x0, float)
+    attempts = []
+    answer = {"recoverable": False, "found": False, "reason": "", "status": ""}
+    if not np.all(np.isfinite(x0)):
+        answer["reason"] = "start state not finite"
+        return answer
+    margin = scenario.limit.margin_m
+    from drake_ivc.systems.switch import MODES
+
+    warm = next((mode for mode in WARM_MODES if mode in MODES), None)
+    # From a blend to rest; then from the warm mode's run; after a failed
+    # certificate (the ZMP between knots), from the trajectory found with
+    # three times the margin.
+    plan = [(None, margin), (warm, margin)]
+    logs, found = None, None
+    while plan:
+        mode, margin_m = plan.pop(0)
+        robot, zmp_model, problem, rows, clearance = _MODELS.get(scenario, margin_m=margin_m)
+        if mode == "found":
+            guess = found
+        else:
+            if mode is not None and logs is None:
+                logs = _controller_logs(scenario, x0, mode, problem.horizon_s)
+            guess = warm_start(problem, x0, logs if mode is not None else None)
+        solved = solve_recovery(problem, rows, x0, guess=guess)
+        attempt = {"warm": mode or "blend", "margin_m": margin_m, "status": solved.status,
+                   "solve_s": solved.wall_s}  # fmt: skip
+        attempts.append(attempt)
+        answer["status"] = solved.status
+        if not solved.found:
+            answer["reason"] = "no feasible trajectory found"
+            continue
+        answer["found"] = True
+        kwargs = dict(problem=problem, zmp_model=zmp_model)
+        fine = check_fine(
+            solved.trajectory, sole=robot.sole, clearance=clearance, plant=robot.plant, **kwargs
+        )
+        attempt["fine"] = fine.reason or "passed"
+        played = None
+        if fine.passed:
+            played = replay(
+                solved.trajectory, scenario=scenario, clearance=clearance is not None, **kwargs
+            )
+            attempt["replay"] = played.reason or "passed"
+        if played is None or not played.passed:
+            answer["reason"] = (
+                f"fine check: {fine.reason}" if played is None else f"replay: {played.reason}"
+            )
+            if margin_m == margin:
+                # Again from the trajectory found, further inside the sole.
+                found, plan = solved.trajectory, [("found", 3 * margin)]
+            continue
+        answer.update(
+            recoverable=True,
+            reason="",
+            worst_zmp_h_m=max(fine.worst_zmp_h_m, played.worst_zmp_h_m),
+            min_load_N=min(fine.min_load_N, played.min_load_N),
+            u_max=float(np.max(np.abs(solved.trajectory.u))),
+        )
+        break
+    answer["attempts"] = attempts
+    answer["wall_s"] = time.perf_counter() - start
+    return answer
+
+
+def run_job(scenario: Scenario, job: dict) -> dict:
+    """The job's answer (the stored summary)."""
+    kind = job.get("kind")
+    if kind == "recover":
+        x0 = np.concatenate([job["q"], job["v"]])
+        return recover(scenario, x0)
+    if kind == "push":
+        x0, fell = post_push_state(
+            scenario, push=job["push"], angle_deg=job["angle_deg"], impulse_Ns=job["impulse_Ns"]
+        )
+        if fell:
+            return {"recoverable": False, "found": False, "reason": "fell before the push"}
+        return recover(scenario, x0)
+    raise ValueError(f"unknown limit job kind {kind!r}")
