@@ -12,6 +12,10 @@ from drake_ivc.errors import DrakeIvcError
 
 def _add_scenario_args(p):
     p.add_argument("scenario", help="built-in scenario name (see 'list') or a YAML file")
+    _add_overrides(p)
+
+
+def _add_overrides(p):
     p.add_argument(
         "--set",
         dest="overrides",
@@ -79,14 +83,47 @@ def _parser() -> argparse.ArgumentParser:
     basin.add_argument("--grid", type=int, default=21, help="cells per axis")
     basin.add_argument("--range-deg", type=float, default=20.0, help="q(0) in [-R, R]^2")
     basin.add_argument(
-        "--controller", default="invariance", choices=["invariance", "basic", "nominal"]
+        "--controller",
+        default="invariance",
+        choices=["invariance", "basic", "nominal", "capture"],
     )
     push = sweep_sub.add_parser("push", help="push envelope: impulse survived per direction")
     push.add_argument("--robot", default="seven_dof", choices=["seven_dof", "g1"])
     push.add_argument("--directions", type=int, default=16)
     push.add_argument("--tolerance", type=float, default=0.05, help="bisection tolerance, N·s")
-    for p in (basin, push):
-        p.add_argument("--output", type=Path, default=Path(f"out/{p.prog.split()[-1]}"))
+    limit = sub.add_parser(
+        "limit", help="the limit of balance: the recoverable set (viability kernel)"
+    )
+    limit_sub = limit.add_subparsers(dest="limit", required=True)
+    limit_basin = limit_sub.add_parser(
+        "basin", help="kernel and controllers on three slices (q1,q2), (q2,q2dot), (q1,q1dot)"
+    )
+    limit_basin.add_argument(
+        "scenario", nargs="?", default="two_dof_upright", help="built-in name or YAML file"
+    )
+    limit_basin.add_argument("--grid", type=int, default=21, help="cells per axis")
+    limit_basin.add_argument("--range-deg", type=float, default=20.0, help="joint offsets, deg")
+    limit_basin.add_argument(
+        "--range-deg-s", type=float, default=120.0, help="joint speeds on the velocity slices"
+    )
+    limit_basin.add_argument(
+        "--slices", default="q1_q2,q2_q2dot,q1_q1dot", help="comma-separated slice names"
+    )
+    limit_push = limit_sub.add_parser(
+        "push", help="the largest recoverable push per direction, with bounds and controllers"
+    )
+    limit_push.add_argument("scenario", help="built-in name or YAML file (with a push)")
+    limit_push.add_argument("--directions", type=int, default=8)
+    limit_push.add_argument(
+        "--tolerance", type=float, default=0.05, help="bisection tolerance, N·s"
+    )
+    limit_push.add_argument(
+        "--push", type=int, default=-1, help="which of the scenario's pushes (default: the last)"
+    )
+    for p in (limit_basin, limit_push):
+        _add_overrides(p)
+    for p in (basin, push, limit_basin, limit_push):
+        p.add_argument("--output", type=Path, default=Path(f"out/{'_'.join(p.prog.split()[1:])}"))
         p.add_argument("--json", action="store_true", help="print the result as one JSON object")
         p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
         p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT")
@@ -153,6 +190,52 @@ def _cmd_sweep(args) -> int:
     return _write_sweep(
         args, basin, "basin", basin_figure, f"basin {args.grid}x{args.grid}: {basin['counts']}"
     )
+
+
+def _cmd_limit(args) -> int:
+    from drake_ivc.limit.kernel import SLICES, limit_basin, limit_push
+    from drake_ivc.report.figures import limit_push_figure, limit_slices_figure
+    from drake_ivc.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario, args.overrides)
+    if scenario.robot.contact != "welded":
+        raise DrakeIvcError("limit: the kernel is defined for the welded foot (robot.contact)")
+    common = dict(
+        store=args.output / "runs",
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=not args.json,
+    )
+    if args.limit == "push":
+        if not scenario.pushes:
+            raise DrakeIvcError(f"limit push: scenario {scenario.name!r} has no push")
+        if not -len(scenario.pushes) <= args.push < len(scenario.pushes):
+            raise DrakeIvcError(f"--push: the scenario has {len(scenario.pushes)} push(es)")
+        if args.directions < 1 or not args.tolerance > 0:
+            raise DrakeIvcError("--directions must be >= 1 and --tolerance > 0")
+        table = limit_push(
+            scenario, directions=args.directions, push=args.push, tol=args.tolerance, **common
+        )
+        kernel = [r["kernel_Ns"] for r in table["directions"]]
+        return _write_sweep(
+            args, table, "limit_push", limit_push_figure,
+            f"kernel push limit per direction (N·s, inner approximation): {kernel}",
+        )  # fmt: skip
+    slices = tuple(s for s in args.slices.split(",") if s)
+    unknown = [s for s in slices if s not in SLICES]
+    if unknown or not slices:
+        raise DrakeIvcError(f"--slices: unknown {unknown}; slices: {', '.join(SLICES)}")
+    if args.grid < 2 or not args.range_deg > 0 or not args.range_deg_s > 0:
+        raise DrakeIvcError("--grid must be >= 2, --range-deg and --range-deg-s > 0")
+    basin = limit_basin(
+        scenario, grid=args.grid, range_deg=args.range_deg, range_deg_s=args.range_deg_s,
+        slices=slices, **common,
+    )  # fmt: skip
+    return _write_sweep(
+        args, basin, "limit_basin", limit_slices_figure,
+        f"kernel cells (inner approximation): {basin['kernel_cells']}; "
+        f"share recovered: {basin['fraction_of_kernel']}",
+    )  # fmt: skip
 
 
 def _write_sweep(args, result: dict, name: str, figure, summary: str) -> int:
@@ -271,6 +354,7 @@ def main(argv: list[str] | None = None) -> int:
         "figures": _cmd_figures,
         "reproduce": _cmd_reproduce,
         "sweep": _cmd_sweep,
+        "limit": _cmd_limit,
         "pose": _cmd_pose,
         "bench": _cmd_bench,
     }

@@ -224,3 +224,22 @@ def test_vary_sets_the_capture_rate():
     assert s.controller.capture_rate == 2.0
     with pytest.raises(ScenarioError):
         vary(s, {"controller.capture_rate": -1.0})
+
+
+def test_capture_balances_a_velocity_start_the_zmp_only_modes_lose():
+    """The 2-DOF upright task from q = 0, q̇1 = 30°/s: the ZMP-only modes
+    hold the ZMP on the sole and fall; the barrier brakes before the edge."""
+    sets = ["initial_q_deg=[0, 0]", "initial_qdot_deg_s=[30, 0]", "duration_s=3"]
+    outcome = {
+        mode: simulate(load_scenario("two_dof_upright", [*sets, f"controller.mode={mode}"]))
+        for mode in ("invariance", "qp", "capture")
+    }
+    assert outcome["invariance"].summary["outcome"] == "fell"
+    assert outcome["qp"].summary["outcome"] == "fell"
+    capture = outcome["capture"]
+    assert capture.summary["outcome"] == "balanced"
+    assert capture.summary["max_zmp_violation_m"] <= 1e-9
+    # The barrier acted before the ZMP reached an edge: corrective steps
+    # with no active edge.
+    logs = capture.logs
+    assert np.any((logs["mode"] != MODE_NOMINAL) & (logs["active_edges"][:, 0] < 0))
