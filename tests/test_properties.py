@@ -197,10 +197,14 @@ def test_solution_options_are_optimal(args):
     _, s, Vt = np.linalg.svd(A)
     null = Vt[rows:]
     for u, u0, scale in solutions.values():
-        assert np.allclose(A @ u, b, atol=1e-8 * (1 + np.abs(b).max()))
+        # Rounding grows with the solution's size (a nearly singular A that
+        # passes the singularity test gives |u| ~ 1e8): the residual and the
+        # cost are compared relative to it.
+        size = np.abs(A).max() * np.abs(u).max()
+        assert np.allclose(A @ u, b, atol=1e-8 * (1 + np.abs(b).max()) + 1e-12 * size)
         cost = np.sum(((u - u0) / scale) ** 2)
         for d in directions:
             z = null.T @ (null @ d)
             if np.linalg.norm(z) < 1e-9:
                 continue
-            assert np.sum(((u + 1e-3 * z - u0) / scale) ** 2) >= cost - 1e-12
+            assert np.sum(((u + 1e-3 * z - u0) / scale) ** 2) >= cost - 1e-12 * (1 + cost)
