@@ -269,6 +269,8 @@ def summarize(
         "outcome": "fell" if fall["fall_reason"] else "balanced",
         "fall_time_s": fall["fall_time_s"],
         "fall_reason": fall["fall_reason"],
+        # When the run stopped as settled (stop_when_settled_deg), else null.
+        "settled_s": fall["settled_s"],
         "zmp_left_sole": bool(len(outside) > 0),
         "first_zmp_exit_s": float(t[outside[0]]) if len(outside) else None,
         "max_zmp_violation_m": float(np.nanmax(max_h)) if np.any(np.isfinite(max_h)) else None,

@@ -50,12 +50,12 @@ def flywheel_growth(*, inertia, theta_max, tau_max, mass_kg, g, omega) -> float:
     return tau_max / (mass_kg * g) * (1.0 - math.exp(-omega * T1)) ** 2
 
 
-def hip_flywheels(plant, context, *, stance_foot_body: str, pushed_body: str):
+def hip_flywheels(plant, context, *, stance_foot_body: str, pushed_body: str, p_WAnkle):
     """The flywheel candidates for a push: each revolute joint with a
     horizontal axis on the path from the stance foot to the pushed body,
-    after the first such joint (the ankle: the LIP's own). Per joint: its
-    axis in the world, its origin, and the inertia of everything outboard of
-    it about that axis (kg m²)."""
+    except those at the ankle (within 1 cm of it: the LIP's own). Per joint:
+    its axis in the world and the inertia of everything outboard of it about
+    that axis (kg m²)."""
     foot = plant.GetBodyByName(stance_foot_body).index()
     body = plant.GetBodyByName(pushed_body)
     path = []
@@ -77,7 +77,10 @@ def hip_flywheels(plant, context, *, stance_foot_body: str, pushed_body: str):
         if abs(axis_W[2]) < 0.5:
             horizontal.append((joint, axis_W, X_WJ.translation()))
     wheels = []
-    for joint, axis_W, p_WJ in horizontal[1:]:
+    at_ankle = [np.linalg.norm(p - np.asarray(p_WAnkle)) < 0.01 for _, _, p in horizontal]
+    for (joint, axis_W, p_WJ), ankle in zip(horizontal, at_ankle, strict=True):
+        if ankle:
+            continue
         outboard = plant.GetBodiesKinematicallyAffectedBy([joint.index()])
         inertia = 0.0
         for b in outboard:

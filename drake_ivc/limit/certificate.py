@@ -37,6 +37,7 @@ class Check:
     reason: str  # the first failure, "" when passed
     worst_zmp_h_m: float  # max over the checked points of max_i h_i (≤ 0: inside)
     min_load_N: float
+    final_state: np.ndarray | None = None  # the replay's (q, v) at its end
 
 
 def _admissible(zmp_model, sole, problem: RecoveryProblem, clearance, plant, context, q, v, u):
@@ -129,8 +130,9 @@ class _Tracker(LeafSystem):
     its discrete state is (τ, max h of the applied u's ZMP, D, torque ratio,
     lowest link z) of the last control step."""
 
-    def __init__(self, *, trajectory, problem, zmp_model, sole, clearance, plant):
+    def __init__(self, *, trajectory, problem, zmp_model, sole, clearance, plant, kp, kd):
         super().__init__()
+        self._kp, self._kd = kp, kd
         n = plant.num_velocities()
         self._n = n
         self._args = (zmp_model, sole, problem, clearance, plant, plant.CreateDefaultContext())
@@ -150,16 +152,20 @@ class _Tracker(LeafSystem):
         q, v = x[:n], x[n:]
         t = context.get_time()
         q_ref, v_ref, u_ff = self._trajectory.state_at(min(t, self._trajectory.t[-1]))
-        u = u_ff + REPLAY_KP * (q_ref - q) + REPLAY_KD * (v_ref - v)
+        u = u_ff + self._kp * (q_ref - q) + self._kd * (v_ref - v)
         zmp_model = self._args[0]
         M, bias = zmp_model.calc_dynamics(x)
         max_h, D, ratio, lowest = _admissible(*self._args[:5], self._args[5], q, v, u)
         discrete_state.set_value(np.concatenate([M @ u + bias, [max_h, D, ratio, lowest]]))
 
 
-def replay(trajectory: Trajectory, *, scenario, problem, zmp_model, clearance=False) -> Check:
+def replay(
+    trajectory: Trajectory, *, scenario, problem, zmp_model, clearance=False, kp=REPLAY_KP,
+    kd=REPLAY_KD,
+) -> Check:  # fmt: skip
     """The Drake plant under feedback around ``trajectory`` from its start
-    (``clearance``: check the link_below_ground rule too)."""
+    (``clearance``: check the link_below_ground rule too; kp = kd = 0: the
+    open-loop u(t))."""
     from drake_ivc.diagram import connect_actuation
     from drake_ivc.robots.builder import add_robot
 
@@ -173,6 +179,7 @@ def replay(trajectory: Trajectory, *, scenario, problem, zmp_model, clearance=Fa
         _Tracker(
             trajectory=trajectory, problem=problem, zmp_model=zmp_model, sole=robot.sole,
             clearance=robot.ground_clearance() if clearance else None, plant=plant,
+            kp=kp, kd=kd,
         ),
     )  # fmt: skip
     builder.Connect(plant.get_state_output_port(), tracker.GetInputPort("estimated_state"))
@@ -193,13 +200,17 @@ def replay(trajectory: Trajectory, *, scenario, problem, zmp_model, clearance=Fa
     worst = float(np.max(checks[0][1:])) if checks.shape[1] > 1 else -math.inf
     load = float(np.min(checks[1][1:])) if checks.shape[1] > 1 else math.inf
 
+    q, v = plant.GetPositions(plant_context), plant.GetVelocities(plant_context)
+
     def result(reason):
-        return Check(passed=not reason, reason=reason, worst_zmp_h_m=worst, min_load_N=load)
+        return Check(
+            passed=not reason, reason=reason, worst_zmp_h_m=worst, min_load_N=load,
+            final_state=np.concatenate([q, v]),
+        )  # fmt: skip
 
     times = check_log.FindLog(context).sample_times()
     for j in range(1, checks.shape[1]):
         reason = _point_reason(problem, *checks[:, j])
         if reason:
             return result(f"{reason} at t = {times[j]:.3f} s")
-    q, v = plant.GetPositions(plant_context), plant.GetVelocities(plant_context)
     return result(_limits_reason(problem, q, v) or _rest_reason(problem, q, v))

@@ -52,8 +52,15 @@ def recovered(summary: dict, scenario: Scenario) -> bool:
         and not summary["zmp_left_sole"]
         and summary["torque_limited_steps"] == 0
         and summary["joint_limit_steps"] == 0
-        and summary["final_tracking_error_deg"] <= lim.rest_tolerance_deg
-        and summary["final_max_speed_deg_s"] <= lim.rest_tolerance_deg_s
+        and (
+            # Settled by the run's own stop rule (the same tolerances), or at
+            # rest at its end.
+            summary["settled_s"] is not None
+            or (
+                summary["final_tracking_error_deg"] <= lim.rest_tolerance_deg
+                and summary["final_max_speed_deg_s"] <= lim.rest_tolerance_deg_s
+            )
+        )
     )
 
 
@@ -266,7 +273,7 @@ def _bounds(scenario: Scenario, push: int, thetas) -> tuple[list, list, dict]:
     g = float(np.linalg.norm(scenario.gravity))
     wheels = hip_flywheels(
         plant, context, stance_foot_body=scenario.robot.stance_foot_body,
-        pushed_body=scenario.pushes[push].body,
+        pushed_body=scenario.pushes[push].body, p_WAnkle=robot.p_WAnkle,
     )  # fmt: skip
     lim = scenario.limit
     theta_max, tau_max = {}, {}
@@ -361,7 +368,10 @@ def limit_push(
     thetas = np.linspace(0.0, 2 * math.pi, directions, endpoint=False)
     lip, fly, assumed = _bounds(scenario, push, thetas)
     # The bracket: hi_multiple times the larger bound (at least 0.5 N·s).
-    hi = {k: round(max(hi_multiple * max(lip[k], fly[k]), 0.5), 3) for k in range(directions)}
+    hi = {
+        k: round(max(hi_multiple * (fly[k] if math.isfinite(fly[k]) else lip[k]), 0.5), 3)
+        for k in range(directions)
+    }
     data = scenario_to_data(scenario)
 
     def kernel_passes(items, label):
@@ -398,7 +408,8 @@ def limit_push(
         row = {
             "angle_deg": float(np.degrees(thetas[k])),
             "lip_bound_Ns": lip[k],
-            "flywheel_bound_Ns": fly[k],
+            # null: unbounded (a flywheel joint with no limit to turn within).
+            "flywheel_bound_Ns": fly[k] if math.isfinite(fly[k]) else None,
             "kernel_Ns": kernel[k][0],
             "kernel_capped": kernel[k][1],
             "upper_limit_Ns": hi[k],

@@ -440,3 +440,74 @@ def _ground_tilt_figure(results: dict, path) -> None:
     axes[1].legend(fontsize=7)
     save_figure(fig, path)
     plt.close(fig)
+
+
+# The limit of balance --------------------------------------------------------
+
+_LIMIT_STYLE = {
+    "nominal": ("tab:gray", "nominal"),
+    "invariance": ("tab:blue", "Algorithm 2"),
+    "capture": ("tab:green", "capture"),
+    "qp": ("tab:purple", "qp"),
+}
+
+
+def limit_slices_figure(basin: dict, path) -> None:
+    """Each slice: the cells each controller recovers (filled markers, one
+    colour per mode, drawn smallest set last) and the kernel's boundary."""
+    from matplotlib.lines import Line2D
+
+    names = list(basin["slices"])
+    fig, axes = plt.subplots(1, len(names), figsize=(5.2 * len(names), 4.8), squeeze=False)
+    for ax, name in zip(axes[0], names, strict=True):
+        entry = basin["slices"][name]
+        a, b = (np.array(axis["values"]) for axis in entry["axes"])
+        A, B = np.meshgrid(a, b, indexing="ij")
+        kernel = np.array(entry["kernel"], dtype=float)
+        ax.scatter(A, B, s=4, c="0.85")
+        sizes = {"nominal": 60, "capture": 38, "invariance": 18, "qp": 10}
+        for mode, grid in entry["recovered"].items():
+            mask = np.array(grid, dtype=bool)
+            colour, label = _LIMIT_STYLE.get(mode, ("k", mode))
+            ax.scatter(A[mask], B[mask], s=sizes.get(mode, 20), c=colour, label=label, alpha=0.8)
+        trajopt = np.array(entry["source"]) == "trajopt"
+        ax.scatter(A[trajopt], B[trajopt], s=30, marker="x", c="k", label="kernel only")
+        if len(a) > 1 and kernel.any() and not kernel.all():
+            ax.contour(A, B, kernel, levels=[0.5], colors="k", linewidths=1.4)
+        (xa, ya) = entry["axes"]
+        ax.set_xlabel(f"{xa['name']}(0) ({xa['unit']})")
+        ax.set_ylabel(f"{ya['name']}(0) ({ya['unit']})")
+        ax.set_title(f"{name}: kernel {basin['kernel_cells'][name]} cells", fontsize=10)
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    handles.append(Line2D([], [], color="k", label="kernel boundary (inner approx.)"))
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8)
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
+    save_figure(fig, path)
+    plt.close(fig)
+
+
+def limit_push_figure(table: dict, path) -> None:
+    """Largest push per direction: bounds, kernel, controllers (polar)."""
+    rows = table["directions"]
+    theta = np.radians([r["angle_deg"] for r in rows] + [rows[0]["angle_deg"]])
+
+    def closed(key):
+        values = [np.nan if r.get(key) is None else r[key] for r in rows]
+        return values + values[:1]
+
+    fig = plt.figure(figsize=(5.8, 5.8))
+    ax = fig.add_subplot(projection="polar")
+    ax.plot(theta, closed("lip_bound_Ns"), "k--", label="LIP ankle bound m·ω·d")
+    ax.plot(theta, closed("flywheel_bound_Ns"), "k:", label="LIP + flywheel bound")
+    ax.plot(theta, closed("kernel_Ns"), "o-", c="k", label="kernel (inner approx.)")
+    for key in [k for k in rows[0] if k.endswith("_Ns") and k not in _BOUND_KEYS]:
+        mode = key[: -len("_Ns")]
+        colour, label = _LIMIT_STYLE.get(mode, ("tab:red", mode))
+        ax.plot(theta, closed(key), "s-", c=colour, label=label)
+    ax.set_title(f"{table['scenario']}: largest push (N·s)", fontsize=10)
+    ax.legend(loc="lower left", bbox_to_anchor=(-0.1, -0.2), fontsize=7, ncol=2)
+    save_figure(fig, path)
+    plt.close(fig)
+
+
+_BOUND_KEYS = ("lip_bound_Ns", "flywheel_bound_Ns", "kernel_Ns", "upper_limit_Ns")

@@ -1,0 +1,224 @@
+"""The limit of balance: the trajectory optimizer against independent
+calculations (the LIP's m·ω·d, finite differences, the Drake plant), its
+certificate, and the outer bounds against a simulated LIP plus flywheel."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from drake_ivc.limit import jobs
+from drake_ivc.limit.bounds import flywheel_growth, lip_bound
+from drake_ivc.limit.certificate import check_fine, replay
+from drake_ivc.limit.kernel import limit_basin, limit_push
+from drake_ivc.limit.transcription import Trajectory, solve_recovery
+from drake_ivc.robots.sole import SolePolygon
+from drake_ivc.scenario import PushConfig, load_scenario, vary
+
+SDF = Path(__file__).resolve().parents[1] / "sdf" / "two_dof_pendulum.sdf"
+G = 9.80665
+M, H_ANKLE, L = 5.0, 0.025, 0.4  # the pendulum's point mass, ankle height, leg
+D = 0.01  # the small sole's half width: the LIP's d
+
+
+@pytest.fixture(scope="module")
+def lip_scenario(tmp_path_factory):
+    """A point mass on a massless leg (the 2-DOF pendulum with a massless
+    foot) on a 2 cm square sole, pushed at the mass at 0.05 s."""
+    folder = tmp_path_factory.mktemp("lip")
+    text = SDF.read_text().replace("<mass>1.0</mass>", "<mass>0.0</mass>", 1)
+    (folder / "lip.sdf").write_text(text)
+    base = load_scenario("two_dof_upright")
+    return vary(
+        base,
+        {
+            "name": "lip",
+            "robot.model_file": str(folder / "lip.sdf"),
+            "robot.sole_polygon": [[-D, -D], [D, -D], [D, D], [-D, D]],
+            "initial_q_deg": [0.0, 0.0],
+            "limit.horizon_s": 4.0,
+            "limit.margin_m": 0.0001,
+            "pushes": [
+                PushConfig(
+                    time_s=0.05,
+                    impulse_Ns=[0.1, 0.0, 0.0],
+                    duration_s=0.01,
+                    body="pendulum",
+                    p_BoBq_B=[0.0, 0.0, L],
+                )
+            ],  # fmt: skip
+        },
+    )
+
+
+def test_lip_push_limit_matches_m_omega_d(lip_scenario, tmp_path):
+    omega = math.sqrt(G / (H_ANKLE + L))
+    expected = M * omega * D  # 0.240 N·s
+    table = limit_push(
+        lip_scenario, directions=1, modes=(), tol=0.002, store=tmp_path, workers=1,
+        progress=False,
+    )  # fmt: skip
+    row = table["directions"][0]
+    assert row["lip_bound_Ns"] == pytest.approx(expected, rel=1e-6)
+    assert row["kernel_Ns"] == pytest.approx(expected, rel=0.05)
+    assert not row["kernel_capped"]  # 2 × the bound is not recoverable
+
+
+def test_far_beyond_the_bound_is_not_recoverable(lip_scenario):
+    omega = math.sqrt(G / (H_ANKLE + L))
+    answer = jobs.run_job(
+        lip_scenario,
+        {"kind": "push", "push": 0, "angle_deg": 90.0, "impulse_Ns": 4 * M * omega * D},
+    )
+    assert answer["recoverable"] is False
+    assert answer["found"] is False
+
+
+@pytest.fixture(scope="module")
+def solved():
+    """A fast forward start of the 2-DOF pendulum, recovered."""
+    scenario = load_scenario("two_dof_upright")
+    robot, zmp_model, problem, rows, _ = jobs._MODELS.get(scenario, margin_m=0.001)
+    x0 = np.radians([0.0, 10.0, 0.0, 60.0])
+    result = solve_recovery(problem, rows, x0)
+    assert result.found
+    return scenario, robot, zmp_model, problem, rows, result.trajectory
+
+
+def test_rows_and_gradient_against_the_float_model(solved):
+    scenario, robot, zmp_model, problem, rows, _ = solved
+    rng = np.random.default_rng(7)
+    sole = robot.sole
+    for _ in range(5):
+        q, v, u = rng.uniform(-0.4, 0.4, 2), rng.uniform(-2, 2, 2), rng.uniform(-20, 20, 2)
+        c, J = rows.eval(q, v, u)
+        # The edges' rows are D (h_i + margin) / (weight · 1 cm), h from the float map.
+        zmp_map = zmp_model.calc(np.concatenate([q, v]))
+        ND = zmp_map.ND_u @ u + zmp_map.ND_0
+        h = sole.h(ND[:2] / ND[2]) + problem.margin_m
+        np.testing.assert_allclose(
+            c[: sole.num_edges], ND[2] * h / (problem.weight_N * 0.01), rtol=1e-9, atol=1e-12
+        )
+        assert c[sole.num_edges] == pytest.approx(
+            (problem.min_normal_force_N - ND[2]) / problem.weight_N
+        )
+        # The Jacobian against central differences.
+        z = np.concatenate([q, v, u])
+        step = 1e-6
+        for i in range(6):
+            dz = np.zeros(6)
+            dz[i] = step
+            hi = rows.eval(*np.split(z + dz, 3))[0]
+            lo = rows.eval(*np.split(z - dz, 3))[0]
+            np.testing.assert_allclose(J[:, i], (hi - lo) / (2 * step), rtol=1e-5, atol=1e-7)
+
+
+def test_certificate_passes_and_the_trajectory_is_exact(solved):
+    scenario, robot, zmp_model, problem, _, trajectory = solved
+    fine = check_fine(
+        trajectory, problem=problem, zmp_model=zmp_model, sole=robot.sole, clearance=None,
+        plant=robot.plant,
+    )  # fmt: skip
+    assert fine.passed, fine.reason
+    assert fine.worst_zmp_h_m <= 0.0
+    played = replay(trajectory, scenario=scenario, problem=problem, zmp_model=zmp_model)
+    assert played.passed, played.reason
+    n = 2
+    q, v = played.final_state[:n], played.final_state[n:]
+    assert np.max(np.abs(q - problem.q_mean)) <= problem.rest_q_rad
+    assert np.max(np.abs(v)) <= problem.rest_v_rad_s
+
+
+def test_open_loop_replay_of_u_keeps_the_zmp_on_the_sole(solved):
+    """The first 0.4 s through the Drake plant with u(t) alone (one control
+    period held, no feedback): the ZMP stays on the sole and the plant follows
+    the knots' exact double-integrator states."""
+    scenario, robot, zmp_model, problem, _, trajectory = solved
+    k = int(np.searchsorted(trajectory.t, 0.4))
+    short = Trajectory(
+        t=trajectory.t[: k + 1], q=trajectory.q[: k + 1], v=trajectory.v[: k + 1],
+        u=trajectory.u[:k],
+    )  # fmt: skip
+    played = replay(short, scenario=scenario, problem=problem, zmp_model=zmp_model, kp=0.0, kd=0.0)
+    assert played.worst_zmp_h_m <= 1e-6
+    assert played.reason in ("", "not at rest at the horizon")
+    np.testing.assert_allclose(played.final_state[:2], short.q[-1], atol=2e-3)
+
+
+def test_fine_check_catches_a_zmp_between_knots(solved):
+    scenario, robot, zmp_model, problem, _, trajectory = solved
+    bad = Trajectory(t=trajectory.t, q=trajectory.q, v=trajectory.v, u=trajectory.u.copy())
+    bad.u[3] += [0.0, -80.0]  # a hard backward swing: the ZMP leaves by the toe
+    bad = bad.rolled_out()
+    fine = check_fine(
+        bad, problem=problem, zmp_model=zmp_model, sole=robot.sole, clearance=None,
+        plant=robot.plant,
+    )  # fmt: skip
+    assert not fine.passed
+    assert "ZMP off the sole" in fine.reason or "unloaded" in fine.reason
+    jump = trajectory.q.copy()
+    jump[5:] += 1e-3  # a jump between knots 4 and 5
+    defect = Trajectory(t=trajectory.t, q=jump, v=trajectory.v, u=trajectory.u)
+    assert "dynamics defect" in check_fine(
+        defect, problem=problem, zmp_model=zmp_model, sole=robot.sole, clearance=None,
+        plant=robot.plant,
+    ).reason  # fmt: skip
+
+
+def test_flywheel_growth_against_a_simulated_lip_with_a_flywheel():
+    """ξ̇ = ω (ξ − p − τ/(m g)) with the ZMP p on the edge and the hip torque
+    bang-bang (+τ_max over T₁, −τ_max over T₁: the wheel turns θ_max and
+    stops): from Δ (1 − 1%) beyond the edge ξ comes back, from Δ (1 + 1%)
+    it does not."""
+    m, g, z, J, theta_max, tau_max = 30.0, G, 0.7, 1.1, 0.5, 139.0
+    omega = math.sqrt(g / z)
+    delta = flywheel_growth(
+        inertia=J, theta_max=theta_max, tau_max=tau_max, mass_kg=m, g=g, omega=omega
+    )
+    T1 = math.sqrt(J * theta_max / tau_max)
+
+    def final_xi(xi0):
+        xi, dt, t, angle, rate = xi0, 1e-5, 0.0, 0.0, 0.0
+        while t < 4.0:
+            tau = tau_max if t < T1 else (-tau_max if t < 2 * T1 else 0.0)
+            xi += dt * omega * (xi - 0.0 - tau / (m * g))  # edge at p = 0
+            if t < 2 * T1:  # the wheel stopped after (up to one step's rounding)
+                rate += dt * tau / J
+                angle += dt * rate
+            t += dt
+        assert abs(angle - theta_max) < 1e-3 * theta_max
+        return xi
+
+    assert final_xi(delta * 0.99) < 0.0  # comes back over the sole
+    assert final_xi(delta * 1.01) > 0.0  # runs away
+    # Unlimited torque: an impulsive turn, Δ = J θ_max / (m z).
+    assert flywheel_growth(
+        inertia=J, theta_max=theta_max, tau_max=math.inf, mass_kg=m, g=g, omega=omega
+    ) == pytest.approx(J * theta_max / (m * z))
+
+
+def test_lip_bound_uses_the_capture_point():
+    sole = SolePolygon(vertices=[[-0.05, -0.05], [0.1, -0.05], [0.1, 0.05], [-0.05, 0.05]])
+    omega = math.sqrt(G / 0.8)
+    still = lip_bound(sole, p_WCcm=[0, 0, 0.8], v_WCcm=[0, 0, 0], mass_kg=10, g=G, theta=0.0)
+    assert still == pytest.approx(10 * omega * 0.1)
+    moving = lip_bound(sole, p_WCcm=[0, 0, 0.8], v_WCcm=[0.1, 0, 0], mass_kg=10, g=G, theta=0.0)
+    assert moving == pytest.approx(10 * omega * (0.1 - 0.1 / omega))
+
+
+def test_basin_slices_kernel_contains_every_controller(tmp_path):
+    result = limit_basin(
+        load_scenario("two_dof_upright"), grid=3, slices=("q2_q2dot", "q1_q2"), store=tmp_path,
+        workers=1, progress=False,
+    )  # fmt: skip
+    for name, entry in result["slices"].items():
+        kernel = np.array(entry["kernel"])
+        for mode, grid in entry["recovered"].items():
+            assert not np.any(np.array(grid) & ~kernel), (name, mode)
+        assert result["kernel_cells"][name] == int(kernel.sum())
+    # At rest, Algorithm 2 recovers exactly the static-ZMP set.
+    rest = result["slices"]["q1_q2"]
+    assert rest["recovered"]["invariance"] == rest["static_zmp_inside"]
+    # Upright at rest is recovered by every controller.
+    assert all(grid[1][1] for grid in rest["recovered"].values())
