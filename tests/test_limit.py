@@ -198,13 +198,28 @@ def test_flywheel_growth_against_a_simulated_lip_with_a_flywheel():
     ) == pytest.approx(J * theta_max / (m * z))
 
 
-def test_lip_bound_uses_the_capture_point():
-    sole = SolePolygon(vertices=[[-0.05, -0.05], [0.1, -0.05], [0.1, 0.05], [-0.05, 0.05]])
-    omega = math.sqrt(G / 0.8)
-    still = lip_bound(sole, p_WCcm=[0, 0, 0.8], v_WCcm=[0, 0, 0], mass_kg=10, g=G, theta=0.0)
-    assert still == pytest.approx(10 * omega * 0.1)
-    moving = lip_bound(sole, p_WCcm=[0, 0, 0.8], v_WCcm=[0.1, 0, 0], mass_kg=10, g=G, theta=0.0)
-    assert moving == pytest.approx(10 * omega * (0.1 - 0.1 / omega))
+def test_lip_state_weighs_the_welded_foot_by_hand():
+    """The 2-DOF pendulum at q = 0 with q̇2 = 1 rad/s: the moving mass (5 kg
+    at 0.425 m) has ξ₁ = (0.4/ω, 0); the welded foot (1 kg at x₀ =
+    0.069696 m) weighs on the ZMP: ξ = (m₀ x₀ + m₁ ξ₁)/m, and the bound along
+    +x is m ω d(ξ) with ω the moving mass's."""
+    from pydrake.systems.framework import DiagramBuilder
+
+    from drake_ivc.limit.bounds import lip_state
+    from drake_ivc.robots.builder import add_robot
+
+    scenario = load_scenario("two_dof_upright")
+    robot = add_robot(DiagramBuilder(), robot=scenario.robot, gravity=scenario.gravity)
+    plant = robot.plant
+    context = plant.CreateDefaultContext()
+    plant.SetVelocities(context, [0.0, 1.0])
+    state = lip_state(plant, context, stance_foot_body="foot")
+    omega = math.sqrt(G / (H_ANKLE + L))
+    assert state.omega == pytest.approx(omega)
+    assert state.moving_mass_kg == pytest.approx(M) and state.mass_kg == pytest.approx(M + 1)
+    np.testing.assert_allclose(state.xi_xy, [(0.069696 + M * L / omega) / (M + 1), 0.0], atol=1e-12)
+    square = SolePolygon(vertices=[[-0.05, -0.05], [0.2, -0.05], [0.2, 0.05], [-0.05, 0.05]])
+    assert lip_bound(square, state, 0.0) == pytest.approx((M + 1) * omega * (0.2 - state.xi_xy[0]))
 
 
 def test_basin_slices_kernel_contains_every_controller(tmp_path):

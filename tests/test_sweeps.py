@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from drake_ivc.experiments.registry import UPRIGHT
@@ -150,14 +151,18 @@ def test_push_envelope_marks_an_impulse_survived_at_the_upper_limit(tmp_path):
 
 
 def test_lip_bound_by_hand():
-    from drake_ivc.experiments.sweeps import lip_bound
+    from drake_ivc.limit.bounds import LipState, lip_bound
     from drake_ivc.robots.sole import SolePolygon
 
     square = SolePolygon(vertices=[[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]])
     omega = (9.81 / 0.5) ** 0.5
-    assert lip_bound(square, [0.0, 0.0, 0.5], 2.0, 9.81, 0.0) == pytest.approx(2 * omega * 0.1)
+
+    def at(xi):
+        return LipState(mass_kg=2.0, moving_mass_kg=2.0, omega=omega, xi_xy=np.array(xi), g=9.81)
+
+    assert lip_bound(square, at([0.0, 0.0]), 0.0) == pytest.approx(2 * omega * 0.1)
     # Towards a corner the distance is the half-diagonal; off-centre it shrinks.
-    assert lip_bound(square, [0.0, 0.0, 0.5], 2.0, 9.81, 3.141592653589793 / 4) == pytest.approx(
+    assert lip_bound(square, at([0.0, 0.0]), 3.141592653589793 / 4) == pytest.approx(
         2 * omega * 0.1 * 2**0.5
     )
-    assert lip_bound(square, [0.05, 0.0, 0.5], 2.0, 9.81, 0.0) == pytest.approx(2 * omega * 0.05)
+    assert lip_bound(square, at([0.05, 0.0]), 0.0) == pytest.approx(2 * omega * 0.05)

@@ -118,6 +118,38 @@ GROUND_DANCE_PLANTS = {
 }
 
 
+# Beyond the thesis: the limit of balance (experiments.limit). The 2-DOF
+# slices' scenario, and per model the push examined (scenario, which push):
+# the 2-DOF pushed at its mass from rest upright, the 7-DOF at the thesis's
+# second push (3 s, after the first), G1 at its lateral push (1 s).
+LIMIT_BASIN = Variant("two_dof_upright")
+LIMIT_PUSHES = {
+    "two_dof": (
+        Variant(
+            "two_dof_upright",
+            {
+                "initial_q_deg": [0.0, 0.0],
+                "pushes": [
+                    PushConfig(
+                        time_s=0.05,
+                        impulse_Ns=[0.1, 0.0, 0.0],
+                        duration_s=0.01,
+                        body="pendulum",
+                        p_BoBq_B=[0.0, 0.0, 0.4],
+                    )
+                ],
+            },
+        ),
+        0,
+    ),
+    "seven_dof": (SEVEN_DOF["seven_dof_two_pushes"], 1),
+    "g1": (Variant("g1_push_lateral"), 0),
+}
+# The thesis's 2.3 N·s lateral push (its second): the verdict revisited.
+LIMIT_THESIS_PUSH = {"model": "seven_dof", "angle_deg": 90.0, "impulse_Ns": 2.3}
+LIMIT_MODES = ("invariance", "capture")
+
+
 @dataclass(frozen=True)
 class EnvelopeBase:
     """A push envelope's base run: the scenario (its first push gives the
@@ -185,14 +217,36 @@ class Preset:
     # G1's envelope: its LIP bounds run from 3 to 11 N·s.
     g1_push_directions: int
     g1_push_tolerance_Ns: float
+    # The limit of balance: the 2-DOF slices' cells per axis; per model the
+    # push directions (deg; none: no table) and bisection tolerance (N·s).
+    limit_grid: int = 5
+    limit_angles_deg: dict = field(default_factory=dict)
+    limit_tolerance_Ns: dict = field(default_factory=dict)
 
 
+_EIGHT = tuple(range(0, 360, 45))
 PRESETS = {
-    "full": Preset(41, 21, 16, 0.01, 0.05, 16, 0.1),
-    "default": Preset(21, 11, 8, 0.01, 0.05, 16, 0.5),
+    "full": Preset(
+        41, 21, 16, 0.01, 0.05, 16, 0.1,
+        limit_grid=21,
+        limit_angles_deg={"two_dof": _EIGHT, "seven_dof": _EIGHT, "g1": (0, 90, 180, 270)},
+        limit_tolerance_Ns={"two_dof": 0.01, "seven_dof": 0.05, "g1": 0.25},
+    ),
+    # G1's envelope over 8 directions (16 in full): it was half the report's time.
+    "default": Preset(
+        21, 11, 8, 0.01, 0.05, 8, 0.5,
+        limit_grid=5,
+        limit_angles_deg={"two_dof": (0, 90, 180, 270), "seven_dof": (0, 90), "g1": ()},
+        limit_tolerance_Ns={"two_dof": 0.02, "seven_dof": 0.1, "g1": 0.5},
+    ),
     # For the browser test of the page: every experiment, coarsely.
-    "quick": Preset(3, 3, 2, 1.0, 0.5, 2, 2.0),
-}
+    "quick": Preset(
+        3, 3, 2, 1.0, 0.5, 2, 2.0,
+        limit_grid=3,
+        limit_angles_deg={"two_dof": (0,), "seven_dof": (), "g1": ()},
+        limit_tolerance_Ns={"two_dof": 0.1, "seven_dof": 0.5, "g1": 1.0},
+    ),
+}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -268,5 +322,17 @@ EXPERIMENTS = (
         ("two_dof_sine", "two_dof_upright", *SEVEN_DOF),
         sweeps=True,
         module="ground",
+    ),
+    Experiment(
+        "limit",
+        "how_close",
+        lambda p, n: {
+            "grid": p.limit_grid,
+            "angles_deg": {k: list(v) for k, v in p.limit_angles_deg.items()},
+            "tolerance_Ns": dict(p.limit_tolerance_Ns),
+        },
+        ("two_dof_upright", "seven_dof_two_pushes", "g1_push_lateral"),
+        sweeps=True,
+        module="limit",
     ),
 )

@@ -143,18 +143,6 @@ def basin_map(
 # Push envelope (beyond the thesis) --------------------------------------------
 
 
-def lip_bound(sole, p_WCom, mass_kg: float, g: float, theta: float) -> float:
-    """Linear-inverted-pendulum ankle bound J_max = m ω d(θ), ω = √(g/z_CoM),
-    d(θ) = distance from the CoM projection to the sole edge along θ (the
-    capture point c + v/ω must stay on the sole)."""
-    c = np.asarray(p_WCom[:2])
-    u = np.array([np.cos(theta), np.sin(theta)])
-    slack = sole.offsets - sole.normals @ c  # > 0 inside
-    rate = sole.normals @ u
-    d = float(np.min(slack[rate > 1e-12] / rate[rate > 1e-12]))
-    return mass_kg * math.sqrt(g / p_WCom[2]) * d
-
-
 # Per controller mode, what "survived" means for the envelope.
 PUSH_CRITERIA = {"invariance": "balanced", "nominal": "zmp_inside"}
 
@@ -166,19 +154,19 @@ def _survived(controller: str, summary: dict) -> bool:
 
 
 def _lip_bounds(base, thetas) -> list[float]:
-    """The LIP bound per direction at the push instant's posture (the start)."""
+    """The LIP bound per direction at the push instant's posture (the start;
+    limit.bounds.lip_bound: the moving mass, the welded foot's weight)."""
     from pydrake.systems.framework import DiagramBuilder
 
+    from drake_ivc.limit.bounds import lip_bound, lip_state
     from drake_ivc.robots.builder import add_robot
 
     robot = add_robot(DiagramBuilder(), robot=base.robot, gravity=base.gravity)
     plant = robot.plant
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, bind(base, plant).q0)
-    p_com = plant.CalcCenterOfMassPositionInWorld(context)
-    mass = plant.CalcTotalMass(context)
-    g = -float(plant.gravity_field().gravity_vector()[2])
-    return [lip_bound(robot.sole, p_com, mass, g, t) for t in thetas]
+    state = lip_state(plant, context, stance_foot_body=base.robot.stance_foot_body)
+    return [lip_bound(robot.sole, state, t) for t in thetas]
 
 
 def _bisect_together(keys, hi, tol: float, run) -> dict:

@@ -17,9 +17,10 @@ region by Δ = (τ_max / (m g)) (1 − e^{−ω T₁})². With unlimited torque
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
-from pydrake.multibody.tree import RevoluteJoint
+from pydrake.multibody.tree import BodyIndex, RevoluteJoint
 
 
 def distance_to_edge(sole, p_xy, e_xy) -> float:
@@ -31,13 +32,62 @@ def distance_to_edge(sole, p_xy, e_xy) -> float:
     return float(np.min(slack[ahead] / rate[ahead]))
 
 
-def lip_bound(sole, *, p_WCcm, v_WCcm, mass_kg, g, theta) -> float:
-    """m ω d(θ): the LIP's largest impulse along θ from the CoM state (its
-    capture point's distance to the edge)."""
-    omega = math.sqrt(g / p_WCcm[2])
-    xi = np.asarray(p_WCcm[:2]) + np.asarray(v_WCcm[:2]) / omega
+@dataclass(frozen=True)
+class LipState:
+    """The LIP of a robot whose stance foot is welded: the moving bodies'
+    mass m₁, CoM height z₁ and capture point ξ₁ = c₁ + ċ₁/ω (ω = √(g/z₁)),
+    and the foot's mass m₀ at x₀, which does not move but weighs on the ZMP.
+    The ZMP's reach for the moving mass is the sole scaled about x₀ by
+    m/m₁ (m = m₀ + m₁); in total terms ξ₁ may go as far as the mass-weighted
+    point ξ = (m₀ x₀ + m₁ ξ₁)/m reaching the sole's edge."""
+
+    mass_kg: float  # m
+    moving_mass_kg: float  # m₁
+    omega: float  # √(g/z₁)
+    xi_xy: np.ndarray  # ξ, the mass-weighted capture point
+    g: float
+
+
+def lip_state(plant, context, *, stance_foot_body: str) -> LipState:
+    """The LipState of the welded plant at its context."""
+    from drake_ivc.robots.stance import rigid_foot
+
+    foot = {body.index() for body, _ in rigid_foot(plant, plant.GetBodyByName(stance_foot_body))}
+    g = float(np.linalg.norm(plant.gravity_field().gravity_vector()))
+    m0 = m1 = 0.0
+    x0, c1, p1 = np.zeros(2), np.zeros(3), np.zeros(3)
+    for i in range(1, plant.num_bodies()):
+        body = plant.get_body(BodyIndex(i))
+        M = body.CalcSpatialInertiaInBodyFrame(context)
+        m = M.get_mass()
+        if m <= 0.0:
+            continue
+        X_WB = body.EvalPoseInWorld(context)
+        p_WBcm = X_WB @ M.get_com()
+        if body.index() in foot:
+            m0 += m
+            x0 += m * p_WBcm[:2]
+        else:
+            V = body.EvalSpatialVelocityInWorld(context)
+            v_WBcm = V.translational() + np.cross(V.rotational(), p_WBcm - X_WB.translation())
+            m1 += m
+            c1 += m * p_WBcm
+            p1 += m * v_WBcm
+    c1, v1 = c1 / m1, p1 / m1
+    x0 = x0 / m0 if m0 > 0 else np.zeros(2)
+    omega = math.sqrt(g / c1[2])
+    xi1 = c1[:2] + v1[:2] / omega
+    return LipState(
+        mass_kg=m0 + m1, moving_mass_kg=m1, omega=omega, xi_xy=(m0 * x0 + m1 * xi1) / (m0 + m1),
+        g=g,
+    )  # fmt: skip
+
+
+def lip_bound(sole, state: LipState, theta: float) -> float:
+    """m ω d(θ): the LIP's largest impulse along θ (an impulse ι moves ξ₁ by
+    ι/(m₁ ω), so ξ by ι/(m ω); d is ξ's distance to the edge)."""
     e = np.array([math.cos(theta), math.sin(theta)])
-    return mass_kg * omega * max(distance_to_edge(sole, xi, e), 0.0)
+    return state.mass_kg * state.omega * max(distance_to_edge(sole, state.xi_xy, e), 0.0)
 
 
 def flywheel_growth(*, inertia, theta_max, tau_max, mass_kg, g, omega) -> float:
@@ -98,15 +148,12 @@ def hip_flywheels(plant, context, *, stance_foot_body: str, pushed_body: str, p_
     return wheels
 
 
-def flywheel_bound(
-    sole, *, p_WCcm, v_WCcm, mass_kg, g, theta, wheels, theta_max, tau_max
-) -> float:  # fmt: skip
-    """The LIP-plus-flywheel bound along θ: m ω (d(θ) + Δ), the largest Δ
+def flywheel_bound(sole, state: LipState, *, theta, wheels, theta_max, tau_max) -> float:
+    """The LIP-plus-flywheel bound along θ: the LIP's, plus m₁ ω Δ with Δ
     summed over the hip joints, each scaled by how squarely its axis turns
     the upper body against the push, |axis · (e_z × e)| (a sum, not the
     largest: two joints together may turn about any horizontal axis).
     ``theta_max``, ``tau_max``: per joint name (rad, N m; inf: no limit)."""
-    omega = math.sqrt(g / p_WCcm[2])
     e = np.array([math.cos(theta), math.sin(theta), 0.0])
     a = np.cross([0.0, 0.0, 1.0], e)
     growth = 0.0
@@ -115,17 +162,8 @@ def flywheel_bound(
         share = abs(float(wheel["axis_W"] @ a))
         d = flywheel_growth(
             inertia=wheel["inertia"], theta_max=theta_max[name], tau_max=tau_max[name],
-            mass_kg=mass_kg, g=g, omega=omega,
+            mass_kg=state.moving_mass_kg, g=state.g, omega=state.omega,
         )  # fmt: skip
         growth += share * d
-    xi = np.asarray(p_WCcm[:2]) + np.asarray(v_WCcm[:2]) / omega
-    d_edge = max(distance_to_edge(sole, xi, e[:2]) + growth, 0.0)
-    return mass_kg * omega * d_edge
-
-
-def com_state(plant, context):
-    """(m, p_WCcm, v_WCcm) of the plant at its context."""
-    m = plant.CalcTotalMass(context)
-    p = plant.CalcCenterOfMassPositionInWorld(context)
-    v = plant.CalcCenterOfMassTranslationalVelocityInWorld(context)
-    return m, p, v
+    lip = lip_bound(sole, state, theta)
+    return lip + state.moving_mass_kg * state.omega * growth

@@ -76,7 +76,8 @@ def post_push_state(scenario: Scenario, *, push: int, angle_deg: float, impulse_
 
     p = scenario.pushes[push]
     period = scenario.controller.period_s
-    before = vary(scenario, {"pushes": scenario.pushes[:push], "duration_s": p.time_s + period})
+    # Two periods more: the logs end one control step before the end.
+    before = vary(scenario, {"pushes": scenario.pushes[:push], "duration_s": p.time_s + 2 * period})
     result = simulate(before)
     logs = result.logs
     k = int(np.argmin(np.abs(logs["t"] - p.time_s)))

@@ -258,7 +258,7 @@ def _bounds(scenario: Scenario, push: int, thetas) -> tuple[list, list, dict]:
     state at the push's time (no push), and what the flywheel assumed."""
     from pydrake.systems.framework import DiagramBuilder
 
-    from drake_ivc.limit.bounds import com_state, flywheel_bound, hip_flywheels, lip_bound
+    from drake_ivc.limit.bounds import flywheel_bound, hip_flywheels, lip_bound, lip_state
     from drake_ivc.limit.jobs import post_push_state
     from drake_ivc.robots.builder import add_robot
 
@@ -269,8 +269,7 @@ def _bounds(scenario: Scenario, push: int, thetas) -> tuple[list, list, dict]:
     n = plant.num_velocities()
     plant.SetPositions(context, x[:n])
     plant.SetVelocities(context, x[n:])
-    m, p, v = com_state(plant, context)
-    g = float(np.linalg.norm(scenario.gravity))
+    state = lip_state(plant, context, stance_foot_body=scenario.robot.stance_foot_body)
     wheels = hip_flywheels(
         plant, context, stance_foot_body=scenario.robot.stance_foot_body,
         pushed_body=scenario.pushes[push].body, p_WAnkle=robot.p_WAnkle,
@@ -293,19 +292,11 @@ def _bounds(scenario: Scenario, push: int, thetas) -> tuple[list, list, dict]:
             )
         model_tau = limits[k] if limits is not None else math.inf
         tau_max[name] = lim.flywheel_tau_max_Nm if lim.flywheel_tau_max_Nm > 0 else model_tau
-    lip = [lip_bound(robot.sole, p_WCcm=p, v_WCcm=v, mass_kg=m, g=g, theta=t) for t in thetas]
+    lip = [lip_bound(robot.sole, state, t) for t in thetas]
     fly = [
         flywheel_bound(
-            robot.sole,
-            p_WCcm=p,
-            v_WCcm=v,
-            mass_kg=m,
-            g=g,
-            theta=t,
-            wheels=wheels,
-            theta_max=theta_max,
-            tau_max=tau_max,
-        )  # fmt: skip
+            robot.sole, state, theta=t, wheels=wheels, theta_max=theta_max, tau_max=tau_max
+        )
         for t in thetas
     ]
     assumed = {
@@ -347,6 +338,7 @@ def limit_push(
     scenario: Scenario,
     *,
     directions=8,
+    angles_deg=None,
     push=-1,
     modes=None,
     tol=0.05,
@@ -358,14 +350,20 @@ def limit_push(
 ) -> dict:
     """Per direction, the largest impulse whose post-push state is
     recoverable (the kernel), the bounds, and the largest each controller
-    survives running the scenario as it is (balanced to its end)."""
+    survives running the scenario as it is (balanced to its end).
+    ``angles_deg``: the directions (deg), instead of ``directions`` evenly
+    spread from 0."""
     if not scenario.pushes:
         raise ValueError(f"limit push: scenario {scenario.name!r} has no push")
     push = push % len(scenario.pushes)
     start = time.perf_counter()
     modes = tuple(modes) if modes is not None else controller_modes()
     modes = tuple(m for m in modes if m != "nominal") or modes
-    thetas = np.linspace(0.0, 2 * math.pi, directions, endpoint=False)
+    if angles_deg is not None:
+        thetas = np.radians(np.asarray(angles_deg, dtype=float))
+    else:
+        thetas = np.linspace(0.0, 2 * math.pi, directions, endpoint=False)
+    directions = len(thetas)
     lip, fly, assumed = _bounds(scenario, push, thetas)
     # The bracket: hi_multiple times the larger bound (at least 0.5 N·s).
     hi = {

@@ -538,6 +538,141 @@ def _claims_ground(g: dict) -> list[Claim]:
 
 # Each claim builder with the experiments (report/data/<name>_<preset>.json) it reads,
 # in the report's order.
+def _share(value) -> str:
+    return "n/a" if value is None else f"{100 * value:.1f} %"
+
+
+def _claims_limit(n: dict) -> list[Claim]:
+    section = "How close to the limit"
+    basin = n["basin"]
+    claims = []
+    numbers = {
+        "recoverable": f"at rest within {basin['rest_tolerance_deg']}° and "
+        f"{basin['rest_tolerance_deg_s']}°/s of the mean posture within {basin['horizon_s']} s, "
+        "every step admissible (ZMP on the sole, D ≥ D_min, joint rule)",
+    }
+    velocity_ok = True
+    for name, entry in basin["slices"].items():
+        fractions = basin["fraction_of_kernel"][name]
+        numbers[f"{name}: kernel cells (inner approx.)"] = (
+            f"{basin['kernel_cells'][name]} of {len(entry['kernel']) ** 2} "
+            f"({entry['solves']} trajectory optimizations, {entry['solve_s']:.0f} s)"
+        )
+        numbers[f"{name}: share of the kernel recovered"] = ", ".join(
+            f"{mode} {_share(v)}" for mode, v in fractions.items()
+        )
+        if name != "q1_q2" and (fractions.get("capture") or 0.0) < 0.99:
+            velocity_ok = False
+        lost = [
+            f"({entry['axes'][0]['values'][i]:g}, {entry['axes'][1]['values'][j]:g})"
+            for i, row in enumerate(entry["recovered"].get("invariance", []))
+            for j, cell in enumerate(row)
+            if cell and not entry["recovered"].get("capture", [[True] * len(row)] * len(row))[i][j]
+        ]
+        numbers[f"{name}: cells Algorithm 2 recovers and capture does not"] = (
+            ", ".join(lost) or "none"
+        )
+    rest = basin["slices"].get("q1_q2")
+    if rest is not None and "static_zmp_inside" in rest:
+        numbers["q1_q2: Algorithm 2's set at rest = the static-ZMP set"] = (
+            rest["recovered"].get("invariance") == rest["static_zmp_inside"]
+        )
+    claims.append(
+        Claim(
+            section,
+            "The 2-DOF pendulum's viability kernel on three slices, computed without any "
+            "controller (SNOPT trajectory optimization, each found history certified on a 10x "
+            "finer grid and replayed through the Drake plant), against nominal control, "
+            "Algorithm 2 and the capture mode. Target: capture recovers at least 99 % of the "
+            "kernel on the velocity slices.",
+            numbers,
+            ["fig/fig_limit_slices.png"],
+            "new",
+            ("target met" if velocity_ok else "target NOT met on a velocity slice")
+            + "; the kernel is an inner approximation (a cell where no admissible history was "
+            "found is not proven unrecoverable)",
+        )
+    )
+    for model, table in n["pushes"].items():
+        rows = {}
+        ratios, beyond_lip = [], []
+        for r in table["directions"]:
+            kernel, capture = r["kernel_Ns"], r.get("capture_Ns")
+            fly = r["flywheel_bound_Ns"]
+            rows[f"{r['angle_deg']:g}°"] = (
+                f"LIP {r['lip_bound_Ns']:.2f} | LIP+flywheel "
+                f"{'unbounded' if fly is None else f'{fly:.2f}'} | kernel "
+                f"{'n/a' if kernel is None else f'{kernel:.2f}'}"
+                f"{' (at least: capped)' if r['kernel_capped'] else ''} | Algorithm 2 "
+                f"{_fmt_ns(r.get('invariance_Ns'))} | capture {_fmt_ns(capture)}"
+            )
+            if kernel and capture is not None:
+                ratios.append(capture / kernel)
+            if kernel and kernel > r["lip_bound_Ns"]:
+                beyond_lip.append(capture is not None and capture > r["lip_bound_Ns"])
+        rows["rest criterion"] = table["rest_criterion"]
+        rows["flywheel assumed"] = table["flywheel"] or "none (no hip joint above the ankle)"
+        worst = min(ratios) if ratios else None
+        rows["capture / kernel, worst direction"] = _share(worst)
+        met = worst is not None and worst >= 0.9 and all(beyond_lip)
+        claims.append(
+            Claim(
+                section,
+                f"{model}: the largest push per direction ({table['scenario']}, at "
+                f"{table['push']['time_s']} s on {table['push']['body']}): bounds, kernel, "
+                "controllers. Target: capture survives at least 90 % of the kernel's limit, "
+                "and beyond the LIP bound where the kernel is.",
+                rows,
+                [f"fig/fig_limit_push_{model}.png"],
+                "new",
+                ("target met" if met else "target NOT met")
+                + f"; bisection tolerance {table['tolerance_Ns']} N·s",
+            )
+        )
+    t = n["thesis_push"]
+    kernel = t["kernel"]
+    table = n["pushes"].get(t["model"])
+    bound = None
+    if table is not None:
+        bound = next(
+            (
+                r["flywheel_bound_Ns"]
+                for r in table["directions"]
+                if r["angle_deg"] == t["angle_deg"]
+            ),
+            None,
+        )
+    if kernel["recoverable"]:
+        verdict_text = (
+            "the physics allows it: the kernel recovers it (certified), so the reconstructed "
+            "robot could survive the thesis's push; falling there is the controller's weakness"
+        )
+    elif bound is not None and bound < t["impulse_Ns"]:
+        verdict_text = "the physics rules it out: the LIP-plus-flywheel bound is below the push"
+    else:
+        verdict_text = "undecided: no recovery found, and no outer bound rules it out"
+    claims.append(
+        Claim(
+            section,
+            f"The 'differs' verdict of §4.2 revisited: can the reconstructed 7-DOF robot recover "
+            f"from the thesis's {t['impulse_Ns']} N·s lateral push at all?",
+            {
+                "kernel (post-push state recoverable)": kernel["recoverable"],
+                "kernel: how": kernel.get("reason") or "found and certified",
+                **{f"{m}, the scenario as it is": _outcome(r) for m, r in t["controllers"].items()},
+            },
+            [],
+            "new",
+            verdict_text,
+        )
+    )
+    return claims
+
+
+def _fmt_ns(value) -> str:
+    return "n/a" if value is None else f"{value:.2f}"
+
+
 CLAIMS = (
     (_claims_4_1_1_options, ("two_dof_runs",)),
     (_claims_4_1_1_continuous, ("two_dof_runs",)),
@@ -549,6 +684,7 @@ CLAIMS = (
     (_claims_comparison, ("controllers",)),
     (_claims_g1, ("g1",)),
     (_claims_ground, ("ground",)),
+    (_claims_limit, ("limit",)),
 )
 
 

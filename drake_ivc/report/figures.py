@@ -511,3 +511,10 @@ def limit_push_figure(table: dict, path) -> None:
 
 
 _BOUND_KEYS = ("lip_bound_Ns", "flywheel_bound_Ns", "kernel_Ns", "upper_limit_Ns")
+
+
+def limit_figures(numbers: dict, folder) -> None:
+    """The report's "How close to the limit": the slices and a push table per model."""
+    limit_slices_figure(numbers["basin"], Path(folder) / "fig_limit_slices.png")
+    for model, table in numbers["pushes"].items():
+        limit_push_figure(table, Path(folder) / f"fig_limit_push_{model}.png")

@@ -7,7 +7,24 @@ import html
 from drake_ivc.report.claims import Claim
 
 
-def page(claims: list[Claim], meta: dict) -> str:
+def _times_table(times: dict) -> str:
+    """Per section: the wall time of its computation (when it ran) and of
+    this call (a reused section costs only its loading)."""
+    if not times:
+        return ""
+    rows = "".join(
+        f"<tr><td>{html.escape(name)}</td><td>{computed:.1f}</td><td>{now:.1f}</td></tr>"
+        for name, (computed, now) in times.items()
+    )
+    total = sum(c for c, _ in times.values())
+    return (
+        "<h3>Time per section (s)</h3><table><tr><td>section</td><td>computed in</td>"
+        f"<td>this call</td></tr>{rows}<tr><td>total</td><td>{total:.1f}</td>"
+        f"<td>{sum(n for _, n in times.values()):.1f}</td></tr></table>"
+    )
+
+
+def page(claims: list[Claim], meta: dict, times: dict | None = None) -> str:
     rows = []
     for c in claims:
         figures = "".join(
@@ -50,6 +67,7 @@ h2 {{ font-size: 1.05em; }}
 <h1>Invariance control for balance: reproduction report</h1>
 <p>Each section states one claim of the thesis (chapter 4), our numbers and figures, and a
 verdict. Summary: {summary}.</p><ul>{meta_rows}</ul>
+{_times_table(times or {})}
 {"".join(rows)}
 </body></html>
 """

@@ -41,6 +41,7 @@ FIGURES = {
     ),
     "g1": lambda results, numbers, folder: figures.g1_figures(results, numbers, folder),
     "ground": lambda results, numbers, folder: figures.ground_figures(results, numbers, folder),
+    "limit": lambda results, numbers, folder: figures.limit_figures(numbers, folder / "fig"),
 }
 
 
@@ -119,9 +120,11 @@ def reproduce(
     start = time.perf_counter()
     preset = preset or ("full" if full else "default")
     numbers = {}
+    times = {}
     for experiment in EXPERIMENTS:
         settings = experiment.settings(PRESETS[preset], numbers)
         key = experiment_key(experiment, settings)
+        section_start = time.perf_counter()
         numbers[experiment.name] = cached(
             folder,
             f"{experiment.name}_{preset}",
@@ -132,6 +135,11 @@ def reproduce(
             if experiment.name in FIGURES
             else None,
         )
+        # Its compute time when it ran (stored), and this call's time.
+        times[experiment.name] = (
+            numbers[experiment.name]["_wall_s"],
+            time.perf_counter() - section_start,
+        )
     claims = all_claims(numbers)
     meta = {
         "preset": preset,
@@ -140,7 +148,7 @@ def reproduce(
             "largest_recovering_a_deg"
         ],
     }
-    write_text(folder / "index.html", page(claims, meta))
+    write_text(folder / "index.html", page(claims, meta, times))
     write_json(folder / "claims.json", [c.__dict__ for c in claims])
     log(f"wrote {folder / 'index.html'}")
     return claims
