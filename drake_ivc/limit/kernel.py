@@ -144,12 +144,15 @@ def limit_basin(
     range_deg_s=120.0,
     slices=SLICES,
     modes=None,
+    independent=True,
     store,
     workers=None,
     scheduler=None,
     progress=True,
 ) -> dict:
-    """The kernel and the controllers' recovered sets on each slice."""
+    """The kernel and the controllers' recovered sets on each slice.
+    ``independent``: run the optimizer on every cell (else only where no
+    controller recovers)."""
     start = time.perf_counter()
     modes = tuple(modes) if modes is not None else controller_modes()
     base = _at_rest_base(scenario)
@@ -178,7 +181,9 @@ def limit_basin(
             for i, m in enumerate(modes)
         }
         by_controller = [any(by_mode[m][c] for m in modes) for c in range(cells)]
-        todo = [c for c in range(cells) if not by_controller[c]]
+        # The optimizer on every cell, not only where no controller recovers:
+        # how much of the kernel it finds alone says how independent it is.
+        todo = range(cells) if independent else [c for c in range(cells) if not by_controller[c]]
         data = scenario_to_data(base)
         answers = run_tasks(
             [
@@ -191,10 +196,13 @@ def limit_basin(
             store=store, workers=workers, scheduler=scheduler, progress=progress,
             description=f"{name}: kernel",
         )  # fmt: skip
-        source = ["controller" if ok else "" for ok in by_controller]
+        by_trajopt = [False] * cells
         for c, answer in zip(todo, answers, strict=True):
-            if answer["recoverable"]:
-                source[c] = "trajopt"
+            by_trajopt[c] = bool(answer["recoverable"])
+        source = [
+            "both" if t and k else "trajopt" if t else "controller" if k else ""
+            for t, k in zip(by_trajopt, by_controller, strict=True)
+        ]
         kernel = [bool(s) for s in source]
         count = int(sum(kernel))
         result["kernel_cells"][name] = count
@@ -224,6 +232,8 @@ def limit_basin(
             "kernel": rows(kernel),
             "source": rows(source),
             "recovered": {m: rows(by_mode[m]) for m in modes},
+            "trajopt": rows(by_trajopt),
+            "trajopt_cells": int(sum(by_trajopt)),
             "solve_s": float(sum(a.get("wall_s", 0.0) for a in answers)),
             "solves": len(todo),
         }

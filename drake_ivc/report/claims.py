@@ -555,8 +555,8 @@ def _claims_limit(n: dict) -> list[Claim]:
     for name, entry in basin["slices"].items():
         fractions = basin["fraction_of_kernel"][name]
         numbers[f"{name}: kernel cells (inner approx.)"] = (
-            f"{basin['kernel_cells'][name]} of {len(entry['kernel']) ** 2} "
-            f"({entry['solves']} trajectory optimizations, {entry['solve_s']:.0f} s)"
+            f"{basin['kernel_cells'][name]} of {len(entry['kernel']) ** 2}; the optimizer alone "
+            f"finds {entry['trajopt_cells']} ({entry['solves']} solves, {entry['solve_s']:.0f} s)"
         )
         numbers[f"{name}: share of the kernel recovered"] = ", ".join(
             f"{mode} {_share(v)}" for mode, v in fractions.items()

@@ -471,7 +471,9 @@ def limit_slices_figure(basin: dict, path) -> None:
             colour, label = _LIMIT_STYLE.get(mode, ("k", mode))
             ax.scatter(A[mask], B[mask], s=sizes.get(mode, 20), c=colour, label=label, alpha=0.8)
         trajopt = np.array(entry["source"]) == "trajopt"
-        ax.scatter(A[trajopt], B[trajopt], s=30, marker="x", c="k", label="kernel only")
+        ax.scatter(A[trajopt], B[trajopt], s=30, marker="x", c="k", label="optimizer only")
+        missed = np.array(entry["source"]) == "controller"
+        ax.scatter(A[missed], B[missed], s=30, marker="+", c="r", label="controllers only")
         if len(a) > 1 and kernel.any() and not kernel.all():
             ax.contour(A, B, kernel, levels=[0.5], colors="k", linewidths=1.4)
         (xa, ya) = entry["axes"]
