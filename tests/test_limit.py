@@ -237,3 +237,33 @@ def test_basin_slices_kernel_contains_every_controller(tmp_path):
     assert rest["recovered"]["invariance"] == rest["static_zmp_inside"]
     # Upright at rest is recovered by every controller.
     assert all(grid[1][1] for grid in rest["recovered"].values())
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["limit", "push", "two_dof_upright"], "has no push"),
+        (["limit", "basin", "--slices", "q1_q2,bogus"], "unknown ['bogus']"),
+        (["limit", "basin", "--grid", "1"], "--grid must be >= 2"),
+        (["limit", "push", "seven_dof_two_pushes", "--push", "5"], "has 2 push(es)"),
+        (["limit", "basin", "--set", "robot.contact=ground"], "welded foot"),
+        (["limit", "basin", "--set", "limit.horizon_s=-1"], "limit.horizon_s"),
+    ],
+)
+def test_limit_cli_refuses_bad_input(argv, message, capsys, tmp_path):
+    from drake_ivc.cli import main
+
+    assert main([*argv, "--output", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_a_non_finite_start_is_refused_before_the_plant_sees_it():
+    answer = jobs.recover(load_scenario("two_dof_upright"), [np.nan, 0.0, 0.0, 0.0])
+    assert answer == {
+        "recoverable": False,
+        "found": False,
+        "reason": "start state not finite",
+        "status": "",
+    }
