@@ -40,7 +40,15 @@ def seven_dof():
 def com_arguments(model, x):
     mass, p_WCcm, v_WCcm = model.calc_com(x)
     W_u, w_0 = model.calc_wrench(x)
-    return dict(mass=mass, p_WCcm=p_WCcm, v_WCcm=v_WCcm, W_u=W_u, w_0=w_0, gravity=model.gravity)
+    return dict(
+        mass=mass, p_WCcm=p_WCcm, v_WCcm=v_WCcm, L_WCcm=model.calc_angular_momentum(x),
+        p_WFo=model.p_WFo, W_u=W_u, w_0=w_0, gravity=model.gravity,
+    )  # fmt: skip
+
+
+def pendulum_arguments(com):
+    """capture_point_map's arguments (without the angular momentum's)."""
+    return {k: v for k, v in com.items() if k not in ("L_WCcm", "p_WFo")}
 
 
 def random_state(rng, offset, q_spread=0.3, v_spread=1.0):
@@ -71,6 +79,27 @@ def test_com_state_is_the_welded_plants(seven_dof, rng):
         np.testing.assert_allclose(v_WCcm, c_dot, atol=1e-12)
 
 
+def test_angular_momentum_is_the_welded_plants(seven_dof, rng):
+    plant, model, _, offset = seven_dof
+    context = plant.CreateDefaultContext()
+    nq = plant.num_positions()
+    for _ in range(5):
+        x = random_state(rng, offset)
+        plant.SetPositions(context, x[:nq])
+        plant.SetVelocities(context, x[nq:])
+        c = plant.CalcCenterOfMassPositionInWorld(context)
+        L = plant.CalcSpatialMomentumInWorldAboutPoint(context, c).rotational()
+        np.testing.assert_allclose(model.calc_angular_momentum(x), L, atol=1e-12)
+
+
+def plant_momentum_capture_point(plant, context, q, v, kappa):
+    """ξ_κ = ξ − κ σ(L) / (m c_z ω), σ(L) = (−L_y, L_x), from the plant."""
+    xi, c, _ = plant_capture_point(plant, context, q, v)
+    L = plant.CalcSpatialMomentumInWorldAboutPoint(context, c).rotational()
+    m = plant.CalcTotalMass(context)
+    return xi - kappa * np.array([-L[1], L[0]]) / (m * c[2] * math.sqrt(G / c[2]))
+
+
 def test_barrier_rows_against_the_plants_com_by_finite_differences(seven_dof, rng):
     """At random states and commands u: ξ from the plant's CoM; ξ̇(u) by a
     central difference of ξ along q(t) = q + v t + ½ u t² (q̈ = u); c̈(u)
@@ -98,7 +127,7 @@ def test_barrier_rows_against_the_plants_com_by_finite_differences(seven_dof, rn
         xi_dot = (ahead - behind) / (2 * dt)
 
         com = com_arguments(model, x)
-        omega, xi_model, J, xi_dot_0 = capture_point_map(**com)
+        omega, xi_model, J, xi_dot_0 = capture_point_map(**pendulum_arguments(com))
         assert omega == pytest.approx(math.sqrt(G / c[2]), rel=1e-12)
         np.testing.assert_allclose(xi_model, xi, atol=1e-12)
         f = com["W_u"][3:] @ u + com["w_0"][3:]
@@ -106,9 +135,43 @@ def test_barrier_rows_against_the_plants_com_by_finite_differences(seven_dof, rn
         np.testing.assert_allclose(J @ u + xi_dot_0, xi_dot, atol=1e-7)
         for rate in (0.0, 3.0):
             gamma = rate if rate > 0 else omega
-            A, b = capture_constraints(sole=sole, margin_m=margin, rate=rate, **com)
             expected = sole.normals @ xi_dot - gamma * (sole.offsets - margin - sole.normals @ xi)
+            A, b = capture_constraints(
+                sole=sole, margin_m=margin, rate=rate, momentum_share=0.0, **com
+            )
             np.testing.assert_allclose(A @ u - b, expected, atol=1e-7)
+
+
+def test_momentum_barrier_rows_against_the_plant_by_finite_differences(seven_dof, rng):
+    """The rows on ξ_κ (momentum_share κ): ξ_κ from the plant's CoM and
+    centroidal angular momentum, its rate by a central difference along
+    q(t) = q + v t + ½ u t² (q̈ = u)."""
+    plant, model, sole, offset = seven_dof
+    context = plant.CreateDefaultContext()
+    nq = plant.num_positions()
+    margin, dt = 0.002, 1e-4
+    for _ in range(6):
+        x = random_state(rng, offset)
+        q, v = x[:nq], x[nq:]
+        u = rng.normal(size=nq) * 5.0
+        com = com_arguments(model, x)
+        for kappa in (0.3, 1.0):
+            xi = plant_momentum_capture_point(plant, context, q, v, kappa)
+            ahead = plant_momentum_capture_point(
+                plant, context, q + v * dt + 0.5 * u * dt**2, v + u * dt, kappa
+            )
+            behind = plant_momentum_capture_point(
+                plant, context, q - v * dt + 0.5 * u * dt**2, v - u * dt, kappa
+            )
+            xi_dot = (ahead - behind) / (2 * dt)
+            for rate in (0.0, 3.0):
+                gamma = rate if rate > 0 else math.sqrt(G / com["p_WCcm"][2])
+                A, b = capture_constraints(
+                    sole=sole, margin_m=margin, rate=rate, momentum_share=kappa, **com
+                )
+                n, d = sole.normals, sole.offsets
+                expected = n @ xi_dot - gamma * (d - margin - n @ xi)
+                np.testing.assert_allclose(A @ u - b, expected, atol=1e-7)
 
 
 def soft_qp_by_drake(zmp_map, sole, soft, u_nom, w, margin):
@@ -166,8 +229,10 @@ def test_capture_filter_agrees_with_mathematical_program_where_the_barrier_binds
 def test_capture_mode_reports_a_step_corrective_exactly_when_u_differs(seven_dof, rng):
     plant, model, sole, offset = seven_dof
     kinds = set()
-    for _ in range(40):
-        x = random_state(rng, offset, v_spread=2.0)
+    for i in range(40):
+        # Slow states too: at 2 rad/s the upper body's momentum alone puts ξ_κ
+        # beyond an edge.
+        x = random_state(rng, offset, v_spread=(0.2, 2.0)[i % 2])
         u_nom = rng.normal(size=len(offset)) * 3.0
         d = decide(
             zmp_map=model.calc(x), sole=sole, u_nom=u_nom, u_cur=u_nom,
@@ -189,6 +254,15 @@ def test_dance_under_capture_is_nominal_on_99_percent_of_the_steps():
     assert steps >= 4999
     assert s["corrective_steps"] <= 0.01 * steps
     assert s["max_zmp_violation_m"] <= 1e-9
+
+
+def test_two_pushes_under_capture_survives_the_lateral_push():
+    """seven_dof_two_pushes as the scenario has it (2.6 N·s along x at 1 s,
+    2.3 N·s along y at 3 s, the dance going on): the barrier on ξ_κ
+    balances; the plain ξ (κ = 0) fell at 4.6 s."""
+    result = simulate(load_scenario("seven_dof_two_pushes", ["controller.mode=capture"]))
+    assert result.summary["outcome"] == "balanced"
+    assert result.summary["max_zmp_violation_m"] <= 1e-9
 
 
 def test_capture_mode_wires_the_com_state_only_in_capture_mode():

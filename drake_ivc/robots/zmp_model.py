@@ -149,6 +149,18 @@ class ZmpModel:
         v_WCcm = copy.CalcCenterOfMassTranslationalVelocityInWorld(context)
         return self._mass, np.array(p_WCcm, dtype=float), np.array(v_WCcm, dtype=float)
 
+    def calc_angular_momentum(self, x) -> np.ndarray:
+        """L_WCcm: the centroidal angular momentum (about the CoM, world) at
+        the welded robot's state x. The floating copy's base rows of M times
+        v are its spatial momentum about the foot's origin Fo (the base at
+        rest): L_Fo = W_u[:3] v and m ċ = W_u[3:] v, so
+        L_WCcm = L_Fo − (c − p_Fo) × m ċ."""
+        W_u, _ = self.calc_wrench(x)
+        v = np.asarray(x, dtype=float)[-self._nv :]
+        L_Fo, P = W_u[:3] @ v, W_u[3:] @ v
+        _, p_WCcm, _ = self.calc_com(x)
+        return L_Fo - np.cross(p_WCcm - self._p_WFo, P)
+
     @property
     def gravity(self) -> np.ndarray:
         """The gravity vector g_W (m/s²) the model's dynamics use."""

@@ -26,6 +26,10 @@ FEASIBILITY_TOL = 1e-12  # scaled constraint units
 # The capture mode's slack weight ρ: a soft row's violation s costs ½ρs²
 # beside ½‖y‖² (y = W⁻¹(u − u_nom), rad/s²; s in m/s).
 SLACK_WEIGHT = 1e6
+# The capture mode's momentum share κ (docs/method.md §12): its barrier is on
+# ξ_κ = ξ − κ σ(L)/(m c_z ω). κ = λ/(λ + ω) if the upper body's angular
+# momentum is given back at the rate λ; ½: at the pendulum's own rate ω.
+CAPTURE_MOMENTUM_SHARE = 0.5
 
 
 @dataclass
@@ -147,15 +151,46 @@ def capture_point_map(*, mass, p_WCcm, v_WCcm, W_u, w_0, gravity):
     return omega, xi, J, xi_dot_0
 
 
-def capture_constraints(*, sole, margin_m=0.0, rate=0.0, **com):
+def _skew(r):
+    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+
+
+# σ(L) = (−L_y, L_x): how a centroidal angular momentum's rate moves c̈_xy
+# (c̈_xy = ω² (c_xy − p) + σ(L̇) / (m c_z), the sole on z = 0).
+_SIGMA = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
+
+
+def capture_constraints(
+    *, sole, margin_m=0.0, rate=0.0, momentum_share=0.0, L_WCcm=None, p_WFo=None, **com
+):  # fmt: skip
     """Rows (A, b) of A u ≤ b: the capture point's control-barrier condition
     n_i·ξ̇(u) ≤ γ (d_i − margin − n_i·ξ) for every sole edge i (docs/method.md
     §12); no rows when the CoM is not above the ground. ``com``:
-    capture_point_map's arguments. γ = ``rate`` (1/s), or ω when rate is 0."""
+    capture_point_map's arguments. γ = ``rate`` (1/s), or ω when rate is 0.
+
+    ``momentum_share`` κ > 0 (with the centroidal angular momentum
+    ``L_WCcm`` and the wrench map's moment point ``p_WFo``): the barrier is
+    on ξ_κ = ξ − κ σ(L) / (m c_z ω) instead, the capture point once a share
+    κ of the upper body's angular momentum has been given back (κ = 1: all
+    of it at once), with L̇(u) = n_Fo(u) + (p_Fo − c) × f(u) from the same
+    wrench map (gravity has no moment about the CoM). Without ``L_WCcm``,
+    the rows are ξ's."""
     cp = capture_point_map(**com)
     if cp is None:
         return np.zeros((0, np.shape(com["W_u"])[1])), np.zeros(0)
     omega, xi, J, xi_dot_0 = cp
+    if momentum_share > 0.0 and L_WCcm is not None:
+        W_u, w_0 = np.asarray(com["W_u"]), np.asarray(com["w_0"])
+        c, v = np.asarray(com["p_WCcm"], float), np.asarray(com["v_WCcm"], float)
+        k = momentum_share / (com["mass"] * c[2] * omega)
+        R = _skew(np.asarray(p_WFo, float) - c)
+        L_dot_u = W_u[:3] + R @ W_u[3:]
+        L_dot_0 = w_0[:3] + R @ w_0[3:]
+        shift = k * (_SIGMA @ np.asarray(L_WCcm, float))
+        xi = xi - shift
+        J = J - k * (_SIGMA @ L_dot_u)
+        # d/dt 1/(c_z ω) = −(ċ_z / (2 c_z)) / (c_z ω).
+        xi_dot_0 = xi_dot_0 - k * (_SIGMA @ L_dot_0) + shift * v[2] / (2.0 * c[2])
     gamma = rate if rate > 0.0 else omega
     n = sole.normals
     return n @ J, gamma * (sole.offsets - margin_m - n @ xi) - n @ xi_dot_0

@@ -29,8 +29,13 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_ivc.systems.corrective import SingularConstraint, line_gram, point_gram_solve
-from drake_ivc.systems.qp import capture_constraints, contact_wrench_constraints, qp_filter
-from drake_ivc.systems.zmp import ZmpAffineMap
+from drake_ivc.systems.qp import (
+    CAPTURE_MOMENTUM_SHARE,
+    capture_constraints,
+    contact_wrench_constraints,
+    qp_filter,
+)
+from drake_ivc.systems.zmp import COM_STATE_SIZE, ZmpAffineMap
 
 MODES = ("nominal", "basic", "invariance", "qp", "capture")
 # The modes that solve the QP filter at every step.
@@ -113,6 +118,8 @@ class SwitchConfig:
     margin_m: float = 0.0  # distance kept inside every edge, m
     min_normal_force_N: float = 1.0  # the QP's lower bound on D(u), N
     capture_rate: float = 0.0  # capture: the barrier's rate γ, 1/s (0: ω at the state)
+    # capture: the share κ of the angular momentum the barrier's ξ_κ gives back
+    capture_momentum_share: float = CAPTURE_MOMENTUM_SHARE
 
 
 def _make(u, mode, edges, p, h, p_nom, max_h_nom, **flags) -> Decision:
@@ -168,8 +175,9 @@ def decide(
             if capture is None:
                 raise ValueError("decide: the capture mode needs the CoM state (capture=)")
             soft = capture_constraints(
-                **capture, sole=sole, margin_m=config.margin_m, rate=config.capture_rate
-            )
+                **capture, sole=sole, margin_m=config.margin_m, rate=config.capture_rate,
+                momentum_share=config.capture_momentum_share,
+            )  # fmt: skip
         return _qp_decision(zmp_map, sole, u_nom, config, p_nom, max_h_nom, torque, wrench, soft)
     return _CorrectiveCandidates(zmp_map, sole, u_nom, config, p_nom, h_nom).choose(u_cur)
 
@@ -373,7 +381,9 @@ class InvarianceSwitch(LeafSystem):
             else None
         )
         self._gravity = None if gravity is None else np.asarray(gravity, dtype=float)
-        self._com_port = self.DeclareVectorInputPort("com_state", 7) if capture else None
+        self._com_port = (
+            self.DeclareVectorInputPort("com_state", COM_STATE_SIZE) if capture else None
+        )
         # u_cur starts at zero ("hold still"); the first update is at t = 0,
         # before the plant integrates at all.
         self._u_state = self.DeclareDiscreteState(nv)
@@ -476,8 +486,8 @@ class InvarianceSwitch(LeafSystem):
                 if not math.isfinite(com.sum() + w_0.sum()):
                     return None
                 capture = dict(
-                    mass=com[0], p_WCcm=com[1:4], v_WCcm=com[4:7], W_u=W_u, w_0=w_0,
-                    gravity=self._gravity,
+                    mass=com[0], p_WCcm=com[1:4], v_WCcm=com[4:7], L_WCcm=com[7:10],
+                    p_WFo=com[10:13], W_u=W_u, w_0=w_0, gravity=self._gravity,
                 )  # fmt: skip
         return decide(
             zmp_map=zmp_map, sole=self._sole, u_nom=u_nom, u_cur=u_cur, config=config,

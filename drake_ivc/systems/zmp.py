@@ -104,6 +104,11 @@ class ZmpAffineMap:
         return math.isfinite(ND_0[0] + ND_0[1] + ND_0[2])
 
 
+# The ``com_state`` port: m, p_WCcm, v_WCcm, L_WCcm (the centroidal angular
+# momentum) and p_WFo (the wrench map's moment point, the held foot's origin).
+COM_STATE_SIZE = 13
+
+
 class ZmpEstimator(LeafSystem):
     """The ZMP's affine map at the current state (what the switch needs).
 
@@ -123,7 +128,7 @@ class ZmpEstimator(LeafSystem):
     ``torque_map``, a second port carries M(q) (row by row) and n(q, q̇);
     with ``wrench_map``, ``contact_wrench_map`` carries the ground's wrench
     on the held foot (W_u row by row, then w_0); with ``com_state``, that
-    port carries (m, p_WCcm, v_WCcm), all NaN for a non-finite state.
+    port carries (m, p_WCcm, v_WCcm, L_WCcm, p_WFo), all NaN for a non-finite state.
 
     Args:
         zmp_model: the controller's ZmpModel of the robot.
@@ -152,16 +157,18 @@ class ZmpEstimator(LeafSystem):
         if com_state:
             # The capture mode's mass, CoM position and velocity (world).
             self.DeclareVectorOutputPort(
-                "com_state", 7, self._CalcComState, prerequisites_of_calc=state
+                "com_state", COM_STATE_SIZE, self._CalcComState, prerequisites_of_calc=state
             )
 
     def _CalcComState(self, context, output: BasicVector):
         x = self._state_port.Eval(context)
         if not math.isfinite(x.sum()):
-            output.SetFromVector(np.full(7, np.nan))  # (Drake aborts on it)
+            output.SetFromVector(np.full(COM_STATE_SIZE, np.nan))  # (Drake aborts on it)
             return
-        mass, p_WCcm, v_WCcm = self._zmp_model.calc_com(x)
-        output.SetFromVector(np.concatenate([[mass], p_WCcm, v_WCcm]))
+        model = self._zmp_model
+        mass, p_WCcm, v_WCcm = model.calc_com(x)
+        L_WCcm = model.calc_angular_momentum(x)
+        output.SetFromVector(np.concatenate([[mass], p_WCcm, v_WCcm, L_WCcm, model.p_WFo]))
 
     def _CalcMap(self, context, output: BasicVector):
         output.SetFromVector(self._zmp_model.calc_vector(self._state_port.Eval(context)))
