@@ -115,6 +115,11 @@ def _parser() -> argparse.ArgumentParser:
     limit_push.add_argument("scenario", help="built-in name or YAML file (with a push)")
     limit_push.add_argument("--directions", type=int, default=8)
     limit_push.add_argument(
+        "--angles-deg",
+        default=None,
+        help="comma-separated directions, deg (instead of --directions)",
+    )
+    limit_push.add_argument(
         "--tolerance", type=float, default=0.05, help="bisection tolerance, N·s"
     )
     limit_push.add_argument(
@@ -213,9 +218,16 @@ def _cmd_limit(args) -> int:
             raise DrakeIvcError(f"--push: the scenario has {len(scenario.pushes)} push(es)")
         if args.directions < 1 or not args.tolerance > 0:
             raise DrakeIvcError("--directions must be >= 1 and --tolerance > 0")
+        angles = None
+        if args.angles_deg:
+            try:
+                angles = [float(a) for a in args.angles_deg.split(",")]
+            except ValueError:
+                raise DrakeIvcError(f"--angles-deg: not numbers: {args.angles_deg!r}") from None
         table = limit_push(
-            scenario, directions=args.directions, push=args.push, tol=args.tolerance, **common
-        )
+            scenario, directions=args.directions, angles_deg=angles, push=args.push,
+            tol=args.tolerance, **common,
+        )  # fmt: skip
         kernel = [r["kernel_Ns"] for r in table["directions"]]
         return _write_sweep(
             args, table, "limit_push", limit_push_figure,

@@ -79,7 +79,7 @@ def test_far_beyond_the_bound_is_not_recoverable(lip_scenario):
 def solved():
     """A fast forward start of the 2-DOF pendulum, recovered."""
     scenario = load_scenario("two_dof_upright")
-    robot, zmp_model, problem, rows, _ = jobs._MODELS.get(scenario, margin_m=0.001)
+    robot, zmp_model, problem, rows, _, _ = jobs._MODELS.get(scenario, margin_m=0.001)
     x0 = np.radians([0.0, 10.0, 0.0, 60.0])
     result = solve_recovery(problem, rows, x0)
     assert result.found
@@ -237,6 +237,15 @@ def test_basin_slices_kernel_contains_every_controller(tmp_path):
     assert rest["recovered"]["invariance"] == rest["static_zmp_inside"]
     # Upright at rest is recovered by every controller.
     assert all(grid[1][1] for grid in rest["recovered"].values())
+    # A rerun reads every run and solve from the store: nothing recomputed.
+    stored = sorted(p.name for p in tmp_path.iterdir())
+    again = limit_basin(
+        load_scenario("two_dof_upright"), grid=3, slices=("q2_q2dot", "q1_q2"), store=tmp_path,
+        workers=1, progress=False,
+    )  # fmt: skip
+    assert sorted(p.name for p in tmp_path.iterdir()) == stored
+    assert again["slices"] == result["slices"]
+    assert again["wall_s"] < result["wall_s"] / 5
 
 
 @pytest.mark.parametrize(

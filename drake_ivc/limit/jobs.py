@@ -22,9 +22,18 @@ import time
 import numpy as np
 
 from drake_ivc.limit.certificate import check_fine, replay
-from drake_ivc.limit.transcription import WrenchRows, problem_of, solve_recovery, warm_start
+from drake_ivc.limit.transcription import (
+    ClearanceRows,
+    WrenchRows,
+    problem_of,
+    solve_recovery,
+    warm_start,
+)
 from drake_ivc.scenario import Scenario, bind, vary
 
+# After a failed certificate: again from the trajectory found with the
+# margin times these, in turn.
+MARGIN_STEPS = (3.0, 10.0)
 # The controllers whose runs warm-start a second attempt, in order.
 WARM_MODES = ("capture", "invariance")
 
@@ -61,7 +70,10 @@ class _Models:
                 if scenario.robot.fall_rule == "link_below_ground"
                 else None
             )
-            self._built[key] = (robot, zmp_model, problem, rows, clearance)
+            above = (
+                None if clearance is None else ClearanceRows(plant=robot.plant, clearance=clearance)
+            )
+            self._built[key] = (robot, zmp_model, problem, rows, clearance, above)
         return self._built[key]
 
 
@@ -136,20 +148,25 @@ def recover(scenario: Scenario, x0) -> dict:
 
     warm = next((mode for mode in WARM_MODES if mode in MODES), None)
     # From a blend to rest; then from the warm mode's run; after a failed
-    # certificate (the ZMP between knots), from the trajectory found with
-    # three times the margin.
+    # certificate (the ZMP between knots, the feedback's correction), from
+    # the trajectory found with 3, then 10 times the margin.
     plan = [(None, margin), (warm, margin)]
     logs, found = None, None
     while plan:
         mode, margin_m = plan.pop(0)
-        robot, zmp_model, problem, rows, clearance = _MODELS.get(scenario, margin_m=margin_m)
+        robot, zmp_model, problem, rows, clearance, above = _MODELS.get(scenario, margin_m=margin_m)
         if mode == "found":
             guess = found
         else:
             if mode is not None and logs is None:
                 logs = _controller_logs(scenario, x0, mode, problem.horizon_s)
             guess = warm_start(problem, x0, logs if mode is not None else None)
-        solved = solve_recovery(problem, rows, x0, guess=guess)
+        # The blend gets a third of the iterations: where it does not converge
+        # fast, the warm mode's run is the better start (measured on the 7-DOF).
+        iterations = problem.solver_iterations // 3 if mode is None else None
+        solved = solve_recovery(
+            problem, rows, x0, guess=guess, clearance=above, iterations=iterations
+        )
         attempt = {"warm": mode or "blend", "margin_m": margin_m, "status": solved.status,
                    "solve_s": solved.wall_s}  # fmt: skip
         attempts.append(attempt)
@@ -173,9 +190,10 @@ def recover(scenario: Scenario, x0) -> dict:
             answer["reason"] = (
                 f"fine check: {fine.reason}" if played is None else f"replay: {played.reason}"
             )
-            if margin_m == margin:
+            if margin_m < MARGIN_STEPS[-1] * margin:
                 # Again from the trajectory found, further inside the sole.
-                found, plan = solved.trajectory, [("found", 3 * margin)]
+                step = next(f for f in MARGIN_STEPS if f * margin > margin_m)
+                found, plan = solved.trajectory, [("found", step * margin)]
             continue
         answer.update(
             recoverable=True,

@@ -157,6 +157,33 @@ class WrenchRows:
         return c, J
 
 
+class ClearanceRows:
+    """The link_below_ground rule as rows c(q) = −z_j(q) ≤ 0 over the
+    clearance check's points (robots/clearance.py), with their Jacobian
+    −∂z/∂q from the welded plant."""
+
+    def __init__(self, *, plant, clearance):
+        self._plant = plant
+        self._context = plant.CreateDefaultContext()
+        self._frames = clearance._frames
+        self.num_rows = sum(p_BQ.shape[1] for _, p_BQ in self._frames)
+
+    def eval(self, q) -> tuple[np.ndarray, np.ndarray]:
+        from pydrake.multibody.tree import JacobianWrtVariable
+
+        plant, context = self._plant, self._context
+        plant.SetPositions(context, q)
+        world = plant.world_frame()
+        c, J = [], []
+        for frame, p_BQ in self._frames:
+            c.append(-plant.CalcPointsPositions(context, frame, p_BQ, world)[2])
+            Jv = plant.CalcJacobianTranslationalVelocity(
+                context, JacobianWrtVariable.kQDot, frame, p_BQ, world, world
+            )  # (3k, n): rows x, y, z of each point in turn
+            J.append(-Jv[2::3])
+        return np.concatenate(c), np.vstack(J)
+
+
 @dataclass
 class Trajectory:
     """A command history held over knot intervals and the states it gives."""
@@ -216,9 +243,12 @@ def warm_start(problem: RecoveryProblem, x0, logs=None) -> Trajectory:
 
 
 def solve_recovery(
-    problem: RecoveryProblem, rows: WrenchRows, x0, *, guess: Trajectory | None = None
-) -> SolveResult:
-    """The transcription solved by SNOPT from ``guess`` (default warm_start)."""
+    problem: RecoveryProblem, rows: WrenchRows, x0, *, guess: Trajectory | None = None,
+    clearance: ClearanceRows | None = None, iterations: int | None = None,
+) -> SolveResult:  # fmt: skip
+    """The transcription solved by SNOPT from ``guess`` (default warm_start);
+    ``clearance``: every link above the ground at every knot too;
+    ``iterations``: SNOPT's major iterations (default the problem's)."""
     start = time.perf_counter()
     n, N = rows.n, problem.num_knots
     h = np.asarray(problem.intervals, float) * problem.period_s
@@ -285,16 +315,23 @@ def solve_recovery(
         return f
 
     lower, upper = np.full(m, -np.inf), np.zeros(m)
-    shortest = min(problem.intervals)
     for k in range(N):
-        # u_k admissible where it starts and where it ends, and in the middle
-        # of the longer intervals (the ZMP drifts more while u is held).
+        # u_k admissible where it starts, in the middle and where it ends
+        # (the ZMP drifts while u is held).
         prog.AddConstraint(admissible, lower, upper, np.concatenate([q[k], v[k], u[k]]))
         prog.AddConstraint(admissible, lower, upper, np.concatenate([q[k + 1], v[k + 1], u[k]]))
-        if problem.intervals[k] > shortest:
-            prog.AddConstraint(
-                admissible_mid(h[k]), lower, upper, np.concatenate([q[k], v[k], u[k]])
-            )
+        prog.AddConstraint(admissible_mid(h[k]), lower, upper, np.concatenate([q[k], v[k], u[k]]))
+    if clearance is not None:
+
+        def above(z):
+            if z.dtype == object:
+                c, J = clearance.eval(ExtractValue(z)[:, 0])
+                return InitializeAutoDiff(c, J @ ExtractGradient(z))
+            return clearance.eval(z)[0]
+
+        bound = np.zeros(clearance.num_rows)
+        for k in range(1, N + 1):
+            prog.AddConstraint(above, np.full(clearance.num_rows, -np.inf), bound, q[k])
     # No cost: a feasibility problem (SNOPT stops at the first admissible
     # history; an effort cost made the 7-DOF solves five times slower).
     guess = guess if guess is not None else warm_start(problem, x0)
@@ -306,8 +343,9 @@ def solve_recovery(
     sid = solver.solver_id()
     options.SetOption(sid, "Major feasibility tolerance", 1e-7)
     options.SetOption(sid, "Major optimality tolerance", 1e-3)
-    options.SetOption(sid, "Major iterations limit", problem.solver_iterations)
-    options.SetOption(sid, "Iterations limit", 50 * problem.solver_iterations)
+    iterations = iterations or problem.solver_iterations
+    options.SetOption(sid, "Major iterations limit", iterations)
+    options.SetOption(sid, "Iterations limit", 50 * iterations)
     result = solver.Solve(prog, None, options)
     info = result.get_solver_details().info
     trajectory = Trajectory(

@@ -19,3 +19,8 @@ controller:
 start_on_reference: true           # q(0) = q_des(0), q̇(0) = q̇_des(0)
 initial_q_deg: [5, 20, -20, 0, 20, -90, -90]
 duration_s: 5.0
+limit:
+  # The model has no joint limits: the LIP-plus-flywheel bound assumes each
+  # hip (and knee) turns the upper body at most 45° (torque unlimited, as
+  # in the model). An assumption, not a number of the thesis.
+  flywheel_theta_max_deg: 45.0

@@ -21,3 +21,8 @@ initial_q_deg: [5, 20, -20, 0, 20, -90, -90]
 duration_s: 5.0
 pushes:                            # at the middle of the torso (sdf/README.md)
   - {time_s: 1.0, impulse_Ns: [3.0, 0.0, 0.0], duration_s: 0.01, body: torso, p_BoBq_B: [0.0, 0.0, 0.15]}
+limit:
+  # The model has no joint limits: the LIP-plus-flywheel bound assumes each
+  # hip (and knee) turns the upper body at most 45° (torque unlimited, as
+  # in the model). An assumption, not a number of the thesis.
+  flywheel_theta_max_deg: 45.0
