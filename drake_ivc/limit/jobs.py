@@ -7,7 +7,10 @@ A job is plain data:
 - ``{"kind": "recover", "q": [...], "v": [...]}`` (rad, rad/s): a start state;
 - ``{"kind": "push", "angle_deg": θ, "impulse_Ns": J, "push": i}``: the state
   at the scenario's push i under its own controller until then, plus the
-  velocity change of an impulse J along θ at that push's body point.
+  velocity change of an impulse J along θ at that push's body point; here a
+  warm mode's run that recovers it counts first (as the controllers' basins
+  do in limit_basin, where the optimizer runs on every cell alone); with
+  ``"mode": m``, only whether controller m's run recovers it.
 
 The answer: ``recoverable`` (found and certified), with how (``found``,
 ``reason`` of the last failed check, solver status, times).
@@ -112,30 +115,31 @@ def post_push_state(scenario: Scenario, *, push: int, angle_deg: float, impulse_
     return np.concatenate([q, v + dv]), fell
 
 
-def _controller_logs(scenario: Scenario, x0, mode: str, horizon_s: float):
-    """A controller's run from x0 over the horizon (its logs), the warm start."""
+def _controller_run(scenario: Scenario, x0, mode: str):
+    """A controller's run from x0 holding the mean posture over the horizon
+    (stopped once settled): whether it recovers x0 (limit/kernel.recovered),
+    and its logs (a warm start)."""
+    from drake_ivc.limit.kernel import at_rest_base, recovered
     from drake_ivc.simulation import simulate
 
     n = len(x0) // 2
     start = vary(
-        scenario,
+        at_rest_base(scenario),
         {
             "controller.mode": mode,
             "initial_q_deg": [float(a) for a in np.degrees(x0[:n])],
             "initial_qdot_deg_s": [float(a) for a in np.degrees(x0[n:])],
-            "start_on_reference": False,
-            "pushes": [],
-            "reference.amplitude_deg": [0.0] * n,
-            "duration_s": horizon_s,
         },
     )
-    return simulate(start).logs
+    result = simulate(start)
+    return recovered(result.summary, start), result.logs
 
 
-def recover(scenario: Scenario, x0) -> dict:
+def recover(scenario: Scenario, x0, *, controllers: bool = False) -> dict:
     """Whether x0 is recoverable: a found trajectory that passes both
-    certificates. Attempts: from a blend to rest; from each warm mode's run;
-    from that run again with three times the ZMP margin."""
+    certificates (attempts below), or, with ``controllers``, first a warm
+    mode's run from x0 that recovers it (the run is an admissible history,
+    checked at every control step by the Drake plant)."""
     start = time.perf_counter()
     x0 = np.asarray(x0, float)
     attempts = []
@@ -147,11 +151,20 @@ def recover(scenario: Scenario, x0) -> dict:
     from drake_ivc.systems.switch import MODES
 
     warm = next((mode for mode in WARM_MODES if mode in MODES), None)
+    logs = None
+    if controllers:
+        for mode in [m for m in WARM_MODES if m in MODES]:
+            ok, run_logs = _controller_run(scenario, x0, mode)
+            logs = run_logs if mode == warm else logs
+            if ok:
+                answer.update(recoverable=True, certified_by=f"controller: {mode}")
+                answer["wall_s"] = time.perf_counter() - start
+                return answer
     # From a blend to rest; then from the warm mode's run; after a failed
     # certificate (the ZMP between knots, the feedback's correction), from
     # the trajectory found with 3, then 10 times the margin.
     plan = [(None, margin), (warm, margin)]
-    logs, found = None, None
+    found = None
     while plan:
         mode, margin_m = plan.pop(0)
         robot, zmp_model, problem, rows, clearance, above = _MODELS.get(scenario, margin_m=margin_m)
@@ -159,7 +172,7 @@ def recover(scenario: Scenario, x0) -> dict:
             guess = found
         else:
             if mode is not None and logs is None:
-                logs = _controller_logs(scenario, x0, mode, problem.horizon_s)
+                logs = _controller_run(scenario, x0, mode)[1]
             guess = warm_start(problem, x0, logs if mode is not None else None)
         # The blend gets a third of the iterations: where it does not converge
         # fast, the warm mode's run is the better start (measured on the 7-DOF).
@@ -197,6 +210,7 @@ def recover(scenario: Scenario, x0) -> dict:
             continue
         answer.update(
             recoverable=True,
+            certified_by="trajectory optimization",
             reason="",
             worst_zmp_h_m=max(fine.worst_zmp_h_m, played.worst_zmp_h_m),
             min_load_N=min(fine.min_load_N, played.min_load_N),
@@ -220,5 +234,8 @@ def run_job(scenario: Scenario, job: dict) -> dict:
         )
         if fell:
             return {"recoverable": False, "found": False, "reason": "fell before the push"}
-        return recover(scenario, x0)
+        if "mode" in job:  # one controller, by the kernel's criterion
+            ok, _ = _controller_run(scenario, x0, job["mode"])
+            return {"recoverable": bool(ok), "certified_by": f"controller: {job['mode']}"}
+        return recover(scenario, x0, controllers=True)
     raise ValueError(f"unknown limit job kind {kind!r}")

@@ -64,7 +64,7 @@ def recovered(summary: dict, scenario: Scenario) -> bool:
     )
 
 
-def _at_rest_base(scenario: Scenario) -> Scenario:
+def at_rest_base(scenario: Scenario) -> Scenario:
     """The scenario held at its mean posture (no dance, no push), over T;
     stopped early once settled (the classification cannot change after)."""
     lim = scenario.limit
@@ -155,7 +155,7 @@ def limit_basin(
     controller recovers)."""
     start = time.perf_counter()
     modes = tuple(modes) if modes is not None else controller_modes()
-    base = _at_rest_base(scenario)
+    base = at_rest_base(scenario)
     result = {
         "scenario": scenario.name,
         "kernel": "inner approximation",
@@ -382,23 +382,33 @@ def limit_push(
     }
     data = scenario_to_data(scenario)
 
-    def kernel_passes(items, label):
-        answers = run_tasks(
-            [
-                Task(
-                    scenario=data,
-                    job={"kind": "push", "push": push, "angle_deg": float(np.degrees(thetas[k])),
-                         "impulse_Ns": float(J)},
-                )  # fmt: skip
-                for k, J in items
-            ],
-            store=store, workers=workers, scheduler=scheduler, progress=progress,
-            description=f"kernel push ({label})",
-        )  # fmt: skip
-        return [a["recoverable"] for a in answers]
+    def job_passes(extra, what):
+        def passes(items, label):
+            answers = run_tasks(
+                [
+                    Task(
+                        scenario=data,
+                        job={"kind": "push", "push": push,
+                             "angle_deg": float(np.degrees(thetas[k])), "impulse_Ns": float(J),
+                             **extra},
+                    )  # fmt: skip
+                    for k, J in items
+                ],
+                store=store, workers=workers, scheduler=scheduler, progress=progress,
+                description=f"{what} ({label})",
+            )  # fmt: skip
+            return [a["recoverable"] for a in answers]
+
+        return passes
 
     keys = list(range(directions))
-    kernel = _bisect(keys, hi, tol, kernel_passes)
+    kernel = _bisect(keys, hi, tol, job_passes({}, "kernel push"))
+    # Each controller by the kernel's criterion: from the post-push state,
+    # holding the mean posture, at rest within the horizon.
+    to_rest = {
+        mode: _bisect(keys, hi, tol, job_passes({"mode": mode}, f"{mode} to rest"))
+        for mode in modes
+    }
     survived = {}
     for mode in modes:
 
@@ -424,6 +434,7 @@ def limit_push(
         }
         for mode in modes:
             row[f"{mode}_Ns"] = survived[mode][k][0]
+            row[f"{mode}_to_rest_Ns"] = to_rest[mode][k][0]
         rows.append(row)
     p = scenario.pushes[push]
     return {
@@ -438,8 +449,9 @@ def limit_push(
         "rest_criterion": (
             f"kernel: at rest within {scenario.limit.rest_tolerance_deg} deg and "
             f"{scenario.limit.rest_tolerance_deg_s} deg/s of the mean posture within "
-            f"{scenario.limit.horizon_s} s of the push; controllers: the scenario as it is "
-            "(its dance goes on), balanced to its end"
+            f"{scenario.limit.horizon_s} s of the push; <mode>_Ns: the scenario as it is "
+            "(its dance goes on), balanced to its end; <mode>_to_rest_Ns: the kernel's "
+            "criterion (from the post-push state, holding the mean posture)"
         ),
         "flywheel": assumed,
         "tolerance_Ns": tol,

@@ -603,17 +603,20 @@ def _claims_limit(n: dict) -> list[Claim]:
                 f"LIP {r['lip_bound_Ns']:.2f} | LIP+flywheel "
                 f"{'unbounded' if fly is None else f'{fly:.2f}'} | kernel "
                 f"{'n/a' if kernel is None else f'{kernel:.2f}'}"
-                f"{' (at least: capped)' if r['kernel_capped'] else ''} | Algorithm 2 "
-                f"{_fmt_ns(r.get('invariance_Ns'))} | capture {_fmt_ns(capture)}"
+                f"{' (at least: capped)' if r['kernel_capped'] else ''} | survived "
+                f"(to rest): Algorithm 2 {_fmt_ns(r.get('invariance_Ns'))} "
+                f"({_fmt_ns(r.get('invariance_to_rest_Ns'))}), capture {_fmt_ns(capture)} "
+                f"({_fmt_ns(r.get('capture_to_rest_Ns'))})"
             )
-            if kernel and capture is not None:
-                ratios.append(capture / kernel)
+            to_rest = r.get("capture_to_rest_Ns")
+            if kernel and to_rest is not None:
+                ratios.append(to_rest / kernel)
             if kernel and kernel > r["lip_bound_Ns"]:
                 beyond_lip.append(capture is not None and capture > r["lip_bound_Ns"])
         rows["rest criterion"] = table["rest_criterion"]
         rows["flywheel assumed"] = table["flywheel"] or "none (no hip joint above the ankle)"
         worst = min(ratios) if ratios else None
-        rows["capture / kernel, worst direction"] = _share(worst)
+        rows["capture to rest / kernel, worst direction"] = _share(worst)
         met = worst is not None and worst >= 0.9 and all(beyond_lip)
         claims.append(
             Claim(

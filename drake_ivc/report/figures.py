@@ -503,9 +503,11 @@ def limit_push_figure(table: dict, path) -> None:
     ax.plot(theta, closed("flywheel_bound_Ns"), "k:", label="LIP + flywheel bound")
     ax.plot(theta, closed("kernel_Ns"), "o-", c="k", label="kernel (inner approx.)")
     for key in [k for k in rows[0] if k.endswith("_Ns") and k not in _BOUND_KEYS]:
-        mode = key[: -len("_Ns")]
+        rest = key.endswith("_to_rest_Ns")
+        mode = key[: -len("_to_rest_Ns" if rest else "_Ns")]
         colour, label = _LIMIT_STYLE.get(mode, ("tab:red", mode))
-        ax.plot(theta, closed(key), "s-", c=colour, label=label)
+        label = f"{label}, to rest" if rest else f"{label}, survived (scenario as it is)"
+        ax.plot(theta, closed(key), "^--" if rest else "s-", c=colour, label=label)
     ax.set_title(f"{table['scenario']}: largest push (N·s)", fontsize=10)
     ax.legend(loc="lower left", bbox_to_anchor=(-0.1, -0.2), fontsize=7, ncol=2)
     save_figure(fig, path)

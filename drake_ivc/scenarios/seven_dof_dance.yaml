@@ -20,6 +20,9 @@ start_on_reference: true           # q(0) = q_des(0), q̇(0) = q̇_des(0)
 initial_q_deg: [5, 20, -20, 0, 20, -90, -90]
 duration_s: 5.0
 limit:
+  # Rest within 6 s, not 3: the thesis's soft gains (kp 5, kd 2.5: decay
+  # 1.25/s) take about 4 s to settle a start of 20° within 0.5°.
+  horizon_s: 6.0
   # The model has no joint limits: the LIP-plus-flywheel bound assumes each
   # hip (and knee) turns the upper body at most 45° (torque unlimited, as
   # in the model). An assumption, not a number of the thesis.

@@ -22,6 +22,9 @@ duration_s: 5.0
 pushes:                            # at the middle of the torso (sdf/README.md)
   - {time_s: 1.0, impulse_Ns: [3.0, 0.0, 0.0], duration_s: 0.01, body: torso, p_BoBq_B: [0.0, 0.0, 0.15]}
 limit:
+  # Rest within 6 s, not 3: the thesis's soft gains (kp 5, kd 2.5: decay
+  # 1.25/s) take about 4 s to settle a start of 20° within 0.5°.
+  horizon_s: 6.0
   # The model has no joint limits: the LIP-plus-flywheel bound assumes each
   # hip (and knee) turns the upper body at most 45° (torque unlimited, as
   # in the model). An assumption, not a number of the thesis.
