@@ -276,3 +276,22 @@ def test_a_non_finite_start_is_refused_before_the_plant_sees_it():
         "reason": "start state not finite",
         "status": "",
     }
+
+
+def test_limit_basin_json_counts_agree_with_its_grids(tmp_path, capsys):
+    import json
+
+    from drake_ivc.cli import main
+
+    argv = ["limit", "basin", "--slices", "q2_q2dot", "--grid", "2", "--range-deg", "4",
+            "--range-deg-s", "20", "--workers", "1", "--json", "--output", str(tmp_path)]  # fmt: skip
+    assert main(argv) == 0
+    result = json.loads(capsys.readouterr().out)
+    entry = result["slices"]["q2_q2dot"]
+    kernel = np.array(entry["kernel"])
+    assert result["kernel_cells"]["q2_q2dot"] == kernel.sum() > 0
+    assert [a["values"] for a in entry["axes"]] == [[-4.0, 4.0], [-20.0, 20.0]]
+    for mode, share in result["fraction_of_kernel"]["q2_q2dot"].items():
+        recovered = np.array(entry["recovered"][mode])
+        assert share == pytest.approx((recovered & kernel).sum() / kernel.sum())
+    assert (tmp_path / "limit_basin.png").is_file() and (tmp_path / "limit_basin.json").is_file()

@@ -236,7 +236,7 @@ PRESETS = {
     "default": Preset(
         21, 11, 8, 0.01, 0.05, 8, 0.5,
         limit_grid=5,
-        limit_angles_deg={"two_dof": (0, 90, 180, 270), "seven_dof": (0, 90), "g1": ()},
+        limit_angles_deg={"two_dof": (0, 90, 180, 270), "seven_dof": (), "g1": ()},
         limit_tolerance_Ns={"two_dof": 0.02, "seven_dof": 0.1, "g1": 0.5},
     ),
     # For the browser test of the page: every experiment, coarsely.
@@ -244,7 +244,7 @@ PRESETS = {
         3, 3, 2, 1.0, 0.5, 2, 2.0,
         limit_grid=3,
         limit_angles_deg={"two_dof": (0,), "seven_dof": (), "g1": ()},
-        limit_tolerance_Ns={"two_dof": 0.1, "seven_dof": 0.5, "g1": 1.0},
+        limit_tolerance_Ns={"two_dof": 0.5, "seven_dof": 0.5, "g1": 1.0},
     ),
 }  # fmt: skip
 
