@@ -169,7 +169,7 @@ def _lip_bounds(base, thetas) -> list[float]:
     return [lip_bound(robot.sole, state, t) for t in thetas]
 
 
-def _bisect_together(keys, hi, tol: float, run) -> dict:
+def bisect_together(keys, hi, tol: float, run) -> dict:
     """Per key, the largest impulse in [0, hi] (``hi``: a number, or one per
     key) that passes, bisected to tol, all keys advancing one round at a
     time; ``run([(key, J), ...], label)`` tells which pass. Returns key ->
@@ -177,7 +177,7 @@ def _bisect_together(keys, hi, tol: float, run) -> dict:
     upper = hi if isinstance(hi, dict) else dict.fromkeys(keys, hi)
     # Round 0: the bracket ends; a bracket is open when 0 passes and hi fails.
     ends = [(key, J) for key in keys for J in (0.0, upper[key])]
-    passed = dict(zip(ends, run(ends, "push envelope (ends)"), strict=True))
+    passed = dict(zip(ends, run(ends, "ends"), strict=True))
     result = {}
     open_brackets = {}
     for key in keys:
@@ -191,7 +191,7 @@ def _bisect_together(keys, hi, tol: float, run) -> dict:
     while any(not b.done for b in open_brackets.values()):
         rounds += 1
         todo = [(key, b.mid) for key, b in open_brackets.items() if not b.done]
-        for (key, J), ok in zip(todo, run(todo, f"push envelope (round {rounds})"), strict=True):
+        for (key, J), ok in zip(todo, run(todo, f"round {rounds}"), strict=True):
             open_brackets[key].update(J, ok)
     result.update({key: (b.lo, False) for key, b in open_brackets.items()})
     return result
@@ -245,21 +245,21 @@ def push_envelope(
         hi = envelope.hi_Ns
     start = time.perf_counter()
 
-    def run(keys_and_impulses, description):
+    def run(keys_and_impulses, label):
         summaries = run_scenarios(
             [_pushed(base, c, thetas[k], J) for (c, k), J in keys_and_impulses],
             store=store,
             workers=workers,
             scheduler=scheduler,
             progress=progress,
-            description=description,
+            description=f"push envelope ({label})",
         )
         return [
             _survived(c, s) for ((c, _), _), s in zip(keys_and_impulses, summaries, strict=True)
         ]
 
     keys = [(c, k) for c in PUSH_CRITERIA for k in range(directions)]
-    result = _bisect_together(keys, hi, tol, run)
+    result = bisect_together(keys, hi, tol, run)
     return {
         "theta_deg": np.degrees(thetas).tolist(),
         "invariance_Ns": [result[("invariance", k)][0] for k in range(directions)],

@@ -24,7 +24,7 @@ import time
 import numpy as np
 
 from drake_ivc.experiments.runner import Task, run_scenarios, run_tasks
-from drake_ivc.experiments.sweeps import Bisection
+from drake_ivc.experiments.sweeps import bisect_together
 from drake_ivc.scenario import PushConfig, Scenario, bind, scenario_to_data, vary
 
 SLICES = ("q1_q2", "q2_q2dot", "q1_q1dot")
@@ -320,30 +320,6 @@ def _bounds(scenario: Scenario, push: int, thetas) -> tuple[list, list, dict]:
     return lip, fly, assumed
 
 
-def _bisect(keys, hi: dict, tol: float, passes) -> dict:
-    """Per key, the largest J in [0, hi[key]] that passes, bisected to tol,
-    all keys one round at a time (``passes([(key, J)...], label)``). None:
-    even 0 fails; "capped": hi itself passes."""
-    ends = [(key, J) for key in keys for J in (0.0, hi[key])]
-    ok = dict(zip(ends, passes(ends, "ends"), strict=True))
-    result, open_ = {}, {}
-    for key in keys:
-        if not ok[(key, 0.0)]:
-            result[key] = (None, False)
-        elif ok[(key, hi[key])]:
-            result[key] = (hi[key], True)
-        else:
-            open_[key] = Bisection(0.0, hi[key], tol)
-    rounds = 0
-    while any(not b.done for b in open_.values()):
-        rounds += 1
-        todo = [(key, b.mid) for key, b in open_.items() if not b.done]
-        for (key, J), passed in zip(todo, passes(todo, f"round {rounds}"), strict=True):
-            open_[key].update(J, passed)
-    result.update({key: (b.lo, False) for key, b in open_.items()})
-    return result
-
-
 def limit_push(
     scenario: Scenario,
     *,
@@ -402,11 +378,11 @@ def limit_push(
         return passes
 
     keys = list(range(directions))
-    kernel = _bisect(keys, hi, tol, job_passes({}, "kernel push"))
+    kernel = bisect_together(keys, hi, tol, job_passes({}, "kernel push"))
     # Each controller by the kernel's criterion: from the post-push state,
     # holding the mean posture, at rest within the horizon.
     to_rest = {
-        mode: _bisect(keys, hi, tol, job_passes({"mode": mode}, f"{mode} to rest"))
+        mode: bisect_together(keys, hi, tol, job_passes({"mode": mode}, f"{mode} to rest"))
         for mode in modes
     }
     survived = {}
@@ -420,7 +396,7 @@ def limit_push(
             )  # fmt: skip
             return [s["outcome"] == "balanced" for s in runs]
 
-        survived[mode] = _bisect(keys, hi, tol, passes)
+        survived[mode] = bisect_together(keys, hi, tol, passes)
     rows = []
     for k in keys:
         row = {
