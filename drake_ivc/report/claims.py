@@ -595,9 +595,10 @@ def _claims_limit(n: dict) -> list[Claim]:
     )
     for model, table in n["pushes"].items():
         rows = {}
-        ratios, beyond_lip = [], []
+        ratios, rest_ratios, beyond_lip = [], [], []
         for r in table["directions"]:
             kernel, capture = r["kernel_Ns"], r.get("capture_Ns")
+            to_rest = r.get("capture_to_rest_Ns")
             fly = r["flywheel_bound_Ns"]
             rows[f"{r['angle_deg']:g}°"] = (
                 f"LIP {r['lip_bound_Ns']:.2f} | LIP+flywheel "
@@ -606,17 +607,21 @@ def _claims_limit(n: dict) -> list[Claim]:
                 f"{' (at least: capped)' if r['kernel_capped'] else ''} | survived "
                 f"(to rest): Algorithm 2 {_fmt_ns(r.get('invariance_Ns'))} "
                 f"({_fmt_ns(r.get('invariance_to_rest_Ns'))}), capture {_fmt_ns(capture)} "
-                f"({_fmt_ns(r.get('capture_to_rest_Ns'))})"
+                f"({_fmt_ns(to_rest)})"
             )
-            to_rest = r.get("capture_to_rest_Ns")
+            if kernel and capture is not None:
+                ratios.append(capture / kernel)
             if kernel and to_rest is not None:
-                ratios.append(to_rest / kernel)
+                rest_ratios.append(to_rest / kernel)
             if kernel and kernel > r["lip_bound_Ns"]:
                 beyond_lip.append(capture is not None and capture > r["lip_bound_Ns"])
         rows["rest criterion"] = table["rest_criterion"]
         rows["flywheel assumed"] = table["flywheel"] or "none (no hip joint above the ankle)"
         worst = min(ratios) if ratios else None
-        rows["capture to rest / kernel, worst direction"] = _share(worst)
+        rows["capture survived / kernel, worst direction"] = _share(worst)
+        rows["capture to rest / kernel, worst direction"] = _share(
+            min(rest_ratios) if rest_ratios else None
+        )
         met = worst is not None and worst >= 0.9 and all(beyond_lip)
         claims.append(
             Claim(
