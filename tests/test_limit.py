@@ -284,7 +284,8 @@ def test_limit_basin_json_counts_agree_with_its_grids(tmp_path, capsys):
     from drake_ivc.cli import main
 
     argv = ["limit", "basin", "--slices", "q2_q2dot", "--grid", "2", "--range-deg", "4",
-            "--range-deg-s", "20", "--workers", "1", "--json", "--output", str(tmp_path)]  # fmt: skip
+            "--range-deg-s", "20", "--workers", "1", "--json"]  # fmt: skip
+    argv += ["--output", str(tmp_path)]
     assert main(argv) == 0
     result = json.loads(capsys.readouterr().out)
     entry = result["slices"]["q2_q2dot"]
