@@ -135,11 +135,12 @@ def _controller_run(scenario: Scenario, x0, mode: str):
     return recovered(result.summary, start), result.logs
 
 
-def recover(scenario: Scenario, x0, *, controllers: bool = False) -> dict:
+def recover(scenario: Scenario, x0, *, controllers: bool = False, warm: bool = True) -> dict:
     """Whether x0 is recoverable: a found trajectory that passes both
     certificates (attempts below), or, with ``controllers``, first a warm
     mode's run from x0 that recovers it (the run is an admissible history,
-    checked at every control step by the Drake plant)."""
+    checked at every control step by the Drake plant). ``warm=False``: the
+    optimizer alone, from the blend (no controller's run as a start)."""
     start = time.perf_counter()
     x0 = np.asarray(x0, float)
     attempts = []
@@ -150,12 +151,12 @@ def recover(scenario: Scenario, x0, *, controllers: bool = False) -> dict:
     margin = scenario.limit.margin_m
     from drake_ivc.systems.switch import MODES
 
-    warm = next((mode for mode in WARM_MODES if mode in MODES), None)
+    warm_mode = next((mode for mode in WARM_MODES if mode in MODES), None)
     logs = None
     if controllers:
         for mode in [m for m in WARM_MODES if m in MODES]:
             ok, run_logs = _controller_run(scenario, x0, mode)
-            logs = run_logs if mode == warm else logs
+            logs = run_logs if mode == warm_mode else logs
             if ok:
                 answer.update(recoverable=True, certified_by=f"controller: {mode}")
                 answer["wall_s"] = time.perf_counter() - start
@@ -163,7 +164,7 @@ def recover(scenario: Scenario, x0, *, controllers: bool = False) -> dict:
     # From a blend to rest; then from the warm mode's run; after a failed
     # certificate (the ZMP between knots, the feedback's correction), from
     # the trajectory found with 3, then 10 times the margin.
-    plan = [(None, margin), (warm, margin)]
+    plan = [(None, margin), (warm_mode, margin)] if warm else [(None, margin)]
     found = None
     while plan:
         mode, margin_m = plan.pop(0)
@@ -176,7 +177,7 @@ def recover(scenario: Scenario, x0, *, controllers: bool = False) -> dict:
             guess = warm_start(problem, x0, logs if mode is not None else None)
         # The blend gets a third of the iterations: where it does not converge
         # fast, the warm mode's run is the better start (measured on the 7-DOF).
-        iterations = problem.solver_iterations // 3 if mode is None else None
+        iterations = problem.solver_iterations // 3 if mode is None and warm else None
         solved = solve_recovery(
             problem, rows, x0, guess=guess, clearance=above, iterations=iterations
         )
@@ -227,7 +228,7 @@ def run_job(scenario: Scenario, job: dict) -> dict:
     kind = job.get("kind")
     if kind == "recover":
         x0 = np.concatenate([job["q"], job["v"]])
-        return recover(scenario, x0)
+        return recover(scenario, x0, warm=job.get("warm", True))
     if kind == "push":
         x0, fell = post_push_state(
             scenario, push=job["push"], angle_deg=job["angle_deg"], impulse_Ns=job["impulse_Ns"]

@@ -181,15 +181,17 @@ def limit_basin(
             for i, m in enumerate(modes)
         }
         by_controller = [any(by_mode[m][c] for m in modes) for c in range(cells)]
-        # The optimizer on every cell, not only where no controller recovers:
-        # how much of the kernel it finds alone says how independent it is.
+        # The optimizer alone (from a blend to rest, no controller's run as
+        # its start) on every cell, not only where no controller recovers: how
+        # much of the kernel it finds alone says how independent it is.
         todo = range(cells) if independent else [c for c in range(cells) if not by_controller[c]]
         data = scenario_to_data(base)
         answers = run_tasks(
             [
                 Task(
                     scenario=data,
-                    job={"kind": "recover", "q": starts[c][0].tolist(), "v": starts[c][1].tolist()},
+                    job={"kind": "recover", "q": starts[c][0].tolist(),
+                         "v": starts[c][1].tolist(), "warm": False},  # fmt: skip
                 )
                 for c in todo
             ],
