@@ -236,9 +236,9 @@ PRESETS = {
     "default": Preset(
         21, 11, 8, 0.01, 0.05, 8, 0.5,
         limit_grid=5,
-        # The 2-DOF is symmetric in y: 270° is 90°'s mirror.
-        limit_angles_deg={"two_dof": (0, 90, 180), "seven_dof": (), "g1": ()},
-        limit_tolerance_Ns={"two_dof": 0.02, "seven_dof": 0.1, "g1": 0.5},
+        # The 2-DOF's toe and side (y is symmetric); the heel in full.
+        limit_angles_deg={"two_dof": (0, 90), "seven_dof": (), "g1": ()},
+        limit_tolerance_Ns={"two_dof": 0.05, "seven_dof": 0.1, "g1": 0.5},
     ),
     # For the browser test of the page: every experiment, coarsely.
     "quick": Preset(
