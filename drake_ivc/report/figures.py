@@ -466,8 +466,10 @@ def limit_slices_figure(basin: dict, path) -> None:
         kernel = np.array(entry["kernel"], dtype=float)
         ax.scatter(A, B, s=4, c="0.85")
         sizes = {"nominal": 60, "capture": 38, "invariance": 18, "qp": 10}
-        for mode, grid in entry["recovered"].items():
-            mask = np.array(grid, dtype=bool)
+        # Largest markers first, so every set shows.
+        order = sorted(entry["recovered"], key=lambda m: -sizes.get(m, 20))
+        for mode in order:
+            mask = np.array(entry["recovered"][mode], dtype=bool)
             colour, label = _LIMIT_STYLE.get(mode, ("k", mode))
             ax.scatter(A[mask], B[mask], s=sizes.get(mode, 20), c=colour, label=label, alpha=0.8)
         trajopt = np.array(entry["source"]) == "trajopt"
@@ -489,31 +491,46 @@ def limit_slices_figure(basin: dict, path) -> None:
 
 
 def limit_push_figure(table: dict, path) -> None:
-    """Largest push per direction: bounds, kernel, controllers (polar)."""
+    """Largest push per direction: bounds, kernel, controllers (bars)."""
     rows = table["directions"]
-    theta = np.radians([r["angle_deg"] for r in rows] + [rows[0]["angle_deg"]])
+    keys = ["lip_bound_Ns", "flywheel_bound_Ns", "kernel_Ns"] + [
+        k for k in rows[0] if k.endswith("_Ns") and k not in _BOUND_KEYS
+    ]
 
-    def closed(key):
-        values = [np.nan if r.get(key) is None else r[key] for r in rows]
-        return values + values[:1]
-
-    fig = plt.figure(figsize=(5.8, 5.8))
-    ax = fig.add_subplot(projection="polar")
-    ax.plot(theta, closed("lip_bound_Ns"), "k--", label="LIP ankle bound m·ω·d")
-    ax.plot(theta, closed("flywheel_bound_Ns"), "k:", label="LIP + flywheel bound")
-    ax.plot(theta, closed("kernel_Ns"), "o-", c="k", label="kernel (inner approx.)")
-    for key in [k for k in rows[0] if k.endswith("_Ns") and k not in _BOUND_KEYS]:
+    def label(key):
+        if key in _BOUND_LABELS:
+            return _BOUND_LABELS[key]
         rest = key.endswith("_to_rest_Ns")
         mode = key[: -len("_to_rest_Ns" if rest else "_Ns")]
-        colour, label = _LIMIT_STYLE.get(mode, ("tab:red", mode))
-        label = f"{label}, to rest" if rest else f"{label}, survived (scenario as it is)"
-        ax.plot(theta, closed(key), "^--" if rest else "s-", c=colour, label=label)
-    ax.set_title(f"{table['scenario']}: largest push (N·s)", fontsize=10)
-    ax.legend(loc="lower left", bbox_to_anchor=(-0.1, -0.2), fontsize=7, ncol=2)
+        name = _LIMIT_STYLE.get(mode, ("", mode))[1]
+        return f"{name}, to rest" if rest else f"{name}, survived (scenario as it is)"
+
+    fig, ax = plt.subplots(figsize=(1.6 + 1.9 * len(rows), 4.6))
+    width = 0.8 / len(keys)
+    x = np.arange(len(rows))
+    for i, key in enumerate(keys):
+        values = [np.nan if r.get(key) is None else r[key] for r in rows]
+        mode = key.replace("_to_rest_Ns", "").replace("_Ns", "")
+        colour = _LIMIT_STYLE.get(mode, ("0.3",))[0] if key not in _BOUND_LABELS else None
+        hatch = "//" if key.endswith("_to_rest_Ns") else None
+        offset = (i - (len(keys) - 1) / 2) * width
+        colour = colour or _BOUND_COLOURS[key]
+        ax.bar(x + offset, values, width, label=label(key), color=colour, hatch=hatch,
+               edgecolor="k", linewidth=0.4)  # fmt: skip
+    ax.set_xticks(x, [f"{r['angle_deg']:g}°" for r in rows])
+    ax.set_ylabel("largest impulse (N·s)")
+    ax.set_title(f"{table['scenario']}: largest push per direction", fontsize=10)
+    ax.legend(fontsize=7, loc="upper right")
     save_figure(fig, path)
     plt.close(fig)
 
 
+_BOUND_LABELS = {
+    "lip_bound_Ns": "LIP ankle bound m·ω·d",
+    "flywheel_bound_Ns": "LIP + flywheel bound",
+    "kernel_Ns": "kernel (inner approx.)",
+}
+_BOUND_COLOURS = {"lip_bound_Ns": "0.85", "flywheel_bound_Ns": "0.65", "kernel_Ns": "0.1"}
 _BOUND_KEYS = ("lip_bound_Ns", "flywheel_bound_Ns", "kernel_Ns", "upper_limit_Ns")
 
 
