@@ -22,6 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.multibody.tree import BodyIndex, RevoluteJoint
 
+from drake_ivc.robots.stance import rigid_foot
+
 
 def distance_to_edge(sole, p_xy, e_xy) -> float:
     """Distance from p along e to the sole's boundary (negative if p is
@@ -50,8 +52,6 @@ class LipState:
 
 def lip_state(plant, context, *, stance_foot_body: str) -> LipState:
     """The LipState of the welded plant at its context."""
-    from drake_ivc.robots.stance import rigid_foot
-
     foot = {body.index() for body, _ in rigid_foot(plant, plant.GetBodyByName(stance_foot_body))}
     g = float(np.linalg.norm(plant.gravity_field().gravity_vector()))
     m0 = m1 = 0.0
@@ -100,24 +100,35 @@ def flywheel_growth(*, inertia, theta_max, tau_max, mass_kg, g, omega) -> float:
     return tau_max / (mass_kg * g) * (1.0 - math.exp(-omega * T1)) ** 2
 
 
+# A joint that turns more of the moving mass than this is a pivot of the
+# whole robot (an ankle, a knee under it), not a flywheel.
+UPPER_BODY_SHARE = 0.9
+
+
 def hip_flywheels(plant, context, *, stance_foot_body: str, pushed_body: str, p_WAnkle):
     """The flywheel candidates for a push: each revolute joint with a
     horizontal axis on the path from the stance foot to the pushed body,
-    except those at the ankle (within 1 cm of it: the LIP's own). Per joint:
-    its axis in the world and the inertia of everything outboard of it about
-    that axis (kg m²)."""
+    except those at the ankle (within 1 cm of it: the LIP's own) and those
+    that turn more than UPPER_BODY_SHARE of the moving mass (the whole robot
+    pivots there: the LIP, not a flywheel). Per joint: its axis in the world
+    and the inertia of everything outboard of it about that axis (kg m²)."""
+    # The joints between the foot and the pushed body, whichever way each
+    # points (a published model re-rooted at its foot has reversed joints).
     foot = plant.GetBodyByName(stance_foot_body).index()
-    body = plant.GetBodyByName(pushed_body)
-    path = []
-    while body.index() != foot and body.index() != plant.world_body().index():
-        joint = next(
-            plant.get_joint(j)
-            for j in plant.GetJointIndices()
-            if plant.get_joint(j).child_body().index() == body.index()
-        )
-        path.append(joint)
-        body = joint.parent_body()
-    path.reverse()
+    target = plant.GetBodyByName(pushed_body).index()
+    joints = [plant.get_joint(j) for j in plant.GetJointIndices()]
+    via = {foot: []}
+    todo = [foot]
+    while todo and target not in via:
+        b = todo.pop(0)
+        for joint in joints:
+            ends = (joint.parent_body().index(), joint.child_body().index())
+            if b in ends:
+                other = ends[1] if ends[0] == b else ends[0]
+                if other not in via and other != plant.world_body().index():
+                    via[other] = [*via[b], joint]
+                    todo.append(other)
+    path = via.get(target, [])
     horizontal = []
     for joint in path:
         if not isinstance(joint, RevoluteJoint):
@@ -128,10 +139,23 @@ def hip_flywheels(plant, context, *, stance_foot_body: str, pushed_body: str, p_
             horizontal.append((joint, axis_W, X_WJ.translation()))
     wheels = []
     at_ankle = [np.linalg.norm(p - np.asarray(p_WAnkle)) < 0.01 for _, _, p in horizontal]
+    foot_bodies = {b.index() for b, _ in rigid_foot(plant, plant.get_body(foot))}
+    moving = sum(
+        plant.get_body(BodyIndex(i)).CalcSpatialInertiaInBodyFrame(context).get_mass()
+        for i in range(1, plant.num_bodies())
+        if BodyIndex(i) not in foot_bodies
+    )
     for (joint, axis_W, p_WJ), ankle in zip(horizontal, at_ankle, strict=True):
-        if ankle:
-            continue
         outboard = plant.GetBodiesKinematicallyAffectedBy([joint.index()])
+        share = (
+            sum(
+                plant.get_body(b).CalcSpatialInertiaInBodyFrame(context).get_mass()
+                for b in outboard
+            )
+            / moving
+        )
+        if ankle or share > UPPER_BODY_SHARE:
+            continue
         inertia = 0.0
         for b in outboard:
             M = plant.get_body(b).CalcSpatialInertiaInBodyFrame(context)
