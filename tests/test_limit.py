@@ -8,13 +8,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from drake_ivc.experiments import registry
 from drake_ivc.limit import jobs
 from drake_ivc.limit.bounds import flywheel_growth, lip_bound
 from drake_ivc.limit.certificate import check_fine, replay
 from drake_ivc.limit.kernel import limit_basin, limit_push
 from drake_ivc.limit.transcription import Trajectory, solve_recovery
 from drake_ivc.robots.sole import SolePolygon
-from drake_ivc.scenario import PushConfig, load_scenario, vary
+from drake_ivc.scenario import load_scenario
 
 SDF = Path(__file__).resolve().parents[1] / "sdf" / "two_dof_pendulum.sdf"
 G = 9.80665
@@ -29,26 +30,16 @@ def lip_scenario(tmp_path_factory):
     folder = tmp_path_factory.mktemp("lip")
     text = SDF.read_text().replace("<mass>1.0</mass>", "<mass>0.0</mass>", 1)
     (folder / "lip.sdf").write_text(text)
-    base = load_scenario("two_dof_upright")
-    return vary(
-        base,
+    # The report's 2-DOF push (at the mass, 0.05 s, from rest upright).
+    variant, _ = registry.LIMIT_PUSHES["two_dof"]
+    return variant.build(
         {
             "name": "lip",
             "robot.model_file": str(folder / "lip.sdf"),
             "robot.sole_polygon": [[-D, -D], [D, -D], [D, D], [-D, D]],
-            "initial_q_deg": [0.0, 0.0],
             "limit.horizon_s": 4.0,
             "limit.margin_m": 0.0001,
-            "pushes": [
-                PushConfig(
-                    time_s=0.05,
-                    impulse_Ns=[0.1, 0.0, 0.0],
-                    duration_s=0.01,
-                    body="pendulum",
-                    p_BoBq_B=[0.0, 0.0, L],
-                )
-            ],  # fmt: skip
-        },
+        }
     )
 
 
