@@ -15,7 +15,7 @@ from drake_ivc.limit.certificate import check_fine, replay
 from drake_ivc.limit.kernel import limit_basin, limit_push
 from drake_ivc.limit.transcription import Trajectory, solve_recovery
 from drake_ivc.robots.sole import SolePolygon
-from drake_ivc.scenario import load_scenario
+from drake_ivc.scenario import load_scenario, vary
 
 SDF = Path(__file__).resolve().parents[1] / "sdf" / "two_dof_pendulum.sdf"
 G = 9.80665
@@ -287,3 +287,14 @@ def test_limit_basin_json_counts_agree_with_its_grids(tmp_path, capsys):
         recovered = np.array(entry["recovered"][mode])
         assert share == pytest.approx((recovered & kernel).sum() / kernel.sum())
     assert (tmp_path / "limit_basin.png").is_file() and (tmp_path / "limit_basin.json").is_file()
+
+
+def test_the_worker_cache_keys_every_scenario_value():
+    """Two scenarios that differ only in the reference's offsets (the mean
+    posture the kernel rests at) get their own problem from a worker."""
+    scenario = load_scenario("two_dof_upright")
+    moved = vary(scenario, {"reference.offset_deg": [0.0, 5.0]})
+    rest = jobs._MODELS.get(scenario, margin_m=0.001)[2].q_mean
+    rest_moved = jobs._MODELS.get(moved, margin_m=0.001)[2].q_mean
+    np.testing.assert_allclose(np.degrees(rest), [0.0, 0.0])
+    np.testing.assert_allclose(np.degrees(rest_moved), [0.0, 5.0])

@@ -43,7 +43,7 @@ WARM_MODES = ("capture", "invariance")
 
 class _Models:
     """A worker's robot, ZMP model, recovery problem and AutoDiff rows, by
-    what decides them (a few kept)."""
+    scenario and margin (a few kept)."""
 
     def __init__(self, size: int = 4):
         self._size = size
@@ -52,10 +52,12 @@ class _Models:
     def get(self, scenario: Scenario, *, margin_m: float):
         from pydrake.systems.framework import DiagramBuilder
 
-        from drake_ivc.diagram import structure_key
         from drake_ivc.robots.builder import add_robot
+        from drake_ivc.scenario import scenario_to_data
 
-        key = json.dumps([structure_key(scenario), repr(scenario.limit), margin_m])
+        # The whole scenario (its offsets give q_mean, its limits the rows);
+        # a sweep's jobs share one, their start states are in the jobs.
+        key = json.dumps([scenario_to_data(scenario), margin_m], sort_keys=True)
         if key not in self._built:
             if len(self._built) >= self._size:
                 self._built.pop(next(iter(self._built)))
