@@ -48,3 +48,7 @@ controller:
 start_on_reference: true
 initial_q_deg: *posture
 duration_s: 5.0
+limit:
+  # Rest within 6 s, not 3: the thesis's soft gains (kp 5, kd 2.5: decay
+  # 1.25/s), which no controller brings to rest within 3 s even unpushed.
+  horizon_s: 6.0

@@ -44,3 +44,7 @@ initial_q_deg: *posture
 duration_s: 5.0
 pushes:
   - {time_s: 1.0, impulse_Ns: [0.0, 2.5, 0.0], duration_s: 0.01, body: torso_link, p_BoBq_B: [0.0, 0.0, 0.2]}
+limit:
+  # Rest within 6 s, not 3: the thesis's soft gains (kp 5, kd 2.5: decay
+  # 1.25/s), which no controller brings to rest within 3 s even unpushed.
+  horizon_s: 6.0
