@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import gc
 import json
 import multiprocessing
 import os
@@ -225,6 +226,13 @@ def run_tasks(
             bar.update(1)
 
     start = time.perf_counter()
+    if todo and (scheduler or (workers or os.cpu_count() or 1) > 1):
+        # Drake objects left in reference cycles (Python systems, programs
+        # with Python constraints) are collected here, in this thread, not
+        # by a collection the pool's helper threads happen to trigger: one
+        # such collection aborted the process (pytest, after in-process
+        # limit jobs).
+        gc.collect()
     if scheduler:
         _run_dask(todo, scheduler, finish, reuse)
     elif todo:
