@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
@@ -216,7 +216,6 @@ class SolveResult:
     solver: str
     status: str
     wall_s: float
-    details: dict = field(default_factory=dict)
 
 
 def warm_start(problem: RecoveryProblem, x0, logs=None) -> Trajectory:
