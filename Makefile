@@ -23,7 +23,7 @@ chromium:
 	  else echo "Chromium is missing: install the chromium package" >&2; exit 1; fi; }
 
 # Re-installs only when the project's dependencies change (idempotent).
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml setup.py
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[dev]'

@@ -28,7 +28,7 @@ from pydrake.systems.primitives import (
 )
 
 from drake_ivc.diagram import connect_actuation
-from drake_ivc.experiments.registry import BENCH, BENCH_DANCE, BENCH_GROUND
+from drake_ivc.experiments.registry import BENCH, BENCH_DANCE, BENCH_GROUND, Variant
 from drake_ivc.robots.builder import add_robot
 from drake_ivc.scenario import bind
 from drake_ivc.simulation import simulate
@@ -171,14 +171,26 @@ def ground_benchmark(*, repeats: int = 3, log=print) -> dict:
     return out
 
 
-def run_benchmark(*, repeats: int = 3, basin: bool = True, log=print) -> dict:
+# ``smoke``: the 2-DOF's ratios over this long a run, once, and the tapes.
+SMOKE_DURATION_S = 1.0
+
+
+def run_benchmark(*, repeats: int = 3, basin: bool = True, smoke: bool = False, log=print) -> dict:
+    """Every ratio of the bench; ``smoke``: a seconds-long subset (the 2-DOF
+    robot once over SMOKE_DURATION_S, and the tapes check), to see that the
+    bench runs, not to measure."""
     from drake_ivc.experiments.registry import TAPES
     from drake_ivc.experiments.tapes import TAPE_DIR, load_tape, tape_differences
 
     out: dict = {}
+    robots = {"two_dof": BENCH["two_dof"]} if smoke else BENCH
+    if smoke:
+        repeats, basin = 1, False
+        robots = {k: Variant(v.scenario, {**v.changes, "duration_s": SMOKE_DURATION_S})
+                  for k, v in robots.items()}  # fmt: skip
     # Both sides use the scenario's integrator (fixed-step RK3 at the 1 ms
     # control period): the same step, the same duration.
-    for robot, variant in BENCH.items():
+    for robot, variant in robots.items():
         scenario = variant.build()
         ours, floors, physics, steps, log_bytes, simulated = [], [], [], 0, 0, 0.0
         for _ in range(repeats):
@@ -203,14 +215,15 @@ def run_benchmark(*, repeats: int = 3, basin: bool = True, log=print) -> dict:
             variant, physics_us=out[f"{robot}_physics_control_step_us"]
         )
         log(f"{robot}: ours {ours_s:.3f} s, floor {floor_s:.3f} s for {simulated:.2f} s simulated")
-    # The 7-DOF without corrections (the dance): what the corrective steps cost.
-    dance = [_ours(BENCH_DANCE)[0].summary for _ in range(repeats)]
-    out["seven_dof_dance_realtime_factor"] = statistics.median(
-        d["simulated_s"] / d["wall_s"] for d in dance
-    )
-    out.update(ground_benchmark(repeats=repeats, log=log))
-    out["ratio_to_cpp_floor"] = out["seven_dof_ratio_to_cpp_floor"]
-    out["control_step_us"] = out["seven_dof_control_step_us"]
+    if not smoke:
+        # The 7-DOF without corrections (the dance): what the corrective steps cost.
+        dance = [_ours(BENCH_DANCE)[0].summary for _ in range(repeats)]
+        out["seven_dof_dance_realtime_factor"] = statistics.median(
+            d["simulated_s"] / d["wall_s"] for d in dance
+        )
+        out.update(ground_benchmark(repeats=repeats, log=log))
+        out["ratio_to_cpp_floor"] = out["seven_dof_ratio_to_cpp_floor"]
+        out["control_step_us"] = out["seven_dof_control_step_us"]
     # The fast path must not change results: compare with the committed tapes.
     data = TAPE_DIR
     problems = []
@@ -220,11 +233,12 @@ def run_benchmark(*, repeats: int = 3, basin: bool = True, log=print) -> dict:
         problems += [f"{tape_name}: {p}" for p in tape_differences(logs, tape)]
     out["matches_reference_tapes"] = not problems
     out["tape_differences"] = problems
-    # Memory that a longer run's logs hold, per simulated second.
-    rss_before = _rss_bytes()
-    long_run = simulate(BENCH["two_dof"].build({"duration_s": 40.0}))
-    out["memory_per_simulated_s_kb"] = (_rss_bytes() - rss_before) / 40.0 / 1024
-    del long_run
+    if not smoke:
+        # Memory that a longer run's logs hold, per simulated second.
+        rss_before = _rss_bytes()
+        long_run = simulate(BENCH["two_dof"].build({"duration_s": 40.0}))
+        out["memory_per_simulated_s_kb"] = (_rss_bytes() - rss_before) / 40.0 / 1024
+        del long_run
     if basin:
         out.update(sweep_benchmark(log=log))
     out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024

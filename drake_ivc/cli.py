@@ -9,6 +9,9 @@ from pathlib import Path
 
 from drake_ivc.errors import DrakeIvcError
 
+# What ``reproduce --smoke`` computes (seconds, with the quick preset).
+SMOKE_EXPERIMENTS = ("upright_limit", "basin")
+
 
 def _add_scenario_args(p):
     p.add_argument("scenario", help="built-in scenario name (see 'list') or a YAML file")
@@ -55,6 +58,18 @@ def _parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--output", type=Path, default=Path("report"))
     reproduce.add_argument("--full", action="store_true", help="the fine grids (slower)")
     reproduce.add_argument(
+        "--preset", choices=["default", "full", "quick"], default=None,
+        help="how fine the sweeps are (--full is --preset full; quick: coarse, for checks)",
+    )  # fmt: skip
+    reproduce.add_argument(
+        "--only", default=None, metavar="NAME,...",
+        help="only these experiments (and those whose numbers they need), their claims alone",
+    )  # fmt: skip
+    reproduce.add_argument(
+        "--smoke", action="store_true",
+        help=f"seconds long: --preset quick --only {','.join(SMOKE_EXPERIMENTS)}",
+    )  # fmt: skip
+    reproduce.add_argument(
         "--workers", type=int, default=None, help="processes (default: all cores)"
     )
 
@@ -62,6 +77,9 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--json", action="store_true", help="print the results as one JSON object")
     bench.add_argument("--repeats", type=int, default=3)
     bench.add_argument("--skip-basin", action="store_true", help="skip the 41x41 basin timing")
+    bench.add_argument(
+        "--smoke", action="store_true", help="seconds long: the 2-DOF once and the tapes check"
+    )
 
     pose = sub.add_parser(
         "pose", help="a statically balanced posture: the CoM over the sole's centroid"
@@ -138,7 +156,12 @@ def _parser() -> argparse.ArgumentParser:
 def _cmd_reproduce(args) -> int:
     from drake_ivc.report.reproduce import reproduce
 
-    claims = reproduce(output=args.output, full=args.full, workers=args.workers)
+    preset, only = args.preset, args.only.split(",") if args.only else None
+    if args.smoke:
+        preset, only = "quick", list(SMOKE_EXPERIMENTS)
+    claims = reproduce(
+        output=args.output, full=args.full, preset=preset, only=only, workers=args.workers
+    )
     for c in claims:
         print(f"  {c.verdict:10s} §{c.section} {c.claim}")
     return 0
@@ -150,6 +173,7 @@ def _cmd_bench(args) -> int:
     result = run_benchmark(
         repeats=args.repeats,
         basin=not args.skip_basin,
+        smoke=args.smoke,
         log=(lambda m: print(m, file=sys.stderr)) if args.json else print,
     )
     if args.json:

@@ -19,6 +19,11 @@ from drake_ivc.systems.switch import MODE_NOMINAL, MODE_POINT, Diagnostics
 
 # The ZMP of the applied command counts as "left the sole" beyond this, m.
 ZMP_EXIT_TOLERANCE_M = 1e-6
+# The summary's schema (``drake-ivc run --json``, stored runs): the version
+# goes up with any change to its keys or its outcomes (tests/test_cli.py pins
+# the keys and outcomes of every version; the README lists them).
+SUMMARY_SCHEMA_VERSION = 1
+OUTCOMES = ("balanced", "fell")
 # A torque counts as cut by its limit beyond this relative excess.
 TORQUE_LIMIT_RTOL = 1e-9
 
@@ -263,6 +268,7 @@ def summarize(
     )
     fall = asdict(outcome)
     return {
+        "schema_version": SUMMARY_SCHEMA_VERSION,
         "scenario": scenario.name,
         "robot": scenario.robot.name,
         "simulated_s": float(simulated_s),

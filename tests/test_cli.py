@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 
 from drake_ivc.cli import main
+from drake_ivc.simulation import OUTCOMES, SUMMARY_SCHEMA_VERSION
 
 SUMMARY_TYPES = {
+    "schema_version": int,
     "scenario": str,
     "robot": str,
     "simulated_s": float,
@@ -35,6 +37,11 @@ SUMMARY_TYPES = {
 }
 
 
+# Every summary schema's keys and outcomes, by version: a change to either
+# without a new version (simulation.SUMMARY_SCHEMA_VERSION) fails here.
+SCHEMAS = {1: (frozenset(SUMMARY_TYPES), ("balanced", "fell"))}
+
+
 def run_json(capsys, *args):
     assert main(["run", *args, "--json"]) == 0
     out = capsys.readouterr().out.strip().splitlines()
@@ -45,6 +52,8 @@ def run_json(capsys, *args):
 def test_run_json_keys_and_types(capsys):
     summary = run_json(capsys, "two_dof_sine", "--set", "duration_s=1.5")
     assert set(summary) == set(SUMMARY_TYPES)
+    assert SCHEMAS[summary["schema_version"]] == (frozenset(summary), OUTCOMES)
+    assert summary["schema_version"] == SUMMARY_SCHEMA_VERSION
     for key, kind in SUMMARY_TYPES.items():
         assert isinstance(summary[key], kind), key
     assert summary["simulated_s"] == pytest.approx(1.5)
@@ -138,3 +147,13 @@ def test_malformed_model_file(tmp_path, capsys):
     assert main(["run", "two_dof_sine", "--set", f"robot.model_file={bad}"]) == 2
     err = capsys.readouterr().err
     assert "cannot load model" in err and len(err.strip().splitlines()) == 1
+
+
+def test_readme_lists_the_summary_schema():
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    keys, outcomes = SCHEMAS[SUMMARY_SCHEMA_VERSION]
+    missing = [k for k in (*keys, *outcomes) if f"`{k}`" not in readme]
+    assert not missing, f"README's run --json paragraph does not list {missing}"
+    assert f"schema_version` ({SUMMARY_SCHEMA_VERSION}" in readme

@@ -263,6 +263,7 @@ class Experiment:
     scenarios: tuple[str, ...]
     sweeps: bool = False
     module: str = "chapter4"  # in drake_ivc.experiments
+    needs: tuple[str, ...] = ()  # experiments whose numbers ``settings`` reads
 
 
 def _falling_start(numbers) -> float:
@@ -282,6 +283,7 @@ EXPERIMENTS = (
         "two_dof_runs",
         lambda p, n: {"falling_start_deg": _falling_start(n)},
         ("two_dof_sine", "two_dof_upright"),
+        needs=("upright_limit",),
     ),
     Experiment(
         "basin",

@@ -697,8 +697,9 @@ CLAIMS = (
 
 
 def all_claims(numbers: dict) -> list[Claim]:
-    """Every claim, from the experiments' numbers by experiment name."""
+    """Every claim whose experiments' numbers are given (by experiment name)."""
     claims = []
     for build, names in CLAIMS:
-        claims += build(*(numbers[name] for name in names))
+        if all(name in numbers for name in names):
+            claims += build(*(numbers[name] for name in names))
     return claims

@@ -16,6 +16,7 @@ import json
 import time
 from pathlib import Path
 
+from drake_ivc.errors import DrakeIvcError
 from drake_ivc.experiments.registry import EXPERIMENTS, PRESETS, Experiment
 from drake_ivc.io import write_json, write_text
 from drake_ivc.report import figures
@@ -111,17 +112,45 @@ def _run(experiment: Experiment, settings: dict, folder: Path, workers):
     return numbers
 
 
+def selected(only) -> list[Experiment]:
+    """The registry's experiments named in ``only`` and those whose numbers
+    they need, in the registry's order (all of them for None)."""
+    if only is None:
+        return list(EXPERIMENTS)
+    by_name = {e.name: e for e in EXPERIMENTS}
+    unknown = sorted(set(only) - set(by_name))
+    if unknown:
+        raise DrakeIvcError(f"unknown experiment(s) {unknown}; experiments: {', '.join(by_name)}")
+    wanted, todo = set(), list(only)
+    while todo:
+        name = todo.pop()
+        if name not in wanted:
+            wanted.add(name)
+            todo += by_name[name].needs
+    return [e for e in EXPERIMENTS if e.name in wanted]
+
+
 def reproduce(
-    *, output, full: bool = False, preset: str | None = None, workers=None, log=print
+    *,
+    output,
+    full: bool = False,
+    preset: str | None = None,
+    only=None,
+    workers=None,
+    log=print,
 ) -> list:
-    """Runs (or resumes) every experiment and writes output/index.html."""
+    """Runs (or resumes) every experiment (``only``: those named, and what
+    they need; their claims alone) and writes output/index.html."""
     folder = Path(output)
+    preset = preset or ("full" if full else "default")
+    if preset not in PRESETS:
+        raise DrakeIvcError(f"unknown preset {preset!r}; presets: {', '.join(PRESETS)}")
+    experiments = selected(only)
     (folder / "fig").mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    preset = preset or ("full" if full else "default")
     numbers = {}
     times = {}
-    for experiment in EXPERIMENTS:
+    for experiment in experiments:
         settings = experiment.settings(PRESETS[preset], numbers)
         key = experiment_key(experiment, settings)
         section_start = time.perf_counter()
@@ -143,11 +172,13 @@ def reproduce(
     claims = all_claims(numbers)
     meta = {
         "preset": preset,
+        "experiments": ", ".join(numbers),
         "report wall time this call (s)": f"{time.perf_counter() - start:.1f}",
-        "largest recovering upright start a (deg)": numbers["upright_limit"][
-            "largest_recovering_a_deg"
-        ],
     }
+    if "upright_limit" in numbers:
+        meta["largest recovering upright start a (deg)"] = numbers["upright_limit"][
+            "largest_recovering_a_deg"
+        ]
     write_text(folder / "index.html", page(claims, meta, times))
     write_json(folder / "claims.json", [c.__dict__ for c in claims])
     log(f"wrote {folder / 'index.html'}")

@@ -1,4 +1,5 @@
-"""Reference tapes: a scenario's logs kept as .npz to catch regressions."""
+"""Reference tapes: a scenario's logs kept as .npz (this package's data) to
+catch regressions."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from drake_ivc.io import write_npz
 from drake_ivc.simulation import simulate
 
 # The committed tapes (package data, so that bench finds them when installed).
-TAPE_DIR = Path(__file__).resolve().parent / "tapes"
+TAPE_DIR = Path(__file__).resolve().parent
 # Logged channels kept on a tape.
 CHANNELS = ("t", "q", "qdot", "u", "u_nom", "tau", "zmp_applied", "max_h_applied", "mode")
 # Absolute tolerances: a run is bit-identical on one machine; these allow for
