@@ -1,6 +1,8 @@
 """The typed path from YAML to a checked Scenario, and its plain-data form."""
 
+import dataclasses
 import pickle
+import typing
 
 import numpy as np
 import pytest
@@ -8,6 +10,7 @@ import pytest
 from drake_ivc.errors import ScenarioError
 from drake_ivc.scenario import (
     PushConfig,
+    Scenario,
     bind,
     dump_scenario,
     load_scenario,
@@ -36,6 +39,56 @@ def test_vary_names_the_bad_key(changes, message):
     with pytest.raises(ScenarioError) as error:
         vary(load_scenario("two_dof_sine"), changes)
     assert message in str(error.value)
+
+
+def _ranged_fields(kind, prefix="", wrap=lambda changes: changes):
+    """(dotted key, field, changes for vary) of every field of the schema
+    whose metadata declares a range, into nested dataclasses and lists of
+    them (a list gets one item holding the value)."""
+    for f in dataclasses.fields(kind):
+        key = f"{prefix}{f.name}"
+        if "check" in f.metadata:
+            yield key, f, lambda value, wrap=wrap, name=f.name: wrap({name: value})
+        (item,) = typing.get_args(f.type) if typing.get_origin(f.type) is list else (None,)
+        if dataclasses.is_dataclass(f.type):
+            yield from _ranged_fields(f.type, f"{key}.", _nest(wrap, f.name))
+        elif dataclasses.is_dataclass(item):
+            yield from _ranged_fields(item, f"{key}[0].", _one_item(wrap, f.name, item))
+
+
+def _nest(wrap, name):
+    return lambda changes: wrap({f"{name}.{k}": v for k, v in changes.items()})
+
+
+def _one_item(wrap, name, item):
+    return lambda changes: wrap({name: [item(**changes)]})
+
+
+RANGED = list(_ranged_fields(Scenario))
+
+
+def test_the_schema_declares_ranges():
+    keys = {key for key, _, _ in RANGED}
+    assert {"controller.kp", "controller.mode", "limit.solver_iterations", "duration_s"} <= keys
+
+
+@pytest.mark.parametrize("key, field, changes", RANGED, ids=[key for key, _, _ in RANGED])
+def test_every_declared_range_rejects_a_value_outside_it(key, field, changes):
+    """Read from the schema: a field given a range is covered here."""
+    rule = field.metadata["check"]
+    outside = {"> 0": [0, -1], ">= 0": [-1], "one of": ["no_such_option"]}
+    assert rule in outside, f"{key}: a new kind of range {rule!r} needs values outside it here"
+    base = load_scenario("two_dof_sine")
+    for value in outside[rule]:
+        if rule != "one of":
+            value = field.type(value)
+        with pytest.raises(ScenarioError) as error:
+            vary(base, changes(value))
+        if rule == "one of":
+            expected = f"{key} must be one of {field.metadata['options']}, got {value!r}"
+        else:
+            expected = f"{key} must be {rule}, got {value}"
+        assert str(error.value) == expected
 
 
 def test_vary_converts_numpy_values_and_leaves_the_original():

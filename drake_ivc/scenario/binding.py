@@ -1,0 +1,118 @@
+"""Binding a Scenario to the built robot: the checks and conversions that
+need its plant (one value per joint from a list or a map by joint name,
+torque limits, pushed bodies), kept apart from the schema's checks because
+they run only once the diagram's plant exists."""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from drake_ivc.errors import ScenarioError
+from drake_ivc.scenario.schema import PER_JOINT_DEFAULTS, Scenario
+
+
+@dataclass(frozen=True)
+class JointVectors:
+    """The scenario's per-joint values for a robot with nv joints (SI units)."""
+
+    weights: np.ndarray  # diagonal of W
+    amplitude: np.ndarray  # A, rad
+    frequency_hz: np.ndarray  # f, Hz
+    offset: np.ndarray  # c, rad
+    q0: np.ndarray  # rad
+    v0: np.ndarray  # rad/s
+
+    @property
+    def q_target(self) -> np.ndarray | None:
+        """q_des when the reference is constant (all amplitudes zero)."""
+        return None if np.any(self.amplitude) else self.offset
+
+
+def _vector(values, n, name, plant=None, default=0.0) -> np.ndarray:
+    """One value per joint, from a list (the plant's velocity order) or a map
+    by joint name (unnamed joints take ``default``)."""
+    if isinstance(values, dict):
+        array = np.full(n, default)
+        for joint_name, value in values.items():
+            if not plant.HasJointNamed(joint_name):
+                joints = [plant.get_joint(j).name() for j in plant.GetJointIndices()]
+                names = ", ".join(j for j in joints if plant.GetJointByName(j).num_velocities())
+                raise ScenarioError(
+                    f"{name}: the model has no joint {joint_name!r}; joints: {names}"
+                )
+            joint = plant.GetJointByName(joint_name)
+            if joint.num_velocities() != 1:
+                raise ScenarioError(f"{name}: joint {joint_name!r} has no single degree of freedom")
+            array[joint.velocity_start()] = value
+        return array
+    array = np.asarray(values, dtype=float)
+    if array.shape != (n,):
+        raise ScenarioError(f"{name} must have {n} entries (one per joint), got {list(values)}")
+    return array
+
+
+def bind(scenario: Scenario, plant) -> JointVectors:
+    """The robot-bound checks, once the (finalized) plant is built: one value
+    per joint, pushed bodies that exist and move. Returns the joint vectors."""
+    nv = plant.num_velocities()
+    c = scenario.controller
+
+    def per_joint(path, name):
+        value = scenario
+        for part in path:
+            value = getattr(value, part)
+        return _vector(value, nv, name, plant, PER_JOINT_DEFAULTS[path])
+
+    weights = (
+        per_joint(("controller", "weights"), "controller.weights") if c.weights else np.ones(nv)
+    )
+    if not np.all(weights > 0):
+        raise ScenarioError(f"controller.weights must all be > 0, got {c.weights}")
+    qdot = scenario.initial_qdot_deg_s
+    vectors = dict(
+        weights=weights,
+        amplitude=np.radians(per_joint(("reference", "amplitude_deg"), "reference.amplitude_deg")),
+        frequency_hz=per_joint(("reference", "frequency_hz"), "reference.frequency_hz"),
+        offset=np.radians(per_joint(("reference", "offset_deg"), "reference.offset_deg")),
+        q0=np.radians(per_joint(("initial_q_deg",), "initial_q_deg")),
+        v0=np.radians(per_joint(("initial_qdot_deg_s",), "initial_qdot_deg_s"))
+        if qdot
+        else np.zeros(nv),
+    )
+    if scenario.start_on_reference:
+        # q_des(0) = c, q̇_des(0) = A ω (sin 0 = 0, cos 0 = 1).
+        vectors["q0"] = vectors["offset"].copy()
+        vectors["v0"] = vectors["amplitude"] * 2 * math.pi * vectors["frequency_hz"]
+    check_push_bodies(scenario.pushes, plant)
+    return JointVectors(**vectors)
+
+
+def torque_limits(scenario: Scenario, plant, effort_limits: dict) -> np.ndarray | None:
+    """τ_max per joint (velocity order, N·m, inf = none), or None where no
+    limit applies: robot.torque_limits_Nm if given, else the model file's
+    effort limits with robot.torque_limits = model."""
+    r = scenario.robot
+    nv = plant.num_velocities()
+    if r.torque_limits_Nm:
+        limits = _vector(r.torque_limits_Nm, nv, "robot.torque_limits_Nm", plant, math.inf)
+    elif r.torque_limits == "model":
+        named = {name: value for name, value in effort_limits.items() if plant.HasJointNamed(name)}
+        limits = _vector(named, nv, "robot.torque_limits", plant, math.inf)
+    else:
+        return None
+    if not np.all(limits > 0):
+        raise ScenarioError(f"robot.torque_limits_Nm must all be > 0, got {limits.tolist()}")
+    return limits if np.any(np.isfinite(limits)) else None
+
+
+def check_push_bodies(pushes, plant) -> None:
+    """Every pushed body exists and is not welded to the world."""
+    for k, push in enumerate(pushes):
+        if not plant.HasBodyNamed(push.body):
+            raise ScenarioError(f"pushes[{k}]: the model has no body named {push.body!r}")
+        if plant.IsAnchored(plant.GetBodyByName(push.body)):
+            raise ScenarioError(
+                f"pushes[{k}]: body {push.body!r} is welded to the world; a push there "
+                "would do nothing"
+            )

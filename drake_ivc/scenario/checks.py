@@ -1,0 +1,119 @@
+"""``check``: a Scenario's checks that need no robot, each naming its key
+(ScenarioError). The per-field ranges are declared in the schema and read
+here by one walk; what spans fields (the control period, the plant's step,
+pushes, Drake's simulator settings) is a named function each."""
+
+import dataclasses
+import math
+
+import numpy as np
+from pydrake.systems.analysis import SimulatorConfig
+
+from drake_ivc.errors import ScenarioError
+from drake_ivc.scenario.schema import DEFAULT_ACCURACY, Scenario, range_error
+
+
+def _check_finite(scenario: Scenario) -> None:
+    def walk(obj, path):
+        if isinstance(obj, float):
+            if not math.isfinite(obj):
+                raise ScenarioError(f"scenario value {path} is not finite ({obj})")
+        elif isinstance(obj, list):
+            for i, x in enumerate(obj):
+                walk(x, f"{path}[{i}]")
+        elif isinstance(obj, dict):
+            for name, x in obj.items():
+                walk(x, f"{path}.{name}")
+        elif dataclasses.is_dataclass(obj):
+            for f in dataclasses.fields(obj):
+                walk(getattr(obj, f.name), f"{path}.{f.name}" if path else f.name)
+
+    walk(scenario, "")
+
+
+def _check_ranges(node, path: str = "") -> None:
+    """Every field's declared range (schema: positive, non_negative, one_of),
+    in field order, into nested dataclasses and lists of them."""
+    for f in dataclasses.fields(node):
+        value = getattr(node, f.name)
+        key = f"{path}.{f.name}" if path else f.name
+        error = range_error(f, value)
+        if error is not None:
+            raise ScenarioError(f"{key} {error}")
+        if dataclasses.is_dataclass(value):
+            _check_ranges(value, key)
+        elif isinstance(value, list):
+            for i, item in enumerate(value):
+                if dataclasses.is_dataclass(item):
+                    _check_ranges(item, f"{key}[{i}]")
+
+
+def _check_period(scenario: Scenario) -> None:
+    """A control period the run can take in whole steps."""
+    period = scenario.controller.period_s
+    if period < 1e-6:
+        raise ScenarioError(f"controller.period_s must be >= 1e-6 s, got {period}")
+    if scenario.duration_s / period > 1e8:
+        raise ScenarioError("duration_s / controller.period_s exceeds 1e8 control steps")
+
+
+def _check_gravity(gravity) -> None:
+    if len(gravity) != 3:
+        raise ScenarioError(f"gravity must be [gx, gy, gz], got {gravity}")
+
+
+def _check_plant_step(scenario: Scenario) -> None:
+    """A discrete plant steps at every control instant."""
+    h, period = scenario.robot.time_step_s, scenario.controller.period_s
+    if h > 0 and abs(period / h - round(period / h)) > 1e-6 * period / h:
+        raise ScenarioError(
+            f"robot.time_step_s ({h}) must divide controller.period_s ({period}): the "
+            "plant steps at every control instant"
+        )
+
+
+def _check_pushes(pushes) -> None:
+    for k, push in enumerate(pushes):
+        if len(push.impulse_Ns) != 3 or len(push.p_BoBq_B) != 3:
+            raise ScenarioError(f"pushes[{k}]: impulse_Ns and p_BoBq_B must be 3-vectors")
+        if not push.duration_s > 0:
+            raise ScenarioError(f"pushes[{k}]: duration_s must be > 0")
+        if not push.time_s >= 0:
+            raise ScenarioError(f"pushes[{k}]: time_s must be >= 0")
+        with np.errstate(over="ignore"):
+            F_W = np.asarray(push.impulse_Ns, dtype=float) / push.duration_s
+        if not np.all(np.isfinite(F_W)):
+            raise ScenarioError(f"pushes[{k}]: impulse_Ns / duration_s overflows")
+
+
+def _check_simulator_config(config: SimulatorConfig) -> None:
+    for name in ("max_step_size", "accuracy"):
+        value = getattr(config, name)
+        if not math.isfinite(value) or value <= 0:
+            raise ScenarioError(f"scenario value simulator_config.{name} must be > 0")
+    if config.publish_every_time_step:
+        # The loggers sample at the control period; forced publishes would
+        # add samples between them and break the logs' alignment.
+        raise ScenarioError(
+            "simulator_config.publish_every_time_step must be false (the logs are sampled "
+            "at controller.period_s)"
+        )
+    # accuracy only steers an error-controlled integrator.
+    if not config.use_error_control and config.accuracy != DEFAULT_ACCURACY:
+        raise ScenarioError(
+            f"simulator_config.accuracy={config.accuracy:g} has no effect with fixed steps "
+            "(use_error_control: false, the default); set simulator_config.use_error_control="
+            "true as well"
+        )
+
+
+def check(scenario: Scenario) -> None:
+    """The schema's checks, each naming its key (ScenarioError). Finite
+    values first and the ranges before what divides by them."""
+    _check_finite(scenario)
+    _check_ranges(scenario)
+    _check_period(scenario)
+    _check_gravity(scenario.gravity)
+    _check_plant_step(scenario)
+    _check_pushes(scenario.pushes)
+    _check_simulator_config(scenario.simulator_config)
