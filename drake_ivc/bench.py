@@ -249,7 +249,7 @@ def _timed_basin(grid: int, *, reuse: bool, max_tasks_per_child) -> dict:
     """A basin sweep from scratch on every core: wall time, the CPU of the
     parent (task preparation included) and of its workers, the runs' own
     AdvanceTo CPU, and each worker's RSS after every run."""
-    from drake_ivc.experiments.runner import Task, run_tasks
+    from drake_ivc.batch.runner import Task, run_tasks
     from drake_ivc.experiments.sweeps import basin_scenarios
 
     stats: dict = {}

@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+from drake_ivc import modes
 from drake_ivc.errors import DrakeIvcError
 
 # What ``reproduce --smoke`` computes (seconds, with the quick preset).
@@ -100,11 +101,7 @@ def _parser() -> argparse.ArgumentParser:
     basin.add_argument("--robot", default="two_dof", choices=["two_dof", "two_dof_ground"])
     basin.add_argument("--grid", type=int, default=21, help="cells per axis")
     basin.add_argument("--range-deg", type=float, default=20.0, help="q(0) in [-R, R]^2")
-    basin.add_argument(
-        "--controller",
-        default="invariance",
-        choices=["invariance", "basic", "nominal", "capture"],
-    )
+    basin.add_argument("--controller", default="invariance", choices=modes.names())
     push = sweep_sub.add_parser("push", help="push envelope: impulse survived per direction")
     push.add_argument("--robot", default="seven_dof", choices=["seven_dof", "g1"])
     push.add_argument("--directions", type=int, default=16)

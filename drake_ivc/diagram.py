@@ -24,6 +24,7 @@ from pydrake.systems.primitives import (
     Saturation,
 )
 
+from drake_ivc import modes
 from drake_ivc.robots.builder import Robot, add_robot
 from drake_ivc.robots.ground import actuation_selector, joint_selector, settled_pose
 from drake_ivc.robots.sole import SolePolygon
@@ -32,7 +33,7 @@ from drake_ivc.systems.foot_sensor import FootSensor
 from drake_ivc.systems.nominal import NominalController
 from drake_ivc.systems.pusher import Pusher
 from drake_ivc.systems.reference import SineReference
-from drake_ivc.systems.switch import QP_MODES, Diagnostics, InvarianceSwitch, SwitchConfig
+from drake_ivc.systems.switch import QP_FILTERS, Diagnostics, InvarianceSwitch, SwitchConfig
 from drake_ivc.systems.zmp import ZmpEstimator
 
 
@@ -132,6 +133,7 @@ def structure_key(scenario: Scenario) -> str:
             r.sole_polygon,
             scenario.gravity,
             c.mode,
+            c.options,
             c.solution,
             c.period_s,
             scenario.zmp.method,
@@ -147,7 +149,7 @@ def structure_key(scenario: Scenario) -> str:
 
 def _switch_config(c, joints: JointVectors) -> SwitchConfig:
     return SwitchConfig(
-        mode=c.mode,
+        mode=modes.get(c.mode).filter,
         solution=c.solution,
         weights=joints.weights,
         tolerance_m=c.tolerance_m,
@@ -225,10 +227,12 @@ def _add_loggers(builder, groups: dict, period_s: float) -> dict:
     return loggers
 
 
-def _add_controller(builder, robot: Robot, state_port, joints: JointVectors, scenario, split):
+def _add_controller(
+    builder, robot: Robot, state_port, joints: JointVectors, scenario, split, *, tau_max
+):
     """The nominal controller, the ZMP estimator and the invariance switch,
-    fed with the joints' state."""
-    plant, nv, c = robot.plant, robot.plant.num_velocities(), scenario.controller
+    fed with the joints' state; ``tau_max``: the torque limits (or None)."""
+    nv, c = robot.plant.num_velocities(), scenario.controller
     nominal = builder.AddNamedSystem(
         "nominal_controller", NominalController(kp=np.full(nv, c.kp), kd=np.full(nv, c.kd))
     )
@@ -239,9 +243,10 @@ def _add_controller(builder, robot: Robot, state_port, joints: JointVectors, sce
     # The QP's torque rows need M and n: only with torque limits, in the QP
     # modes; the capture mode's barrier rows need the CoM state and the
     # ground's wrench map (for c̈(u)), on the weld too.
-    qp_mode = c.mode in QP_MODES
-    capture = c.mode == "capture"
-    tau_max = torque_limits(scenario, plant, robot.effort_limits) if qp_mode else None
+    mode = modes.get(c.mode)
+    qp_mode = mode.filter in QP_FILTERS
+    capture = mode.filter == "capture"
+    tau_max = tau_max if qp_mode else None
     zmp_model = robot.zmp_model(scenario.zmp.method)
     contact = None
     if qp_mode and robot.on_ground:
@@ -290,7 +295,17 @@ def _add_controller(builder, robot: Robot, state_port, joints: JointVectors, sce
         builder.Connect(
             zmp_estimator.GetOutputPort("torque_map"), switch.GetInputPort("torque_map")
         )
-    builder.Connect(nominal.GetOutputPort("u_nom"), switch.GetInputPort("u_nom"))
+    command = nominal.GetOutputPort("u_nom")
+    if mode.add_command is not None:
+        # The mode's own command upstream; the filter keeps the ZMP on the
+        # sole underneath it, as close to that command as W allows.
+        command = mode.add_command(
+            modes.CommandWiring(
+                builder=builder, robot=robot, scenario=scenario, joints=joints,
+                state_port=state_port, u_nom_port=command, zmp_estimator=zmp_estimator,
+            )
+        )  # fmt: skip
+    builder.Connect(command, switch.GetInputPort("u_nom"))
     builder.Connect(
         zmp_estimator.GetOutputPort("zmp_affine_map"), switch.GetInputPort("zmp_affine_map")
     )
@@ -306,8 +321,10 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
     joints = bind(scenario, plant)
     state_port = _joint_state_port(builder, robot)
     reference, split = _add_reference(builder, joints)
-    nominal, switch = _add_controller(builder, robot, state_port, joints, scenario, split)
     tau_max = torque_limits(scenario, plant, robot.effort_limits)
+    nominal, switch = _add_controller(
+        builder, robot, state_port, joints, scenario, split, tau_max=tau_max
+    )
     tau_port, tau_applied_port = _add_computed_torque(
         builder, robot, state_port, switch.GetOutputPort("u"), tau_max
     )

@@ -76,6 +76,22 @@ def source_digest(module: str = SIMULATION_MODULE, *, root: Path | None = None) 
     )
 
 
+def module_digest(module: str) -> str:
+    """source_digest for a module of this package; for another (a controller
+    mode registered by import path), the digest of its file and of the
+    closure of the package's modules it imports."""
+    if module.split(".")[0] == PACKAGE_DIR.name:
+        return source_digest(module)
+    import importlib.util
+
+    spec = importlib.util.find_spec(module)
+    if spec is None or spec.origin is None:
+        raise ValueError(f"module_digest: cannot find module {module!r}")
+    path = Path(spec.origin)
+    inner = sorted(_imported_modules(path, PACKAGE_DIR.name))
+    return _sha(json.dumps([_sha(path.read_bytes()), [source_digest(m) for m in inner]]).encode())
+
+
 @functools.lru_cache(maxsize=1)
 def _versions() -> tuple:
     return tuple(sorted(_read_versions().items()))

@@ -10,7 +10,7 @@ import argparse
 import sys
 import tempfile
 
-from drake_ivc.experiments.runner import run_scenarios
+from drake_ivc.batch.runner import run_scenarios
 from drake_ivc.scenario import load_scenario, vary
 
 

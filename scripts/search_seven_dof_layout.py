@@ -59,7 +59,6 @@ import math
 import string
 import tempfile
 import time
-from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
@@ -68,6 +67,7 @@ import numpy as np
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
+from drake_ivc.batch.bisection import bisect
 from drake_ivc.robots.point_masses import CalcPointMassZmpMap, PointMass, point_masses
 from drake_ivc.robots.sole import SolePolygon
 from drake_ivc.scenario import THESIS_SOLE_POLYGON, load_scenario, vary
@@ -492,24 +492,6 @@ def outlived_x_push(two_pushes: dict) -> bool:
     return two_pushes["outcome"] == "balanced" or two_pushes["fall_time_s"] > TWO_PUSHES[1][0]
 
 
-def bisect(passes: Callable[[float], bool], lo: float, hi: float, tol: float):
-    """The largest value that passes and the smallest that fails, to tol, for
-    a test that passes below one threshold in [lo, hi] and fails above it.
-    Returns (last pass, first fail); None where the bracket holds no pass
-    (lo fails) or no fail (hi passes)."""
-    if not passes(lo):
-        return None, lo
-    if passes(hi):
-        return hi, None
-    while hi - lo > tol:
-        mid = round(0.5 * (lo + hi), 6)
-        if passes(mid):
-            lo = mid
-        else:
-            hi = mid
-    return lo, hi
-
-
 def x_push_threshold(model_file: str, *, lo: float, hi: float, tol: float) -> dict:
     """Largest x-impulse at 1 s survived over 4 s, to tol, with every run."""
     runs = []
@@ -521,7 +503,7 @@ def x_push_threshold(model_file: str, *, lo: float, hi: float, tol: float) -> di
         runs.append((impulse, s["outcome"], s["fall_reason"], s["fall_time_s"]))
         return s["outcome"] == "balanced"
 
-    survived, fell = bisect(survives, lo, hi, tol)
+    survived, fell = bisect(survives, lo, hi, tol, decimals=6)
     note = "" if survived is not None and fell is not None else "(not bracketed)"
     return {"threshold_Ns": survived, "first_fall_Ns": fell, "note": note, "runs": runs}
 

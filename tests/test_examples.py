@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_ivc.experiments import runner
+from drake_ivc.batch import runner
 from drake_ivc.scenario import THESIS_SOLE_POLYGON, load_scenario, vary
 from drake_ivc.simulation import simulate
 

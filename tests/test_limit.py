@@ -70,7 +70,7 @@ def test_far_beyond_the_bound_is_not_recoverable(lip_scenario):
 def solved():
     """A fast forward start of the 2-DOF pendulum, recovered."""
     scenario = load_scenario("two_dof_upright")
-    robot, zmp_model, problem, rows, _, _ = jobs._MODELS.get(scenario, margin_m=0.001)
+    robot, zmp_model, problem, rows, _, _ = jobs.models(scenario, margin_m=0.001)
     x0 = np.radians([0.0, 10.0, 0.0, 60.0])
     result = solve_recovery(problem, rows, x0)
     assert result.found
@@ -294,7 +294,7 @@ def test_the_worker_cache_keys_every_scenario_value():
     posture the kernel rests at) get their own problem from a worker."""
     scenario = load_scenario("two_dof_upright")
     moved = vary(scenario, {"reference.offset_deg": [0.0, 5.0]})
-    rest = jobs._MODELS.get(scenario, margin_m=0.001)[2].q_mean
-    rest_moved = jobs._MODELS.get(moved, margin_m=0.001)[2].q_mean
+    rest = jobs.models(scenario, margin_m=0.001)[2].q_mean
+    rest_moved = jobs.models(moved, margin_m=0.001)[2].q_mean
     np.testing.assert_allclose(np.degrees(rest), [0.0, 0.0])
     np.testing.assert_allclose(np.degrees(rest_moved), [0.0, 5.0])

@@ -85,7 +85,9 @@ def test_every_declared_range_rejects_a_value_outside_it(key, field, changes):
         with pytest.raises(ScenarioError) as error:
             vary(base, changes(value))
         if rule == "one of":
-            expected = f"{key} must be one of {field.metadata['options']}, got {value!r}"
+            options = field.metadata["options"]
+            options = options() if callable(options) else options  # registered modes
+            expected = f"{key} must be one of {options}, got {value!r}"
         else:
             expected = f"{key} must be {rule}, got {value}"
         assert str(error.value) == expected

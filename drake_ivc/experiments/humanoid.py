@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from drake_ivc.batch.runner import pick, run_scenarios
 from drake_ivc.experiments import registry
-from drake_ivc.experiments.runner import pick, run_scenarios
 from drake_ivc.experiments.sweeps import push_envelope
 from drake_ivc.robots.zmp_model import ZmpModel
 from drake_ivc.simulation import simulate

@@ -6,8 +6,9 @@ thesis's 2.3 N·s lateral push on the 7-DOF robot revisited."""
 
 from __future__ import annotations
 
+from drake_ivc.batch.runner import run_scenarios, run_tasks
 from drake_ivc.experiments import registry
-from drake_ivc.experiments.runner import Task, run_scenarios, run_tasks
+from drake_ivc.limit.jobs import job_task
 from drake_ivc.limit.kernel import limit_basin, limit_push
 from drake_ivc.scenario import scenario_to_data
 
@@ -21,7 +22,7 @@ def _thesis_push(store, workers) -> dict:
     job = {"kind": "push", "push": push, "angle_deg": spec["angle_deg"],
            "impulse_Ns": spec["impulse_Ns"]}  # fmt: skip
     (kernel,) = run_tasks(
-        [Task(scenario=scenario_to_data(scenario), job=job)], store=store, workers=1,
+        [job_task(scenario_to_data(scenario), job)], store=store, workers=1,
         description="kernel at the thesis's push",
     )  # fmt: skip
     runs = run_scenarios(

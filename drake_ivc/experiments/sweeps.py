@@ -5,37 +5,14 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
+from drake_ivc.batch.bisection import Bisection, bisect_together
+from drake_ivc.batch.runner import run_scenarios
 from drake_ivc.experiments import registry
-from drake_ivc.experiments.runner import run_scenarios
 from drake_ivc.scenario import PushConfig, Scenario, bind, vary
 from drake_ivc.simulation import ZMP_EXIT_TOLERANCE_M, simulate
-
-
-@dataclass
-class Bisection:
-    """A bracket [lo, hi] with lo passing and hi failing, halved by update()."""
-
-    lo: float
-    hi: float
-    tolerance: float
-
-    @property
-    def done(self) -> bool:
-        return not self.hi - self.lo > self.tolerance
-
-    @property
-    def mid(self) -> float:
-        return 0.5 * (self.lo + self.hi)
-
-    def update(self, x: float, passed: bool) -> None:
-        if passed:
-            self.lo = x
-        else:
-            self.hi = x
 
 
 def upright_outcome(a_deg: float, base: Scenario) -> dict:
@@ -167,34 +144,6 @@ def _lip_bounds(base, thetas) -> list[float]:
     plant.SetPositions(context, bind(base, plant).q0)
     state = lip_state(plant, context, stance_foot_body=base.robot.stance_foot_body)
     return [lip_bound(robot.sole, state, t) for t in thetas]
-
-
-def bisect_together(keys, hi, tol: float, run) -> dict:
-    """Per key, the largest impulse in [0, hi] (``hi``: a number, or one per
-    key) that passes, bisected to tol, all keys advancing one round at a
-    time; ``run([(key, J), ...], label)`` tells which pass. Returns key ->
-    (largest passed or None, capped at hi)."""
-    upper = hi if isinstance(hi, dict) else dict.fromkeys(keys, hi)
-    # Round 0: the bracket ends; a bracket is open when 0 passes and hi fails.
-    ends = [(key, J) for key in keys for J in (0.0, upper[key])]
-    passed = dict(zip(ends, run(ends, "ends"), strict=True))
-    result = {}
-    open_brackets = {}
-    for key in keys:
-        if not passed[(key, 0.0)]:
-            result[key] = (None, False)
-        elif passed[(key, upper[key])]:
-            result[key] = (upper[key], True)
-        else:
-            open_brackets[key] = Bisection(0.0, upper[key], tol)
-    rounds = 0
-    while any(not b.done for b in open_brackets.values()):
-        rounds += 1
-        todo = [(key, b.mid) for key, b in open_brackets.items() if not b.done]
-        for (key, J), ok in zip(todo, run(todo, f"round {rounds}"), strict=True):
-            open_brackets[key].update(J, ok)
-    result.update({key: (b.lo, False) for key, b in open_brackets.items()})
-    return result
 
 
 def _pushed(base, controller: str, theta: float, J: float):

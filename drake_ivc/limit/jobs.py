@@ -1,6 +1,6 @@
 """One limit-of-balance job: is this start state (or this post-push state)
-recoverable? Run by the sweeps' runner (a pool or Dask worker; stored by
-key, so reruns resume): experiments/runner.py Task with a ``job``.
+recoverable? Run by the batch layer (a pool or Dask worker; stored by key,
+so reruns resume): a batch.runner.Task with a ``job`` and JOB_RUNNER.
 
 A job is plain data:
 
@@ -18,12 +18,16 @@ The answer: ``recoverable`` (found and certified), with how (``found``,
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
 
 import numpy as np
 
+from drake_ivc import modes
+from drake_ivc.batch.cache import WorkerCache
+from drake_ivc.batch.runner import Task
 from drake_ivc.limit.certificate import check_fine, replay
 from drake_ivc.limit.transcription import (
     ClearanceRows,
@@ -37,52 +41,50 @@ from drake_ivc.scenario import Scenario, bind, vary
 # After a failed certificate: again from the trajectory found with the
 # margin times these, in turn.
 MARGIN_STEPS = (3.0, 10.0)
-# The controllers whose runs warm-start a second attempt, in order.
-WARM_MODES = ("capture", "invariance")
 
 
-class _Models:
-    """A worker's robot, ZMP model, recovery problem and AutoDiff rows, by
-    scenario and margin (a few kept)."""
-
-    def __init__(self, size: int = 4):
-        self._size = size
-        self._built: dict[str, tuple] = {}
-
-    def get(self, scenario: Scenario, *, margin_m: float):
-        from pydrake.systems.framework import DiagramBuilder
-
-        from drake_ivc.robots.builder import add_robot
-        from drake_ivc.scenario import scenario_to_data
-
-        # The whole scenario (its offsets give q_mean, its limits the rows);
-        # a sweep's jobs share one, their start states are in the jobs.
-        key = json.dumps([scenario_to_data(scenario), margin_m], sort_keys=True)
-        if key not in self._built:
-            if len(self._built) >= self._size:
-                self._built.pop(next(iter(self._built)))
-            robot = add_robot(DiagramBuilder(), robot=scenario.robot, gravity=scenario.gravity)
-            joints = bind(scenario, robot.plant)
-            problem = problem_of(scenario, robot, q_mean=joints.offset)
-            if margin_m != problem.margin_m:
-                import dataclasses
-
-                problem = dataclasses.replace(problem, margin_m=margin_m)
-            zmp_model = robot.zmp_model(scenario.zmp.method)
-            rows = WrenchRows(zmp_model=zmp_model, sole=robot.sole, problem=problem)
-            clearance = (
-                robot.ground_clearance()
-                if scenario.robot.fall_rule == "link_below_ground"
-                else None
-            )
-            above = (
-                None if clearance is None else ClearanceRows(plant=robot.plant, clearance=clearance)
-            )
-            self._built[key] = (robot, zmp_model, problem, rows, clearance, above)
-        return self._built[key]
+# How the batch layer runs a job of this module (batch.runner.Task.job_runner).
+JOB_RUNNER = "drake_ivc.limit.jobs:run_job"
 
 
-_MODELS = _Models()
+def job_task(scenario_data: dict, job: dict) -> Task:
+    """The batch task of one job on a scenario (scenario_to_data's form)."""
+    return Task(scenario=scenario_data, job=job, job_runner=JOB_RUNNER)
+
+
+# A worker's robot, ZMP model, recovery problem and AutoDiff rows, by
+# scenario and margin (a few kept).
+_MODELS = WorkerCache()
+
+
+def models(scenario: Scenario, *, margin_m: float):
+    """(robot, zmp_model, problem, rows, clearance, above) for the scenario
+    with the optimizer's margin ``margin_m``, built once per worker."""
+    from drake_ivc.scenario import scenario_to_data
+
+    # The whole scenario (its offsets give q_mean, its limits the rows);
+    # a sweep's jobs share one, their start states are in the jobs.
+    key = json.dumps([scenario_to_data(scenario), margin_m], sort_keys=True)
+    return _MODELS.get(key, lambda: _build_models(scenario, margin_m))
+
+
+def _build_models(scenario: Scenario, margin_m: float):
+    from pydrake.systems.framework import DiagramBuilder
+
+    from drake_ivc.robots.builder import add_robot
+
+    robot = add_robot(DiagramBuilder(), robot=scenario.robot, gravity=scenario.gravity)
+    joints = bind(scenario, robot.plant)
+    problem = problem_of(scenario, robot, q_mean=joints.offset)
+    if margin_m != problem.margin_m:
+        problem = dataclasses.replace(problem, margin_m=margin_m)
+    zmp_model = robot.zmp_model(scenario.zmp.method)
+    rows = WrenchRows(zmp_model=zmp_model, sole=robot.sole, problem=problem)
+    clearance = (
+        robot.ground_clearance() if scenario.robot.fall_rule == "link_below_ground" else None
+    )
+    above = None if clearance is None else ClearanceRows(plant=robot.plant, clearance=clearance)
+    return robot, zmp_model, problem, rows, clearance, above
 
 
 def post_push_state(scenario: Scenario, *, push: int, angle_deg: float, impulse_Ns: float):
@@ -151,12 +153,12 @@ def recover(scenario: Scenario, x0, *, controllers: bool = False, warm: bool = T
         answer["reason"] = "start state not finite"
         return answer
     margin = scenario.limit.margin_m
-    from drake_ivc.systems.switch import MODES
-
-    warm_mode = next((mode for mode in WARM_MODES if mode in MODES), None)
+    # The controllers whose runs warm-start a second attempt, in order.
+    warm_modes = modes.warm_start_modes()
+    warm_mode = warm_modes[0] if warm_modes else None
     logs = None
     if controllers:
-        for mode in [m for m in WARM_MODES if m in MODES]:
+        for mode in warm_modes:
             ok, run_logs = _controller_run(scenario, x0, mode)
             logs = run_logs if mode == warm_mode else logs
             if ok:
@@ -170,7 +172,7 @@ def recover(scenario: Scenario, x0, *, controllers: bool = False, warm: bool = T
     found = None
     while plan:
         mode, margin_m = plan.pop(0)
-        robot, zmp_model, problem, rows, clearance, above = _MODELS.get(scenario, margin_m=margin_m)
+        robot, zmp_model, problem, rows, clearance, above = models(scenario, margin_m=margin_m)
         if mode == "found":
             guess = found
         else:

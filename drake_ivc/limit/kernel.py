@@ -23,8 +23,10 @@ import time
 
 import numpy as np
 
-from drake_ivc.experiments.runner import Task, run_scenarios, run_tasks
-from drake_ivc.experiments.sweeps import bisect_together
+from drake_ivc import modes
+from drake_ivc.batch.bisection import bisect_together
+from drake_ivc.batch.runner import run_scenarios, run_tasks
+from drake_ivc.limit.jobs import job_task
 from drake_ivc.scenario import PushConfig, Scenario, bind, scenario_to_data, vary
 
 SLICES = ("q1_q2", "q2_q2dot", "q1_q1dot")
@@ -34,14 +36,12 @@ SLICE_AXES = {
     "q2_q2dot": ((1, "q"), (1, "v")),
     "q1_q1dot": ((0, "q"), (0, "v")),
 }
-CONTROLLER_MODES = ("nominal", "invariance", "capture")
 
 
 def controller_modes() -> tuple[str, ...]:
-    """The modes the kernel is compared with (those this build has)."""
-    from drake_ivc.systems.switch import MODES
-
-    return tuple(m for m in CONTROLLER_MODES if m in MODES)
+    """The modes the kernel is compared with (modes.ControllerMode's
+    compared_with_kernel)."""
+    return modes.kernel_comparison_modes()
 
 
 def recovered(summary: dict, scenario: Scenario) -> bool:
@@ -188,8 +188,8 @@ def limit_basin(
         data = scenario_to_data(base)
         answers = run_tasks(
             [
-                Task(
-                    scenario=data,
+                job_task(
+                    data,
                     job={"kind": "recover", "q": starts[c][0].tolist(),
                          "v": starts[c][1].tolist(), "warm": False},  # fmt: skip
                 )
@@ -364,8 +364,8 @@ def limit_push(
         def passes(items, label):
             answers = run_tasks(
                 [
-                    Task(
-                        scenario=data,
+                    job_task(
+                        data,
                         job={"kind": "push", "push": push,
                              "angle_deg": float(np.degrees(thetas[k])), "impulse_Ns": float(J),
                              **extra},

@@ -9,6 +9,7 @@ import math
 import numpy as np
 from pydrake.systems.analysis import SimulatorConfig
 
+from drake_ivc import modes
 from drake_ivc.errors import ScenarioError
 from drake_ivc.scenario.schema import DEFAULT_ACCURACY, Scenario, range_error
 
@@ -112,6 +113,7 @@ def check(scenario: Scenario) -> None:
     values first and the ranges before what divides by them."""
     _check_finite(scenario)
     _check_ranges(scenario)
+    modes.options_of(scenario.controller)  # the mode's options, by its dataclass
     _check_period(scenario)
     _check_gravity(scenario.gravity)
     _check_plant_step(scenario)

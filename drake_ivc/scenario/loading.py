@@ -69,6 +69,11 @@ def _check_value(value, kind, where: str) -> None:
             _check_value(value, list[float], where)
     elif dataclasses.is_dataclass(kind):
         _check_tree(value, kind, where)
+    elif origin is dict:
+        if not isinstance(value, dict):
+            raise ScenarioError(f"{where}: expected a mapping, got {value!r}")
+        for name, x in value.items():
+            _check_value(x, typing.get_args(kind)[1], f"{where}.{name}")
     elif origin is list:
         (item,) = typing.get_args(kind)
         if not isinstance(value, list):
@@ -201,6 +206,11 @@ def _typed(value, kind, where: str):
         if not isinstance(value, kind):
             raise ScenarioError(f"{where}: expected a {kind.__name__}, got {value!r}")
         return copy.deepcopy(value)
+    if typing.get_origin(kind) is dict:
+        if not isinstance(value, dict):
+            raise ScenarioError(f"{where}: expected a mapping, got {value!r}")
+        (_, item) = typing.get_args(kind)
+        return {str(k): _typed(v, item, f"{where}.{k}") for k, v in value.items()}
     if typing.get_origin(kind) is list:
         (item,) = typing.get_args(kind)
         if isinstance(value, np.ndarray):

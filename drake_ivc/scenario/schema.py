@@ -10,11 +10,11 @@ from dataclasses import dataclass, field
 
 from pydrake.systems.analysis import SimulatorConfig
 
+from drake_ivc import modes
 from drake_ivc.robots.ground import CONTACTS
 from drake_ivc.robots.zmp_model import ZMP_METHODS
 from drake_ivc.systems.corrective import SOLUTIONS
 from drake_ivc.systems.fall_monitor import FALL_RULES
-from drake_ivc.systems.switch import MODES
 
 # Table A.1 of the thesis, in its order (the SolePolygon builds the hull);
 # in the stance foot's frame, m.
@@ -72,7 +72,8 @@ def non_negative(default):
 
 def one_of(default, options):
     """A field whose value must be one of ``options`` (each list kept where
-    it is implemented)."""
+    it is implemented; a function for a list that grows, as the registered
+    controller modes)."""
     return field(default=default, metadata={"check": "one of", "options": options})
 
 
@@ -89,6 +90,7 @@ def range_error(f: dataclasses.Field, value) -> str | None:
         return None
     if rule == "one of":
         options = f.metadata["options"]
+        options = options() if callable(options) else options
         return None if value in options else f"must be one of {options}, got {value!r}"
     return None if _HOLDS[rule](value) else f"must be {rule}, got {value}"
 
@@ -148,10 +150,13 @@ class ReferenceConfig:
 
 @dataclass
 class ControllerConfig:
-    # One of MODES: nominal | basic (Algorithm 1) | invariance (Algorithm 2) |
-    # qp (every edge at once) | capture (qp plus soft capture-point barrier
-    # rows, docs/method.md §12).
-    mode: str = one_of("invariance", MODES)
+    # A registered mode (drake_ivc.modes): nominal | basic (Algorithm 1) |
+    # invariance (Algorithm 2) | qp (every edge at once) | capture (qp plus
+    # soft capture-point barrier rows, docs/method.md §12) | one registered
+    # by import path.
+    mode: str = one_of("invariance", modes.names)
+    # The mode's own options (its ControllerMode.options dataclass), by name.
+    options: dict[str, float] = field(default_factory=dict)
     # One of SOLUTIONS: least_norm | least_deviation | weighted.
     solution: str = one_of("weighted", SOLUTIONS)
     # Diagonal of W (weighted option), list or map by joint name (unnamed 1);

@@ -1,7 +1,7 @@
 """The invariance switch: u_nom, or a corrective u that holds the ZMP on the
 sole's edge or corner (docs/method.md §5).
 
-Modes, selected by ``controller.mode``:
+Filters (each controller mode, drake_ivc/modes, runs one of them):
 
 - ``nominal``: always u_nom (no ZMP logic; the negative control).
 - ``basic`` (Algorithm 1): u_nom if its ZMP is inside, else the line
@@ -37,9 +37,10 @@ from drake_ivc.systems.qp import (
 )
 from drake_ivc.systems.zmp import COM_STATE_SIZE, ZmpAffineMap
 
-MODES = ("nominal", "basic", "invariance", "qp", "capture")
-# The modes that solve the QP filter at every step.
-QP_MODES = ("qp", "capture")
+# The filters this switch implements, by name (a mode's ``filter``).
+FILTERS = ("nominal", "basic", "invariance", "qp", "capture")
+# The filters that solve the QP at every step.
+QP_FILTERS = ("qp", "capture")
 
 # What the switch applies (the ``mode`` output): u_nom, a line, a corner.
 MODE_NOMINAL, MODE_LINE, MODE_POINT = 0, 1, 2
@@ -111,7 +112,7 @@ class SwitchConfig:
     In the InvarianceSwitch, mode and solution are fixed when it is built and
     the rest is a numeric parameter of its context (set_config())."""
 
-    mode: str  # one of MODES
+    mode: str  # the filter: one of FILTERS
     solution: str  # one of corrective.SOLUTIONS
     weights: np.ndarray  # diagonal of W
     tolerance_m: float  # "inside" means max h ≤ tolerance_m
@@ -165,11 +166,11 @@ def decide(
     p_nom, h_nom = zmp_distances(zmp_map, sole, u_nom)
     max_h_nom = float(h_nom.max())
     if config.mode == "nominal" or (
-        config.mode not in QP_MODES and max_h_nom <= config.tolerance_m
+        config.mode not in QP_FILTERS and max_h_nom <= config.tolerance_m
     ):
         # The common case, kept short: it runs at every control step.
         return _make(u_nom, MODE_NOMINAL, (-1, -1), p_nom, h_nom, p_nom, max_h_nom)
-    if config.mode in QP_MODES:
+    if config.mode in QP_FILTERS:
         soft = None
         if config.mode == "capture":
             if capture is None:

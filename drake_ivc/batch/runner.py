@@ -12,18 +12,23 @@ leaking about 1.5 MB) per run; and pool workers are recycled after
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 import gc
+import importlib
 import json
 import multiprocessing
 import os
-import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
+from drake_ivc import modes
+from drake_ivc.batch.cache import WorkerCache
+from drake_ivc.batch.progress import progress as progress_bar
 from drake_ivc.io import write_json
+from drake_ivc.modes import register as register_mode
 
 # Pool workers are replaced after this many tasks (None: never).
 MAX_TASKS_PER_CHILD = 400
@@ -31,19 +36,27 @@ MAX_TASKS_PER_CHILD = 400
 _ONE_THREAD = {v: "1" for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
 
 
-# The module that runs a task with a job (its source is in the task's key).
-JOB_MODULE = "drake_ivc.limit.jobs"
-
-
 @dataclass(frozen=True)
 class Task:
     """One simulation: a resolved scenario as plain data
     (scenario.scenario_to_data: picklable, JSON-able, floats exact); with a
-    ``job`` (plain data too), one limit-of-balance job on that scenario
-    instead (limit/jobs.py)."""
+    ``job`` (plain data too), a job of another kind on that scenario instead,
+    run by ``job_runner``: ``"module:function"``, called as
+    ``function(scenario, job)`` and returning the summary to store. The kind
+    is named by its owner (limit/jobs.py's JOB_RUNNER), never known here: a
+    spawned or Dask worker imports it by that path, and the module's source
+    is in the task's key. ``mode_modules``: the controller modes registered by
+    import path beyond the built-in ones (drake_ivc.modes), which the worker
+    registers first; their source is in the key too."""
 
     scenario: dict
     job: dict | None = None
+    job_runner: str | None = None
+    mode_modules: tuple[str, ...] = dataclasses.field(default_factory=modes.external_modules)
+
+    def __post_init__(self):
+        if (self.job is None) != (self.job_runner is None):
+            raise ValueError("Task: a job needs its job_runner, and a job_runner a job")
 
     @staticmethod
     def of(scenario) -> Task:
@@ -55,39 +68,40 @@ class Task:
     def key(self) -> str:
         """provenance.run_key: changes whenever anything that decides the
         result does (scenario, model files, simulation source, versions)."""
-        from drake_ivc.provenance import run_key
+        from drake_ivc.provenance import module_digest, run_key
 
         model_file = self.scenario["robot"]["model_file"]
+        extra = (
+            {"modes": {m: module_digest(m) for m in self.mode_modules}}
+            if self.mode_modules
+            else None
+        )
         if self.job is None:
-            return run_key(json.dumps(self.scenario, sort_keys=True), model_file)
-        text = json.dumps([self.scenario, self.job], sort_keys=True)
-        return run_key(text, model_file, JOB_MODULE)
+            text = json.dumps(self.scenario if extra is None else [self.scenario, extra],
+                              sort_keys=True)  # fmt: skip
+            return run_key(text, model_file)
+        parts = [self.scenario, self.job] if extra is None else [self.scenario, self.job, extra]
+        return run_key(json.dumps(parts, sort_keys=True), model_file,
+                       self.job_runner.partition(":")[0])  # fmt: skip
 
 
-class _WorkerDiagrams:
-    """A worker's built diagrams by structure_key (a few, oldest dropped);
-    the lock makes a multi-threaded Dask worker run one task at a time."""
-
-    def __init__(self, size: int = 4):
-        self._size = size
-        self._built: dict[str, object] = {}
-        self.lock = threading.Lock()
-
-    def get(self, scenario):
-        from drake_ivc.diagram import build_diagram, structure_key
-        from drake_ivc.provenance import cached_model_digest
-
-        # The model's bytes too, as the run's key sees them (once per worker
-        # process: recycling bounds how long an edit can go unseen).
-        key = structure_key(scenario) + cached_model_digest(scenario.robot.model_file)
-        if key not in self._built:
-            if len(self._built) >= self._size:
-                self._built.pop(next(iter(self._built)))
-            self._built[key] = build_diagram(scenario)
-        return self._built[key]
+# A worker's built diagrams by structure_key (a few, oldest dropped).
+_DIAGRAMS = WorkerCache()
 
 
-_DIAGRAMS = _WorkerDiagrams()
+def _diagram(scenario):
+    from drake_ivc.diagram import build_diagram, structure_key
+    from drake_ivc.provenance import cached_model_digest
+
+    # The model's bytes too, as the run's key sees them (once per worker
+    # process: recycling bounds how long an edit can go unseen).
+    key = structure_key(scenario) + cached_model_digest(scenario.robot.model_file)
+    return _DIAGRAMS.get(key, lambda: build_diagram(scenario))
+
+
+def _job_function(job_runner: str):
+    module, _, name = job_runner.partition(":")
+    return getattr(importlib.import_module(module), name)
 
 
 def _rss_mb() -> float:
@@ -103,22 +117,23 @@ def run_task_measured(task: Task, *, reuse: bool = True) -> dict:
     from drake_ivc.scenario import scenario_from_data
     from drake_ivc.simulation import simulate
 
+    for module in task.mode_modules:
+        register_mode(module)
     scenario = scenario_from_data(task.scenario)
     if task.job is not None:
-        from drake_ivc.limit.jobs import run_job
-
+        run_job = _job_function(task.job_runner)
         cpu_start = time.process_time()
         with _DIAGRAMS.lock:
             summary = run_job(scenario, task.job)
         advance_cpu_s = time.process_time() - cpu_start
     else:
         with _DIAGRAMS.lock:
-            balance = _DIAGRAMS.get(scenario) if reuse else None
+            balance = _diagram(scenario) if reuse else None
             result = simulate(scenario, balance=balance)
         summary, advance_cpu_s = result.summary, result.details["advance_cpu_s"]
     return {
         "summary": summary,
-        "key": Task(scenario=task.scenario, job=task.job).key,
+        "key": dataclasses.replace(task).key,
         "advance_cpu_s": advance_cpu_s,
         "pid": os.getpid(),
         "rss_mb": _rss_mb(),
@@ -206,9 +221,7 @@ def run_tasks(
     results, todo = _pending(tasks, store)
     bar = None
     if progress and todo:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc=description, unit="run")
+        bar = progress_bar(total=len(tasks), initial=len(tasks) - len(todo), desc=description)
     runs = stats.setdefault("runs", []) if stats is not None else None
 
     def finish(task, measured):
@@ -217,7 +230,7 @@ def run_tasks(
         # an edit, or a Dask worker of another install, differs from ours).
         record = {"scenario": task.scenario, "summary": summary}
         if task.job is not None:
-            record["job"] = task.job
+            record.update(job=task.job, job_runner=task.job_runner)
         write_json(store / f"{measured['key']}.json", record)
         results[task.key] = summary
         if runs is not None:
