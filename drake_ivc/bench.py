@@ -56,11 +56,7 @@ def floor_wall_s(scenario, duration_s=None, *, controller="idc_zoh") -> float:
         builder.Connect(u.get_output_port(), torque.get_input_port_desired_acceleration())
         connect_actuation(builder, plant, torque.get_output_port_generalized_force())
     elif controller == "idc_zoh":
-        idc = builder.AddSystem(
-            InverseDynamicsController(
-                plant, np.full(nv, c.kp), np.zeros(nv), np.full(nv, c.kd), True
-            )
-        )
+        idc = builder.AddSystem(InverseDynamicsController(plant, p.kp, np.zeros(nv), p.kd, True))
         sine = builder.AddSystem(Sine(p.amplitude, 2 * math.pi * p.frequency_hz, np.zeros(nv)))
         offset = builder.AddSystem(ConstantVectorSource(p.offset))
         q_des = builder.AddSystem(Adder(2, nv))

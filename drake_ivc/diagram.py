@@ -88,8 +88,7 @@ class BalanceDiagram:
             angular_frequency=2 * math.pi * joints.frequency_hz,
             offset=joints.offset,
         )
-        nv = self.plant.num_velocities()
-        self.nominal.set_gains(mine(self.nominal), kp=np.full(nv, c.kp), kd=np.full(nv, c.kd))
+        self.nominal.set_gains(mine(self.nominal), kp=joints.kp, kd=joints.kd)
         self.switch.set_config(mine(self.switch), _switch_config(c, joints))
         self.pusher.set_pushes(mine(self.pusher), scenario.pushes)
         sim, sim_context = self.sim_plant, mine(self.sim_plant)
@@ -234,7 +233,7 @@ def _add_controller(
     fed with the joints' state; ``tau_max``: the torque limits (or None)."""
     nv, c = robot.plant.num_velocities(), scenario.controller
     nominal = builder.AddNamedSystem(
-        "nominal_controller", NominalController(kp=np.full(nv, c.kp), kd=np.full(nv, c.kd))
+        "nominal_controller", NominalController(kp=joints.kp, kd=joints.kd)
     )
     builder.Connect(state_port, nominal.GetInputPort("estimated_state"))
     builder.Connect(split.get_output_port(0), nominal.GetInputPort("desired_state"))

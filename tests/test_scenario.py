@@ -81,7 +81,8 @@ def test_every_declared_range_rejects_a_value_outside_it(key, field, changes):
     base = load_scenario("two_dof_sine")
     for value in outside[rule]:
         if rule != "one of":
-            value = field.type(value)
+            # A number field's own type; a gain (a number or per joint): float.
+            value = field.type(value) if isinstance(field.type, type) else float(value)
         with pytest.raises(ScenarioError) as error:
             vary(base, changes(value))
         if rule == "one of":

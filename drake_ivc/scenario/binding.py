@@ -9,7 +9,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from drake_ivc.errors import ScenarioError
-from drake_ivc.scenario.schema import PER_JOINT_DEFAULTS, Scenario
+from drake_ivc.scenario.schema import PER_JOINT_DEFAULTS, ControllerConfig, Scenario
+
+# The thesis's gains, where neither a number nor the bandwidth gives one.
+KP_DEFAULT = ControllerConfig.__dataclass_fields__["kp"].default
+KD_DEFAULT = ControllerConfig.__dataclass_fields__["kd"].default
 
 
 @dataclass(frozen=True)
@@ -17,6 +21,8 @@ class JointVectors:
     """The scenario's per-joint values for a robot with nv joints (SI units)."""
 
     weights: np.ndarray  # diagonal of W
+    kp: np.ndarray  # diagonal of K_P, 1/s²
+    kd: np.ndarray  # diagonal of K_D, 1/s
     amplitude: np.ndarray  # A, rad
     frequency_hz: np.ndarray  # f, Hz
     offset: np.ndarray  # c, rad
@@ -52,6 +58,32 @@ def _vector(values, n, name, plant=None, default=0.0) -> np.ndarray:
     return array
 
 
+def gains(controller, plant) -> tuple[np.ndarray, np.ndarray]:
+    """K_P's and K_D's diagonals: the base gains (from the bandwidth when set,
+    else kp and kd where they are numbers, else the schema's defaults), then
+    the joints that kp and kd set by list or map."""
+    nv = plant.num_velocities()
+    c = controller
+    if c.bandwidth_rad_s > 0:
+        w = c.bandwidth_rad_s
+        base = (w * w, 2.0 * c.damping_ratio * w)
+    else:
+        base = tuple(
+            value if isinstance(value, float) else default
+            for value, default in ((c.kp, KP_DEFAULT), (c.kd, KD_DEFAULT))
+        )
+    out = []
+    for value, default, name in (
+        (c.kp, base[0], "controller.kp"),
+        (c.kd, base[1], "controller.kd"),
+    ):
+        if isinstance(value, (list, dict)):
+            out.append(_vector(value, nv, name, plant, default))
+        else:
+            out.append(np.full(nv, default))
+    return out[0], out[1]
+
+
 def bind(scenario: Scenario, plant) -> JointVectors:
     """The robot-bound checks, once the (finalized) plant is built: one value
     per joint, pushed bodies that exist and move. Returns the joint vectors."""
@@ -70,8 +102,11 @@ def bind(scenario: Scenario, plant) -> JointVectors:
     if not np.all(weights > 0):
         raise ScenarioError(f"controller.weights must all be > 0, got {c.weights}")
     qdot = scenario.initial_qdot_deg_s
+    kp, kd = gains(c, plant)
     vectors = dict(
         weights=weights,
+        kp=kp,
+        kd=kd,
         amplitude=np.radians(per_joint(("reference", "amplitude_deg"), "reference.amplitude_deg")),
         frequency_hz=per_joint(("reference", "frequency_hz"), "reference.frequency_hz"),
         offset=np.radians(per_joint(("reference", "offset_deg"), "reference.offset_deg")),

@@ -8,7 +8,7 @@ import typing
 from pydrake.common.yaml import yaml_dump_typed
 from pydrake.systems.analysis import SimulatorConfig
 
-from drake_ivc.scenario.schema import PerJoint, Scenario
+from drake_ivc.scenario.schema import Gains, PerJoint, Scenario
 
 
 def dump_scenario(scenario: Scenario) -> str:
@@ -34,6 +34,8 @@ def scenario_to_data(scenario) -> dict:
 
 
 def _from_data(kind, data):
+    if kind is Gains:
+        return data if isinstance(data, float) else _from_data(PerJoint, data)
     if kind is PerJoint:
         return dict(data) if isinstance(data, dict) else list(data)
     if dataclasses.is_dataclass(kind):

@@ -15,7 +15,7 @@ from pydrake.systems.analysis import SimulatorConfig
 
 from drake_ivc.errors import ScenarioError
 from drake_ivc.scenario.checks import check
-from drake_ivc.scenario.schema import PER_JOINT_DEFAULTS, PerJoint, Scenario
+from drake_ivc.scenario.schema import GAIN_PATHS, PER_JOINT_DEFAULTS, Gains, PerJoint, Scenario
 
 
 def builtin_scenarios() -> dict[str, Path]:
@@ -59,7 +59,15 @@ def _check_tree(data, schema, path: str) -> None:
 
 def _check_value(value, kind, where: str) -> None:
     origin = typing.get_origin(kind)
-    if kind is PerJoint:
+    if kind is Gains:
+        if not isinstance(value, (list, dict)) and not _is_number(value):
+            raise ScenarioError(
+                f"{where}: expected a number, a list (one per joint) or a map by joint name, "
+                f"got {value!r}"
+            )
+        if isinstance(value, (list, dict)):
+            _check_value(value, PerJoint, where)
+    elif kind is PerJoint:
         if isinstance(value, dict):
             for name, x in value.items():
                 if not isinstance(name, str):
@@ -105,12 +113,15 @@ def _named_pre_pass(data: dict) -> dict:
     read an untagged map as the Union's first member, a list): returns them
     by key path, to set after the typed load."""
     maps = {}
-    for path in PER_JOINT_DEFAULTS:
+    for path in (*PER_JOINT_DEFAULTS, *GAIN_PATHS):
         node = data
         for part in path[:-1]:
             node = node.get(part) if isinstance(node, dict) else None
         if isinstance(node, dict) and isinstance(node.get(path[-1]), dict):
             maps[path] = {k: float(v) for k, v in node.pop(path[-1]).items()}
+        elif path in GAIN_PATHS and isinstance(node, dict) and isinstance(node.get(path[-1]), list):
+            # A gain's list: the Union's first member is the number.
+            maps[path] = [float(v) for v in node.pop(path[-1])]
     return maps
 
 
@@ -198,6 +209,10 @@ def apply_override(scenario: Scenario, item: str) -> Scenario:
 def _typed(value, kind, where: str):
     """``value`` as the schema's type ``kind`` (numbers as float, arrays as
     lists), or ScenarioError naming the key."""
+    if kind is Gains:
+        if isinstance(value, (list, tuple, dict, np.ndarray)):
+            return _typed(value, PerJoint, where)
+        return _typed(value, float, where)
     if kind is PerJoint:
         if isinstance(value, dict):
             return {str(k): _typed(v, float, f"{where}.{k}") for k, v in value.items()}

@@ -48,6 +48,10 @@ TORQUE_LIMITS = ("none", "model")
 # by joint name (for models with tens of joints). YAML's untagged map goes
 # through loading._named_pre_pass (yaml_load_typed would take the first Union member).
 PerJoint = typing.Union[list[float], dict[str, float]]  # noqa: UP007 - Drake's yaml wants typing.Union
+# A gain: a number for every joint, a list (one per joint) or a map by joint
+# name; lists and maps go through loading._named_pre_pass as PerJoint's do.
+Gains = typing.Union[float, list[float], dict[str, float]]  # noqa: UP007 - as PerJoint
+GAIN_PATHS = (("controller", "kp"), ("controller", "kd"))
 # Where a joint not named in a map takes its value from.
 PER_JOINT_DEFAULTS = {
     ("robot", "torque_limits_Nm"): math.inf,
@@ -88,6 +92,10 @@ def range_error(f: dataclasses.Field, value) -> str | None:
     rule = f.metadata.get("check")
     if rule is None:
         return None
+    if isinstance(value, (list, dict)):  # a gain per joint: each value
+        values = value.values() if isinstance(value, dict) else value
+        bad = [x for x in values if not _HOLDS[rule](x)]
+        return f"must be {rule}, got {value}" if bad else None
     if rule == "one of":
         options = f.metadata["options"]
         options = options() if callable(options) else options
@@ -162,10 +170,17 @@ class ControllerConfig:
     # Diagonal of W (weighted option), list or map by joint name (unnamed 1);
     # empty = identity.
     weights: PerJoint = field(default_factory=list)
-    # K_P = kp I, 1/s².
-    kp: float = positive(5.0)
-    # K_D = kd I, 1/s.
-    kd: float = positive(2.5)
+    # K_P's diagonal, 1/s², and K_D's, 1/s: a number (every joint), a list
+    # (one per joint) or a map by joint name (unnamed joints: the base gain,
+    # the bandwidth's if set, else 5 and 2.5, the thesis's).
+    kp: Gains = positive(5.0)
+    kd: Gains = positive(2.5)
+    # A joint servo's bandwidth ω, rad/s, and damping ratio ζ: when ω > 0 the
+    # base gains of every joint are kp = ω², kd = 2ζω, in place of numbers in
+    # kp and kd (their lists and maps still set the joints they name). The
+    # thesis's 5 and 2.5 are ω = 2.2 rad/s; humanoids' servos run at 10–30.
+    bandwidth_rad_s: float = non_negative(0.0)
+    damping_ratio: float = positive(1.0)
     # Control period (zero-order hold on u), s.
     period_s: float = positive(0.001)
     # "Inside" means max_i h_i ≤ tolerance_m, m.
