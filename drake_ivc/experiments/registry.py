@@ -94,7 +94,7 @@ G1_TORQUE_LIMIT_CASES = {
     for limits in ("model", "none")
 }
 
-# Beyond the thesis: the stance foot on real ground (experiments.ground).
+# Beyond the thesis: the stance foot on real ground (experiments.on_real_ground).
 GROUND_SCENARIOS = (
     "two_dof_sine",
     "two_dof_upright",
@@ -118,7 +118,7 @@ GROUND_DANCE_PLANTS = {
 }
 
 
-# Beyond the thesis: the limit of balance (experiments.limit). The 2-DOF
+# Beyond the thesis: the limit of balance (experiments.how_close). The 2-DOF
 # slices' scenario, and per model the push examined (scenario, which push):
 # the 2-DOF pushed at its mass from rest upright, the 7-DOF at the thesis's
 # second push (3 s, after the first), G1 at its lateral push (1 s).
@@ -324,7 +324,7 @@ EXPERIMENTS = (
         lambda p, n: {"grid": p.comparison_grid},
         ("two_dof_sine", "two_dof_upright", *SEVEN_DOF),
         sweeps=True,
-        module="ground",
+        module="on_real_ground",
     ),
     Experiment(
         "limit",
@@ -336,6 +336,6 @@ EXPERIMENTS = (
         },
         ("two_dof_upright", "seven_dof_two_pushes", "g1_push_lateral"),
         sweeps=True,
-        module="limit",
+        module="how_close",
     ),
 )

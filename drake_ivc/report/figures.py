@@ -401,7 +401,7 @@ def _g1_torque_figure(r, path) -> None:
 
 
 def ground_figures(results: dict, numbers: dict, folder) -> None:
-    """The 'On real ground' section (experiments.ground.on_real_ground): the
+    """The 'On real ground' section (experiments.on_real_ground): the
     foot's tilt and the CoP against the predicted ZMP over time, the basin on
     the ground, and a replay of a nominal run that tips the foot."""
     from drake_ivc.report.replay import write_replay
