@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
@@ -270,7 +271,8 @@ def summarize(
     return {
         "schema_version": SUMMARY_SCHEMA_VERSION,
         "scenario": scenario.name,
-        "robot": scenario.robot.name,
+        # The scenario's robot.name, else the model file's name.
+        "robot": scenario.robot.name or Path(scenario.robot.model_file).stem,
         "simulated_s": float(simulated_s),
         "outcome": "fell" if fall["fall_reason"] else "balanced",
         "fall_time_s": fall["fall_time_s"],

@@ -73,7 +73,9 @@ def test_run_from_a_yaml_file_with_a_relative_model(tmp_path, capsys):
 
     (tmp_path / "robot.sdf").write_text((SDF_DIR / "two_dof_pendulum.sdf").read_text())
     (tmp_path / "mine.yaml").write_text(
-        "name: mine\nrobot: {model_file: robot.sdf}\nduration_s: 0.5\ninitial_q_deg: [3, 3]\n"
+        "name: mine\nrobot: {model_file: robot.sdf, stance_foot_body: foot,\n"
+        "  sole_polygon: [[-0.05, 0.05], [0.2, 0.05], [0.2, -0.05], [-0.05, -0.05]]}\n"
+        "duration_s: 0.5\ninitial_q_deg: [3, 3]\n"
     )
     summary = run_json(capsys, str(tmp_path / "mine.yaml"))
     assert summary["scenario"] == "mine" and summary["simulated_s"] == pytest.approx(0.5)

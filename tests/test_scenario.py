@@ -127,16 +127,16 @@ def test_joint_name_maps_equal_the_positional_lists(tmp_path):
     listed = load_scenario("seven_dof_dance")
     path = tmp_path / "named.yaml"
     path.write_text(
-        """name: named
-robot: {name: seven_dof, model_file: package://drake_ivc/seven_dof_humanoid.sdf,
-        stance_foot_body: foot, fall_rule: link_below_ground}
+        f"""name: named
+robot: {{name: seven_dof, model_file: package://drake_ivc/seven_dof_humanoid.sdf,
+        stance_foot_body: foot, sole_polygon: {listed.robot.sole_polygon}}}
 reference:
-  amplitude_deg: {q1: 2.5, q2: 10, q3: -10, q5: -10, q6: 20, q7: -20}
-  frequency_hz: {}
-  offset_deg: {q1: 5, q2: 20, q3: -20, q5: 20, q6: -90, q7: -90}
-controller: {weights: {q1: 5, q4: 5, q5: 15, q6: 10, q7: 10}}
+  amplitude_deg: {{q1: 2.5, q2: 10, q3: -10, q5: -10, q6: 20, q7: -20}}
+  frequency_hz: {{}}
+  offset_deg: {{q1: 5, q2: 20, q3: -20, q5: 20, q6: -90, q7: -90}}
+controller: {{weights: {{q1: 5, q4: 5, q5: 15, q6: 10, q7: 10}}}}
 start_on_reference: true
-initial_q_deg: {}
+initial_q_deg: {{}}
 duration_s: 0.2
 """
     )
@@ -161,3 +161,37 @@ def test_a_map_names_an_unknown_joint_in_one_line(capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "initial_q_deg: the model has no joint 'knee'" in err[0], err
     assert main(["run", "two_dof_upright", "--set", "initial_q_deg={q1: 3}", "--json"]) == 0
+
+
+def test_a_user_scenario_inherits_nothing_of_the_thesis_models(tmp_path):
+    """The robot's keys are required; no reference holds the start posture
+    and no start starts on the reference."""
+    from drake_ivc.diagram import build_diagram
+
+    with pytest.raises(ScenarioError, match="robot.model_file is required"):
+        load_scenario(str(_yaml(tmp_path, "robot: {stance_foot_body: foot}\n")))
+    with pytest.raises(ScenarioError, match="robot.stance_foot_body is required"):
+        load_scenario(str(_yaml(tmp_path, "robot: {model_file: a.urdf}\n")))
+    sole = load_scenario("seven_dof_dance").robot.sole_polygon
+    robot = (
+        f"robot: {{model_file: package://drake_ivc/seven_dof_humanoid.sdf, "
+        f"stance_foot_body: foot, sole_polygon: {sole}}}\n"
+    )
+    held = load_scenario(str(_yaml(tmp_path, robot + "initial_q_deg: {q2: 10, q6: -90}\n")))
+    assert held.robot.fall_rule == "link_below_ground"
+    joints = bind(held, build_diagram(held).plant)
+    np.testing.assert_allclose(np.degrees(joints.offset), [0, 10, 0, 0, 0, -90, 0], atol=1e-12)
+    np.testing.assert_array_equal(joints.q0, joints.offset)
+    np.testing.assert_array_equal(joints.v0, np.zeros(7))
+    dance = "reference: {amplitude_deg: {q6: 20}, offset_deg: {q6: -90}}\n"
+    started = load_scenario(str(_yaml(tmp_path, robot + dance)))
+    joints = bind(started, build_diagram(started).plant)
+    np.testing.assert_allclose(np.degrees(joints.q0), [0, 0, 0, 0, 0, -90, 0], atol=1e-12)
+    # q̇(0) = q̇_des(0) = A ω on the dancing joint.
+    np.testing.assert_allclose(joints.v0[5], np.radians(20) * 2 * np.pi, rtol=1e-12)
+
+
+def _yaml(folder, text):
+    path = folder / "user.yaml"
+    path.write_text("name: user\n" + text)
+    return path

@@ -109,16 +109,23 @@ def bind(scenario: Scenario, plant) -> JointVectors:
         kd=kd,
         amplitude=np.radians(per_joint(("reference", "amplitude_deg"), "reference.amplitude_deg")),
         frequency_hz=per_joint(("reference", "frequency_hz"), "reference.frequency_hz"),
-        offset=np.radians(per_joint(("reference", "offset_deg"), "reference.offset_deg")),
-        q0=np.radians(per_joint(("initial_q_deg",), "initial_q_deg")),
         v0=np.radians(per_joint(("initial_qdot_deg_s",), "initial_qdot_deg_s"))
         if qdot
         else np.zeros(nv),
     )
-    if scenario.start_on_reference:
-        # q_des(0) = c, q̇_des(0) = A ω (sin 0 = 0, cos 0 = 1).
+    # Not given (empty): no reference holds the start posture; no start
+    # starts on the reference (nothing of another model is inherited).
+    q0 = per_joint(("initial_q_deg",), "initial_q_deg") if scenario.initial_q_deg else None
+    c_deg = scenario.reference.offset_deg
+    offset = per_joint(("reference", "offset_deg"), "reference.offset_deg") if c_deg else None
+    offset = offset if offset is not None else q0 if q0 is not None else np.zeros(nv)
+    vectors.update(offset=np.radians(offset), q0=np.radians(q0 if q0 is not None else offset))
+    if scenario.start_on_reference or q0 is None:
+        # q_des(0) = c, q̇_des(0) = A ω (sin 0 = 0, cos 0 = 1); a q̇(0) given
+        # without q(0) is kept.
         vectors["q0"] = vectors["offset"].copy()
-        vectors["v0"] = vectors["amplitude"] * 2 * math.pi * vectors["frequency_hz"]
+        if scenario.start_on_reference or not qdot:
+            vectors["v0"] = vectors["amplitude"] * 2 * math.pi * vectors["frequency_hz"]
     check_push_bodies(scenario.pushes, plant)
     return JointVectors(**vectors)
 

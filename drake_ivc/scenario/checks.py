@@ -87,6 +87,13 @@ def _check_pushes(pushes) -> None:
             raise ScenarioError(f"pushes[{k}]: impulse_Ns / duration_s overflows")
 
 
+def _check_sole_normal(normal) -> None:
+    if normal and (len(normal) != 3 or not np.linalg.norm(normal) > 0):
+        raise ScenarioError(
+            f"robot.sole_normal_F must be [] (found) or a non-zero 3-vector, got {normal}"
+        )
+
+
 def _check_simulator_config(config: SimulatorConfig) -> None:
     for name in ("max_step_size", "accuracy"):
         value = getattr(config, name)
@@ -108,14 +115,29 @@ def _check_simulator_config(config: SimulatorConfig) -> None:
         )
 
 
+def _check_required(scenario: Scenario) -> None:
+    """The robot's own keys: nothing of the thesis's models is inherited."""
+    robot = scenario.robot
+    if not robot.model_file:
+        raise ScenarioError(
+            "robot.model_file is required: the robot's URDF or SDF (package://... or a path)"
+        )
+    if not robot.stance_foot_body:
+        raise ScenarioError(
+            "robot.stance_foot_body is required: the body (or sole frame) the robot stands on"
+        )
+
+
 def check(scenario: Scenario) -> None:
     """The schema's checks, each naming its key (ScenarioError). Finite
     values first and the ranges before what divides by them."""
     _check_finite(scenario)
+    _check_required(scenario)
     _check_ranges(scenario)
     modes.options_of(scenario.controller)  # the mode's options, by its dataclass
     _check_period(scenario)
     _check_gravity(scenario.gravity)
     _check_plant_step(scenario)
     _check_pushes(scenario.pushes)
+    _check_sole_normal(scenario.robot.sole_normal_F)
     _check_simulator_config(scenario.simulator_config)

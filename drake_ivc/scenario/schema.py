@@ -105,18 +105,22 @@ def range_error(f: dataclasses.Field, value) -> str | None:
 
 @dataclass
 class RobotConfig:
-    # Reported as "robot" in the summary.
-    name: str = "two_dof"
-    # package://drake_ivc/<file> (the sdf/ folder), an absolute path, or a path
-    # relative to the working directory or to the scenario file.
-    model_file: str = "package://drake_ivc/two_dof_pendulum.sdf"
-    # The body welded to the world whose sole carries the ZMP.
-    stance_foot_body: str = "foot"
+    # Reported as "robot" in the summary ("" = the model file's name).
+    name: str = ""
+    # Required: package://drake_ivc/<file> (the sdf/ folder), package://<a
+    # package>/..., an absolute path, or a path relative to the working
+    # directory or to the scenario file.
+    model_file: str = ""
+    # Required: the body (or a sole frame fixed to it) welded to the world,
+    # or resting on the ground, whose sole carries the ZMP.
+    stance_foot_body: str = ""
     # Sole vertices in the stance foot's frame (x, y), m, in order around the
-    # boundary; the foot's sole lies on the ground (z = 0).
-    sole_polygon: list[list[float]] = field(default_factory=lambda: THESIS_SOLE_POLYGON)
-    # One of FALL_RULES.
-    fall_rule: str = one_of("joint_beyond_90deg", FALL_RULES)
+    # boundary; the foot's sole lies on the ground (z = 0). [] = from the
+    # foot's collision geometry (the thesis's models have none: their
+    # scenarios give table A.1's polygon).
+    sole_polygon: list[list[float]] = field(default_factory=list)
+    # One of FALL_RULES (the thesis's 2-DOF uses joint_beyond_90deg).
+    fall_rule: str = one_of("link_below_ground", FALL_RULES)
     # End the run as foot_unloaded when the applied u needs D(u) ≤ 0 (the
     # ground would have to pull: a real foot lifts off). False: only note it
     # and go on to the fall rule, as the thesis's welded-foot simulation did.
@@ -142,6 +146,13 @@ class RobotConfig:
     foot_tilt_limit_deg: float = positive(5.0)
     foot_slip_limit_m: float = positive(0.005)
     foot_lift_limit_m: float = positive(0.002)
+    # Joints welded at these values in every plant: deg by joint name (m for a
+    # prismatic joint). Every mimic joint is locked as well, at multiplier ·
+    # q_leader + offset (docs/method.md §11.1). In a URDF model.
+    locked_joints: dict[str, float] = field(default_factory=dict)
+    # The stance foot's sole normal, pointing up into the foot, in its frame
+    # (3 numbers, any length > 0); [] = found from the foot's geometry.
+    sole_normal_F: list[float] = field(default_factory=list)
 
 
 @dataclass
@@ -149,11 +160,12 @@ class ReferenceConfig:
     """q_des,i(t) = A_i sin(2π f_i t) + c_i."""
 
     # A_i, degrees (a list, one per joint, or a map by joint name: unnamed 0).
-    amplitude_deg: PerJoint = field(default_factory=lambda: [0.0, 0.0])
+    amplitude_deg: PerJoint = field(default_factory=dict)
     # f_i, Hz (list or map; unnamed 1).
-    frequency_hz: PerJoint = field(default_factory=lambda: [1.0, 1.0])
-    # c_i, degrees (list or map; unnamed 0).
-    offset_deg: PerJoint = field(default_factory=lambda: [0.0, 0.0])
+    frequency_hz: PerJoint = field(default_factory=dict)
+    # c_i, degrees (list or map; unnamed 0); [] = not given: the start
+    # posture, held.
+    offset_deg: PerJoint = field(default_factory=list)
 
 
 @dataclass
@@ -256,8 +268,9 @@ class Scenario:
     reference: ReferenceConfig = field(default_factory=ReferenceConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     zmp: ZmpConfig = field(default_factory=ZmpConfig)
-    # q(0), degrees (list, or map by joint name: unnamed 0).
-    initial_q_deg: PerJoint = field(default_factory=lambda: [0.0, 0.0])
+    # q(0), degrees (list, or map by joint name: unnamed 0); [] = not given:
+    # the reference at t = 0, q(0) = q_des(0) and q̇(0) = q̇_des(0).
+    initial_q_deg: PerJoint = field(default_factory=list)
     # q̇(0), degrees/s (list or map); empty = at rest.
     initial_qdot_deg_s: PerJoint = field(default_factory=list)
     # Start on the reference: q(0) = q_des(0), q̇(0) = q̇_des(0) (overrides the two above).

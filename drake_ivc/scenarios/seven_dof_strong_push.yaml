@@ -4,6 +4,12 @@ robot:
   name: seven_dof
   model_file: package://drake_ivc/seven_dof_humanoid.sdf
   stance_foot_body: foot
+  # The thesis's sole, table A.1 (foot frame, m; the model has no collision
+  # geometry to take it from).
+  sole_polygon: [[-0.050, 0.012], [-0.025, 0.035], [0.000, 0.045], [0.050, 0.050],
+                 [0.100, 0.050], [0.150, 0.040], [0.175, 0.028], [0.197, 0.000],
+                 [0.175, -0.028], [0.150, -0.040], [0.100, -0.050], [0.050, -0.050],
+                 [0.000, -0.045], [-0.025, -0.035], [-0.050, -0.012]]
   fall_rule: link_below_ground
 reference:                         # table A.4: q_des,i = A_i sin(2π f t) + c_i
   amplitude_deg: [2.5, 10, -10, 0, -10, 20, -20]
