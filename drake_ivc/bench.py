@@ -28,7 +28,8 @@ from pydrake.systems.primitives import (
 )
 
 from drake_ivc.diagram import connect_actuation
-from drake_ivc.experiments.registry import BENCH, BENCH_DANCE, BENCH_GROUND, Variant
+from drake_ivc.experiments.declarations import BENCH_DANCE, Variant
+from drake_ivc.experiments.robot_registry import BENCH, BENCH_GROUND
 from drake_ivc.robots.builder import add_robot
 from drake_ivc.scenario import bind
 from drake_ivc.simulation import simulate
@@ -148,7 +149,7 @@ def step_breakdown_us(variant, *, physics_us: float) -> dict:
 
 
 def ground_benchmark(*, repeats: int = 3, log=print) -> dict:
-    """Per robot of registry.BENCH_GROUND, the step cost of its run with
+    """Per robot of robot_registry.BENCH_GROUND, the step cost of its run with
     the stance foot on the ground over the same run welded (one bench)."""
     out = {}
     for robot, variant in BENCH_GROUND.items():
@@ -175,7 +176,7 @@ def run_benchmark(*, repeats: int = 3, basin: bool = True, smoke: bool = False, 
     """Every ratio of the bench; ``smoke``: a seconds-long subset (the 2-DOF
     robot once over SMOKE_DURATION_S, and the tapes check), to see that the
     bench runs, not to measure."""
-    from drake_ivc.experiments.registry import TAPES
+    from drake_ivc.experiments.declarations import TAPES
     from drake_ivc.experiments.tapes import TAPE_DIR, load_tape, tape_differences
 
     out: dict = {}

@@ -9,6 +9,8 @@ from pathlib import Path
 
 from drake_ivc import modes
 from drake_ivc.errors import DrakeIvcError
+from drake_ivc.experiments import robot_registry
+from drake_ivc.experiments.declarations import PRESETS
 
 # What ``reproduce --smoke`` computes (seconds, with the quick preset).
 SMOKE_EXPERIMENTS = ("upright_limit", "basin")
@@ -59,7 +61,7 @@ def _parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--output", type=Path, default=Path("report"))
     reproduce.add_argument("--full", action="store_true", help="the fine grids (slower)")
     reproduce.add_argument(
-        "--preset", choices=["default", "full", "quick"], default=None,
+        "--preset", choices=list(PRESETS), default=None,
         help="how fine the sweeps are (--full is --preset full; quick: coarse, for checks)",
     )  # fmt: skip
     reproduce.add_argument(
@@ -98,12 +100,14 @@ def _parser() -> argparse.ArgumentParser:
     sweep = sub.add_parser("sweep", help="map where balance holds")
     sweep_sub = sweep.add_subparsers(dest="sweep", required=True)
     basin = sweep_sub.add_parser("basin", help="basin map over upright starts (fig. 4.17)")
-    basin.add_argument("--robot", default="two_dof", choices=["two_dof", "two_dof_ground"])
+    basin_robots = list(robot_registry.BASIN)
+    basin.add_argument("--robot", default=basin_robots[0], choices=basin_robots)
     basin.add_argument("--grid", type=int, default=21, help="cells per axis")
     basin.add_argument("--range-deg", type=float, default=20.0, help="q(0) in [-R, R]^2")
     basin.add_argument("--controller", default="invariance", choices=modes.names())
     push = sweep_sub.add_parser("push", help="push envelope: impulse survived per direction")
-    push.add_argument("--robot", default="seven_dof", choices=["seven_dof", "g1"])
+    push_robots = list(robot_registry.PUSH_ENVELOPE)
+    push.add_argument("--robot", default=push_robots[0], choices=push_robots)
     push.add_argument("--directions", type=int, default=16)
     push.add_argument("--tolerance", type=float, default=0.05, help="bisection tolerance, N·s")
     limit = sub.add_parser(
@@ -113,8 +117,9 @@ def _parser() -> argparse.ArgumentParser:
     limit_basin = limit_sub.add_parser(
         "basin", help="kernel and controllers on three slices (q1,q2), (q2,q2dot), (q1,q1dot)"
     )
+    (slices_base, *_) = robot_registry.having("limit_basin").values()
     limit_basin.add_argument(
-        "scenario", nargs="?", default="two_dof_upright", help="built-in name or YAML file"
+        "scenario", nargs="?", default=slices_base.scenario, help="built-in name or YAML file"
     )
     limit_basin.add_argument("--grid", type=int, default=21, help="cells per axis")
     limit_basin.add_argument("--range-deg", type=float, default=20.0, help="joint offsets, deg")

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_ivc.experiments import registry
+from drake_ivc.experiments import robot_registry as registry
 from drake_ivc.limit import jobs
 from drake_ivc.limit.bounds import flywheel_growth, lip_bound
 from drake_ivc.limit.certificate import check_fine, replay

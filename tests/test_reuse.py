@@ -7,7 +7,7 @@ import pytest
 from drake_ivc.batch.runner import Task, run_task_measured, run_tasks
 from drake_ivc.bench import rss_growth_mb_per_run
 from drake_ivc.diagram import build_diagram, structure_key
-from drake_ivc.experiments.registry import SEVEN_DOF, UPRIGHT, Variant
+from drake_ivc.experiments.declarations import SEVEN_DOF, UPRIGHT, Variant
 from drake_ivc.scenario import PushConfig, vary
 from drake_ivc.simulation import simulate
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from drake_ivc.batch.runner import Task, run_tasks
-from drake_ivc.experiments.registry import UPRIGHT
+from drake_ivc.experiments.declarations import UPRIGHT
 from drake_ivc.experiments.sweeps import basin_map, classify
 from drake_ivc.scenario import load_scenario
 from drake_ivc.simulation import simulate

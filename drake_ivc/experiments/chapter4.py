@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drake_ivc.experiments import registry
+from drake_ivc.experiments import declarations, registry
 from drake_ivc.experiments.comparison import compare_controllers
 from drake_ivc.experiments.sweeps import (
     basin_map,
@@ -29,18 +29,18 @@ def two_dof_runs(*, falling_start_deg: float) -> tuple[dict, dict]:
     """4.1.1 and 4.1.2's single runs: the solution options, the weightings,
     a recovering and a falling upright start."""
     numbers, results = {}, {}
-    for name, variant in registry.SINE_OPTIONS.items():
+    for name, variant in declarations.SINE_OPTIONS.items():
         r = results[f"sine_{name}"] = simulate(variant.build())
         zmp_step = np.linalg.norm(np.diff(r.logs["zmp_applied"], axis=0), axis=1)
         numbers[f"sine_{name}"] = {**r.summary, "max_zmp_step_m": float(zmp_step.max())}
-    for label, variant in registry.SINE_WEIGHTS.items():
+    for label, variant in declarations.SINE_WEIGHTS.items():
         r = results[f"weights_{label}"] = simulate(variant.build())
         deviation = np.abs(r.logs["u"] - r.logs["u_nom"]).max(axis=0)
         numbers[f"weights_{label}"] = {"max_abs_u_minus_u_nom": deviation.tolist(), **r.summary}
     a = falling_start_deg
     upright = {
-        "recovering (8°, 8°)": registry.UPRIGHT.build(),
-        f"falling ({a}°, {a}°)": registry.UPRIGHT.build({"initial_q_deg": [a, a]}),
+        "recovering (8°, 8°)": declarations.UPRIGHT.build(),
+        f"falling ({a}°, {a}°)": declarations.UPRIGHT.build({"initial_q_deg": [a, a]}),
     }
     for label, scenario in upright.items():
         r = results[f"upright_{label}"] = simulate(scenario)
@@ -56,12 +56,12 @@ def basin(*, grid: int, range_deg: float, store, workers=None) -> dict:
 def seven_dof_runs() -> tuple[dict, dict]:
     """4.2: the dance, the two pushes and the strong push, each also under
     nominal control and under the thesis's fall rule alone."""
-    results = {name: simulate(variant.build()) for name, variant in registry.SEVEN_DOF.items()}
+    results = {name: simulate(variant.build()) for name, variant in declarations.SEVEN_DOF.items()}
     numbers = {name: r.summary for name, r in results.items()}
     numbers["dance_min_margin_m"] = float(-np.max(results["seven_dof_dance"].logs["max_h_nominal"]))
     extra = {}
     for name in ("seven_dof_two_pushes", "seven_dof_strong_push"):
-        variant = registry.SEVEN_DOF[name]
+        variant = declarations.SEVEN_DOF[name]
         nominal = simulate(variant.build({"controller.mode": "nominal"}))
         thesis = simulate(variant.build(registry.THESIS_FALL_RULE))
         logs = results[name].logs

@@ -7,7 +7,7 @@ thesis's 2.3 N·s lateral push on the 7-DOF robot revisited."""
 from __future__ import annotations
 
 from drake_ivc.batch.runner import run_scenarios, run_tasks
-from drake_ivc.experiments import registry
+from drake_ivc.experiments import registry, robot_registry
 from drake_ivc.limit.jobs import job_task
 from drake_ivc.limit.kernel import limit_basin, limit_push
 from drake_ivc.scenario import scenario_to_data
@@ -17,7 +17,7 @@ def _thesis_push(store, workers) -> dict:
     """The kernel's answer at the thesis's push, and each controller on the
     scenario as it is."""
     spec = registry.LIMIT_THESIS_PUSH
-    variant, push = registry.LIMIT_PUSHES[spec["model"]]
+    variant, push = robot_registry.LIMIT_PUSHES[spec["model"]]
     scenario = variant.build()
     job = {"kind": "push", "push": push, "angle_deg": spec["angle_deg"],
            "impulse_Ns": spec["impulse_Ns"]}  # fmt: skip
@@ -44,11 +44,14 @@ def how_close(*, grid: int, angles_deg: dict, tolerance_Ns: dict, store, workers
     """The numbers of the report's section "How close to the limit"."""
     numbers = {
         "basin": limit_basin(
-            registry.LIMIT_BASIN.build(), grid=grid, store=store / "basin", workers=workers
-        ),
+            robot_registry.get("two_dof").limit_basin.build(),
+            grid=grid,
+            store=store / "basin",
+            workers=workers,
+        ),  # fmt: skip
         "pushes": {},
     }
-    for model, (variant, push) in registry.LIMIT_PUSHES.items():
+    for model, (variant, push) in robot_registry.LIMIT_PUSHES.items():
         angles = angles_deg.get(model) or ()
         if not angles:
             continue

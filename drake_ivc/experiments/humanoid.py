@@ -8,11 +8,13 @@ from __future__ import annotations
 import numpy as np
 
 from drake_ivc.batch.runner import pick, run_scenarios
-from drake_ivc.experiments import registry
+from drake_ivc.experiments import registry, robot_registry
 from drake_ivc.experiments.sweeps import push_envelope
 from drake_ivc.robots.zmp_model import ZmpModel
 from drake_ivc.simulation import simulate
 
+# The published humanoid this section shows.
+ROBOT = robot_registry.get("g1")
 # The summary keys the report shows per run.
 KEYS = (
     "outcome",
@@ -68,7 +70,7 @@ def g1_humanoid(*, directions: int, tolerance_Ns: float, store, workers=None) ->
         label: pick(s, KEYS) for label, s in zip(labels, summaries, strict=True)
     }
     numbers["envelope"] = push_envelope(
-        robot="g1", directions=directions, tol=tolerance_Ns, store=store / "envelope",
+        robot=ROBOT.name, directions=directions, tol=tolerance_Ns, store=store / "envelope",
         workers=workers,
     )  # fmt: skip
     return numbers, results

@@ -1,71 +1,22 @@
-"""Every experiment the project runs, declared once, as data: the named runs
-(built-in scenarios with typed changes), the reference tapes, the sweeps'
-scenarios, the controller comparison's cases, and the report's experiments
-with their presets. The report, figures, tapes, bench, sweeps and
-``reproduce`` all read this module."""
+"""The report's experiments, declared once, as data, with the runs only one
+of them makes (the shared ones: declarations.py; the robots:
+robot_registry.py)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
-from drake_ivc.scenario import PushConfig, Scenario, load_scenario, vary
+from drake_ivc.experiments import robot_registry
+from drake_ivc.experiments.declarations import (  # noqa: F401 (tapes and bench read them here)
+    PRESETS,
+    SEVEN_DOF,
+    TAPES,
+    Variant,
+)
+from drake_ivc.scenario import PushConfig
 
-
-@dataclass(frozen=True)
-class Variant:
-    """A built-in scenario with typed changes at dotted keys."""
-
-    scenario: str
-    changes: dict = field(default_factory=dict)
-
-    def build(self, more: dict | None = None) -> Scenario:
-        """The checked Scenario, with ``more`` changes on top."""
-        return vary(load_scenario(self.scenario), {**self.changes, **(more or {})})
-
-
-# Thesis 4.1.1: the sine task under each solution option and weighting.
-SINE_OPTIONS = {
-    "nominal": Variant("two_dof_sine", {"controller.mode": "nominal"}),
-    "least_norm": Variant("two_dof_sine", {"controller.solution": "least_norm"}),
-    "least_deviation": Variant("two_dof_sine", {"controller.solution": "least_deviation"}),
-    "weighted": Variant("two_dof_sine", {"controller.solution": "weighted"}),
-}
-SINE_WEIGHTS = {
-    "W=diag(1,1)": Variant("two_dof_sine", {"controller.weights": [1.0, 1.0]}),
-    "W=diag(1,10)": Variant("two_dof_sine", {"controller.weights": [1.0, 10.0]}),
-    "W=diag(10,1)": Variant("two_dof_sine", {"controller.weights": [10.0, 1.0]}),
-}
-# Thesis 4.1.2: upright from rest at (a, a); the scenario's own start is (8°, 8°).
-UPRIGHT = Variant("two_dof_upright")
-# Thesis 4.2: the reconstructed 7-DOF robot.
-SEVEN_DOF = {
-    name: Variant(name)
-    for name in ("seven_dof_dance", "seven_dof_two_pushes", "seven_dof_strong_push")
-}
 # Fall only by the thesis's rules (the foot may need to pull on the ground).
 THESIS_FALL_RULE = {"robot.stop_on_foot_unloaded": False}
-
-# Reference tapes: name -> the run they record.
-TAPES = {
-    "two_dof_sine_weighted": SINE_OPTIONS["weighted"],
-    "seven_dof_two_pushes": SEVEN_DOF["seven_dof_two_pushes"],
-}
-# What bench times, per robot, and the uncorrected dance.
-BENCH = {
-    "two_dof": Variant("two_dof_sine"),
-    "seven_dof": SEVEN_DOF["seven_dof_two_pushes"],
-    # Published, 29 DOF, real inertias (wrench ZMP), torque limits.
-    "g1": Variant("g1_one_leg_dance"),
-}
-BENCH_DANCE = SEVEN_DOF["seven_dof_dance"]
-# The ground's cost over the welded run (bench.ground_benchmark).
-BENCH_GROUND = {"seven_dof": SEVEN_DOF["seven_dof_dance"], "g1": Variant("g1_one_leg_dance")}
-
-# The sweeps' base scenarios, per robot.
-BASIN = {
-    "two_dof": Variant("two_dof_upright"),
-    "two_dof_ground": Variant("two_dof_upright", {"robot.contact": "ground"}),
-}
 
 # Beyond the thesis: Unitree G1 as published (experiments.humanoid).
 G1_DANCE = Variant("g1_one_leg_dance")
@@ -118,81 +69,12 @@ GROUND_DANCE_PLANTS = {
 }
 
 
-# Beyond the thesis: the limit of balance (experiments.how_close). The 2-DOF
-# slices' scenario, and per model the push examined (scenario, which push):
-# the 2-DOF pushed at its mass from rest upright, the 7-DOF at the thesis's
-# second push (3 s, after the first), G1 at its lateral push (1 s).
-LIMIT_BASIN = Variant("two_dof_upright")
-LIMIT_PUSHES = {
-    "two_dof": (
-        Variant(
-            "two_dof_upright",
-            {
-                "initial_q_deg": [0.0, 0.0],
-                "pushes": [
-                    PushConfig(
-                        time_s=0.05,
-                        impulse_Ns=[0.1, 0.0, 0.0],
-                        duration_s=0.01,
-                        body="pendulum",
-                        p_BoBq_B=[0.0, 0.0, 0.4],
-                    )
-                ],
-            },
-        ),
-        0,
-    ),
-    "seven_dof": (SEVEN_DOF["seven_dof_two_pushes"], 1),
-    "g1": (Variant("g1_push_lateral"), 0),
-}
-# The thesis's 2.3 N·s lateral push (its second): the verdict revisited.
+# Beyond the thesis: the limit of balance (experiments.how_close): per robot
+# the push examined (robot_registry.LIMIT_PUSHES); the thesis's 2.3 N·s
+# lateral push (its second): the verdict revisited.
 LIMIT_THESIS_PUSH = {"model": "seven_dof", "angle_deg": 90.0, "impulse_Ns": 2.3}
 LIMIT_MODES = ("invariance", "capture")
 
-
-@dataclass(frozen=True)
-class EnvelopeBase:
-    """A push envelope's base run: the scenario (its first push gives the
-    body, point and time), how long each run lasts, and the bisection
-    bracket's upper end: a fixed impulse, or a multiple of the LIP bound in
-    each direction (robots whose bounds differ by tens of N·s)."""
-
-    variant: Variant
-    duration_s: float
-    hi_Ns: float | None = None
-    hi_lip_multiple: float | None = None
-
-
-PUSH_ENVELOPE = {
-    "seven_dof": EnvelopeBase(SEVEN_DOF["seven_dof_strong_push"], 4.0, hi_Ns=6.0),
-    # G1 standing on one foot in the dance's mean posture, pushed at 0.3 s
-    # and watched for 4 s (a fall after 9 N·s backwards comes 2.0 s after the
-    # push): at rest, as the LIP bound assumes (under the dance, nominal
-    # control's ZMP leaves the sole with no push at all).
-    "g1": EnvelopeBase(
-        Variant(
-            "g1_push_lateral",
-            {
-                "reference.amplitude_deg": {},
-                "reference.frequency_hz": {},
-                "pushes": [
-                    PushConfig(
-                        time_s=0.3,
-                        impulse_Ns=[0.0, 1.0, 0.0],
-                        duration_s=0.01,
-                        body="torso_link",
-                        p_BoBq_B=[0.0, 0.0, 0.2],
-                    )
-                ],
-            },
-        ),
-        4.3,
-        hi_lip_multiple=2.0,
-    ),
-}
-# Basin runs stop once settled this close (deg, deg/s) with the ZMP 10 mm
-# inside: the class is decided by then (tests/test_sweeps.py checks it).
-BASIN_SETTLED_DEG = 0.5
 
 # Algorithm 1, Algorithm 2 and the QP side by side: (label, run).
 COMPARISON_MODES = ("basic", "invariance", "qp")
@@ -203,51 +85,6 @@ COMPARISON_CASES = (
     ("upright (5, -8), corner", Variant("two_dof_upright", {"initial_q_deg": [5.0, -8.0]})),
     ("seven_dof_two_pushes", SEVEN_DOF["seven_dof_two_pushes"]),
 )
-
-
-@dataclass(frozen=True)
-class Preset:
-    """How fine the report's sweeps are."""
-
-    basin_grid: int
-    comparison_grid: int
-    push_directions: int
-    upright_tolerance_deg: float
-    push_tolerance_Ns: float
-    # G1's envelope: its LIP bounds run from 3 to 11 N·s.
-    g1_push_directions: int
-    g1_push_tolerance_Ns: float
-    # The limit of balance: the 2-DOF slices' cells per axis; per model the
-    # push directions (deg; none: no table) and bisection tolerance (N·s).
-    limit_grid: int = 5
-    limit_angles_deg: dict = field(default_factory=dict)
-    limit_tolerance_Ns: dict = field(default_factory=dict)
-
-
-_EIGHT = tuple(range(0, 360, 45))
-PRESETS = {
-    "full": Preset(
-        41, 21, 16, 0.01, 0.05, 16, 0.1,
-        limit_grid=21,
-        limit_angles_deg={"two_dof": _EIGHT, "seven_dof": _EIGHT, "g1": (0, 90, 180, 270)},
-        limit_tolerance_Ns={"two_dof": 0.01, "seven_dof": 0.05, "g1": 0.25},
-    ),
-    # G1's envelope over 8 directions (16 in full): it was half the report's time.
-    "default": Preset(
-        21, 11, 8, 0.01, 0.05, 8, 0.5,
-        limit_grid=5,
-        # The 2-DOF's toe and side (y is symmetric); the heel in full.
-        limit_angles_deg={"two_dof": (0, 90), "seven_dof": (), "g1": ()},
-        limit_tolerance_Ns={"two_dof": 0.05, "seven_dof": 0.1, "g1": 0.5},
-    ),
-    # For the browser test of the page: every experiment, coarsely.
-    "quick": Preset(
-        3, 3, 2, 1.0, 0.5, 2, 2.0,
-        limit_grid=3,
-        limit_angles_deg={"two_dof": (0,), "seven_dof": (), "g1": ()},
-        limit_tolerance_Ns={"two_dof": 0.5, "seven_dof": 0.5, "g1": 1.0},
-    ),
-}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -296,7 +133,10 @@ EXPERIMENTS = (
     Experiment(
         "envelope",
         "envelope",
-        lambda p, n: {"directions": p.push_directions, "tolerance_Ns": p.push_tolerance_Ns},
+        lambda p, n: {
+            "directions": robot_registry.get("seven_dof").preset(p).push_directions,
+            "tolerance_Ns": robot_registry.get("seven_dof").preset(p).push_tolerance_Ns,
+        },
         ("seven_dof_strong_push",),
         sweeps=True,
     ),
@@ -311,8 +151,8 @@ EXPERIMENTS = (
         "g1",
         "g1_humanoid",
         lambda p, n: {
-            "directions": p.g1_push_directions,
-            "tolerance_Ns": p.g1_push_tolerance_Ns,
+            "directions": robot_registry.get("g1").preset(p).push_directions,
+            "tolerance_Ns": robot_registry.get("g1").preset(p).push_tolerance_Ns,
         },
         ("g1_one_leg_dance", "g1_push_forward", "g1_push_lateral"),
         sweeps=True,
@@ -331,8 +171,14 @@ EXPERIMENTS = (
         "how_close",
         lambda p, n: {
             "grid": p.limit_grid,
-            "angles_deg": {k: list(v) for k, v in p.limit_angles_deg.items()},
-            "tolerance_Ns": dict(p.limit_tolerance_Ns),
+            "angles_deg": {
+                k: list(robot_registry.get(k).preset(p).limit_angles_deg)
+                for k in robot_registry.LIMIT_PUSHES
+            },
+            "tolerance_Ns": {
+                k: robot_registry.get(k).preset(p).limit_tolerance_Ns
+                for k in robot_registry.LIMIT_PUSHES
+            },
         },
         ("two_dof_upright", "seven_dof_two_pushes", "g1_push_lateral"),
         sweeps=True,

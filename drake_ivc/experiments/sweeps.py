@@ -10,7 +10,7 @@ import numpy as np
 
 from drake_ivc.batch.bisection import Bisection, bisect_together
 from drake_ivc.batch.runner import run_scenarios
-from drake_ivc.experiments import registry
+from drake_ivc.experiments import declarations, robot_registry
 from drake_ivc.scenario import PushConfig, Scenario, bind, vary
 from drake_ivc.simulation import ZMP_EXIT_TOLERANCE_M, simulate
 
@@ -22,8 +22,8 @@ def upright_outcome(a_deg: float, base: Scenario) -> dict:
 def bisect_upright_limit(*, lo=0.0, hi=30.0, tol=0.01, base: Scenario | None = None) -> dict:
     """Largest a with q(0) = (a, a) balanced, assuming one transition in
     [lo, hi] (lo balances, hi falls; both are checked). ``base``: the upright
-    scenario (default: the registry's)."""
-    base = base if base is not None else registry.UPRIGHT.build()
+    scenario (default: declarations.UPRIGHT)."""
+    base = base if base is not None else declarations.UPRIGHT.build()
     low, high = upright_outcome(lo, base), upright_outcome(hi, base)
     if low["outcome"] != "balanced" or high["outcome"] != "fell":
         raise ValueError(f"bracket [{lo}, {hi}] does not hold the transition")
@@ -46,7 +46,7 @@ def bisect_upright_limit(*, lo=0.0, hi=30.0, tol=0.01, base: Scenario | None = N
 
 def nominal_first_exit() -> dict:
     """Where and when the nominal sine task's ZMP first leaves the sole."""
-    result = simulate(registry.SINE_OPTIONS["nominal"].build())
+    result = simulate(declarations.SINE_OPTIONS["nominal"].build())
     logs, sole = result.logs, result.balance.sole
     k = int(np.flatnonzero(logs["max_h_applied"] > ZMP_EXIT_TOLERANCE_M)[0])
     edge = int(np.argmax(sole.h(logs["zmp_applied"][k])))
@@ -69,12 +69,15 @@ def classify(summary: dict) -> str:
     return "nominal_ok" if summary["corrective_steps"] == 0 else "corrected_ok"
 
 
-def basin_scenarios(*, robot="two_dof", grid=21, range_deg=20.0, controller="invariance"):
-    """The grid's axis (deg) and its scenarios, q1 slowest."""
-    if robot not in registry.BASIN:
-        raise ValueError(f"basin maps exist for {sorted(registry.BASIN)}, not {robot!r}")
-    base = registry.BASIN[robot].build(
-        {"stop_when_settled_deg": registry.BASIN_SETTLED_DEG, "controller.mode": controller}
+def basin_scenarios(*, robot=None, grid=21, range_deg=20.0, controller="invariance"):
+    """The grid's axis (deg) and its scenarios, q1 slowest; ``robot``: a
+    robot with a basin base (robot_registry; default: the first)."""
+    bases = robot_registry.BASIN
+    robot = robot if robot is not None else next(iter(bases))
+    if robot not in bases:
+        raise ValueError(f"basin maps exist for {sorted(bases)}, not {robot!r}")
+    base = bases[robot].build(
+        {"stop_when_settled_deg": declarations.BASIN_SETTLED_DEG, "controller.mode": controller}
     )
     axis = np.linspace(-range_deg, range_deg, grid)
     scenarios = [
@@ -85,7 +88,7 @@ def basin_scenarios(*, robot="two_dof", grid=21, range_deg=20.0, controller="inv
 
 def basin_map(
     *,
-    robot="two_dof",
+    robot=None,
     grid=21,
     range_deg=20.0,
     controller="invariance",
@@ -163,7 +166,7 @@ def _pushed(base, controller: str, theta: float, J: float):
 
 def push_envelope(
     *,
-    robot="seven_dof",
+    robot=None,
     directions=16,
     store,
     workers=None,
@@ -175,12 +178,17 @@ def push_envelope(
 ) -> dict:
     """Per ground-plane direction θ, bisected largest impulse survived under
     invariance control and largest with the nominal controller's ZMP inside.
-    ``hi`` and ``duration_s`` default to the registry's EnvelopeBase.
+    ``robot``: a robot with an envelope base (robot_registry; default: the
+    first); ``hi`` and ``duration_s`` default to its EnvelopeBase.
 
     The bisections of all directions advance together, one round of parallel
     runs at a time; each run is stored, so a rerun resumes.
     """
-    envelope = registry.PUSH_ENVELOPE[robot]
+    bases = robot_registry.PUSH_ENVELOPE
+    robot = robot if robot is not None else next(iter(bases))
+    if robot not in bases:
+        raise ValueError(f"push envelopes exist for {sorted(bases)}, not {robot!r}")
+    envelope = bases[robot]
     base = envelope.variant.build({"duration_s": duration_s or envelope.duration_s})
     thetas = np.linspace(0.0, 2 * math.pi, directions, endpoint=False)
     bounds = _lip_bounds(base, thetas)
