@@ -104,22 +104,95 @@ duration_s: 0.05
     assert len(details["actuated_joints"]) == 29 and len(details["sole_polygon_F"]) == 4
 
 
-def test_a_mimic_joint_is_one_line_and_exit_2(tmp_path, capsys):
-    # A copy of G1's URDF with a mimic on one joint (found in the file: Drake
-    # would ignore it).
-    folder = tmp_path / "robot"
-    shutil.copytree(G1.parent.parent, folder, ignore=shutil.ignore_patterns("meshes"))
-    text = (folder / "urdf" / G1.name).read_text()
+def _g1_copy(tmp_path, edit, folder_name="robot"):
+    """A copy of G1's URDF beside a link to its meshes, edited by ``edit``."""
+    folder = tmp_path / folder_name
+    (folder / "urdf").mkdir(parents=True)
+    (folder / "meshes").symlink_to(G1.parent.parent / "meshes")
+    model = folder / "urdf" / "edited.urdf"
+    model.write_text(edit(G1.read_text()))
+    return model
+
+
+def test_a_mimic_joint_is_locked_where_its_leader_puts_it(tmp_path):
+    """A mimic joint (Drake would make it a coupler constraint, which the
+    continuous plant cannot hold) is welded at multiplier·q_leader + offset,
+    its leader at its robot.locked_joints angle; the kinematics equal the
+    unlocked model's at those angles (Drake's own joints)."""
     marker = '<joint name="left_knee_joint" type="revolute">'
-    assert marker in text
-    text = text.replace(marker, marker + '<mimic joint="left_hip_pitch_joint"/>')
-    model = folder / "urdf" / "mimic.urdf"
-    model.write_text(text)
-    args = ["run", "two_dof_sine", "--set", f"robot.model_file={model}"]
-    args += ["--set", "robot.stance_foot_body=left_ankle_roll_link"]
-    assert main(args) == 2
+
+    def edit(text):
+        assert text.count(marker) == 1
+        return text.replace(
+            marker, marker + '<mimic joint="left_hip_pitch_joint" multiplier="2" offset="0.1"/>'
+        )
+
+    model = _g1_copy(tmp_path, edit)
+    hip_deg = 20.0
+    knee = 2 * np.radians(hip_deg) + 0.1
+    locked = g1_robot(model_file=str(model), locked_joints={"left_hip_pitch_joint": hip_deg})
+    assert locked.locked_joints == {
+        "left_hip_pitch_joint": {"angle_deg": hip_deg, "why": "scenario"},
+        "left_knee_joint": {"angle_deg": pytest.approx(np.degrees(knee), abs=1e-12),
+                            "why": "mimic of left_hip_pitch_joint"},
+    }  # fmt: skip
+    plant = locked.plant
+    assert plant.num_velocities() == 27 and plant.num_actuators() == 27
+    assert plant.GetJointByName("left_knee_joint").num_velocities() == 0
+    # Their locked effort limits count for nothing (binding would refuse them).
+    assert "left_knee_joint" not in locked.effort_limits
+    free = g1_robot().plant
+    context = free.CreateDefaultContext()
+    free.GetJointByName("left_hip_pitch_joint").set_angle(context, np.radians(hip_deg))
+    free.GetJointByName("left_knee_joint").set_angle(context, knee)
+
+    def X_FP(plant, context):
+        foot = plant.GetBodyByName("left_ankle_roll_link").body_frame()
+        return plant.GetBodyByName("pelvis").body_frame().CalcPose(context, foot)
+
+    expected = X_FP(free, context).GetAsMatrix4()
+    actual = X_FP(plant, plant.CreateDefaultContext()).GetAsMatrix4()
+    np.testing.assert_allclose(actual, expected, atol=1e-12)
+    # The same model without the lock on the hip: the knee at the offset alone.
+    alone = g1_robot(model_file=str(model))
+    assert alone.locked_joints["left_knee_joint"]["angle_deg"] == pytest.approx(np.degrees(0.1))
+    assert alone.plant.num_velocities() == 28
+
+
+def test_a_model_load_error_names_the_users_file_and_line(tmp_path, capsys):
+    """The parser reads the cached copy; its message names the user's file
+    and the line of the fault there, whole (not cut at 300 characters)."""
+    marker = '<joint name="left_knee_joint" type="revolute">'
+    lines = G1.read_text().splitlines()
+    line = next(i for i, text in enumerate(lines, 1) if marker in text)
+
+    def edit(text):
+        # The knee's joint of a type no parser knows.
+        assert text.count(marker) == 1
+        return text.replace(marker, marker.replace("revolute", "revolutionary"))
+
+    # A long folder name: the message is longer than the 300 characters it was cut at.
+    model = _g1_copy(tmp_path, edit, folder_name="a_published_robot_" * 12)
+    assert main(["run", "two_dof_sine", "--set", f"robot.model_file={model}",
+                 "--set", "robot.stance_foot_body=left_ankle_roll_link"]) == 2  # fmt: skip
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "mimic joints left_knee_joint" in err[0], err
+    assert len(err) == 1, err
+    # Drake's own words, and where: the user's file, the joint's line.
+    assert f"{model}:{line}: error: Joint 'left_knee_joint' has unrecognized type" in err[0]
+    assert "drake-ivc/meshes" not in err[0]  # never the rewritten copy
+    assert len(err[0]) > 300 and err[0].endswith("'revolutionary'")
+
+
+def test_an_unknown_stance_foot_or_locked_joint_gets_a_did_you_mean(capsys):
+    args = ["run", "g1_one_leg_dance", "--set", "robot.stance_foot_body=left_ankle_rol_link"]
+    assert main(args) == 2
+    args = ["run", "g1_one_leg_dance", "--set", "robot.locked_joints={left_kne_joint: 3}"]
+    assert main(args) == 2
+    foot, joint = capsys.readouterr().err.strip().splitlines()
+    assert "did you mean 'left_ankle_roll_link'" in foot
+    # The candidates: the bodies with collision geometry ending a leg.
+    assert "candidate stance feet: left_ankle_roll_link, right_ankle_roll_link" in foot
+    assert "did you mean 'left_knee_joint'" in joint
 
 
 def test_pose_puts_the_com_over_the_sole_and_g1_then_stands(capsys):

@@ -24,16 +24,23 @@ from drake_ivc.robots.loading import ankle_position, check_fixed_base, parse_rob
 from drake_ivc.robots.sole import SolePolygon
 from drake_ivc.robots.stance import (
     add_missing_actuators,
+    add_sole_body,
     filter_self_collisions,
     foot_contact_points,
     resting_pose,
     rigid_foot,
     sole_from_points,
-    weld_free_foot,
     weld_pose,
     welded_to_world,
 )
 from drake_ivc.robots.tree_copy import copy_tree
+from drake_ivc.robots.upright import (
+    check_leg,
+    check_sole_area,
+    find_sole_frame,
+    root_bodies,
+    zero_configuration,
+)
 from drake_ivc.robots.zmp_model import ZmpModel
 
 
@@ -62,11 +69,22 @@ class Robot:
     contact_points_F: np.ndarray | None = None
     contact_stiffness: float = 0.0
     X_WF_flat: object = None
+    # The body the scenario names (stance_foot_body is its sole frame when
+    # the plants weld or float that instead: robots/upright.py).
+    named_foot_body: str = ""
+    sole_frame: dict = field(default_factory=dict)  # how the foot stands, for details.json
+    locked_joints: dict = field(default_factory=dict)  # name -> {"angle_deg", "why"}
+    base_body: str | None = None  # a floating model's base (its torso, pelvis)
+    up_in_base: np.ndarray | None = None  # the world's up in the base frame at q = 0
+    scene_graph: object = field(default=None, repr=False)  # the sim plant's geometry
+    _geometry: dict | None = field(default=None, repr=False)  # start.link_geometry's
     _clearance: GroundClearance | None = field(default=None, repr=False)
 
     def __post_init__(self):
         if self.sim_plant is None:
             self.sim_plant = self.plant
+        if not self.named_foot_body:
+            self.named_foot_body = self.stance_foot_body
 
     @property
     def on_ground(self) -> bool:
@@ -131,45 +149,46 @@ def add_robot(builder, *, robot, gravity) -> Robot:
         config.use_sampled_output_ports = False
     plant, scene_graph = AddMultibodyPlant(config, builder)
     parsed = parse_robot(
-        plant, model_file=robot.model_file, stance_foot_body=robot.stance_foot_body
-    )
-    foot = plant.GetBodyByName(robot.stance_foot_body)
-    contact_points_F = foot_contact_points(plant, scene_graph, foot)
-    sole_F = robot.sole_polygon or sole_from_points(contact_points_F)
-    X_WF = weld_pose(plant, foot) if welded_to_world(plant, foot) else None
+        plant, model_file=robot.model_file, stance_foot_body=robot.stance_foot_body,
+        locked_joints=getattr(robot, "locked_joints", None),
+    )  # fmt: skip
+    named = plant.GetBodyByName(robot.stance_foot_body)
+    stand = _stand(plant, scene_graph, parsed.instance, named, robot)
+    foot, sole_F, X_WF = stand.foot, stand.sole_F, stand.X_WF
     if ground:
-        X_WF = X_WF or resting_pose(contact_points_F)
         foot_bodies = [body for body, _ in rigid_foot(plant, foot)]
         mass = sum(
             plant.get_body(BodyIndex(i)).default_mass() for i in range(1, plant.num_bodies())
         )
-        stiffness = add_ground_contact(
+        stiffness, sole_points = add_ground_contact(
             plant, scene_graph, foot_bodies, sole_F=sole_F, total_mass=mass, gravity=gravity,
-            friction=robot.friction,
+            friction=robot.friction, sole_z=stand.sole_z, sole_body=foot,
         )  # fmt: skip
+        if sole_points is not None:  # spheres at the sole's vertices
+            stand.contact_points_F = sole_points
         # Its default pose flat; each run starts it settled (diagram.configure).
         float_foot(plant, foot, X_WF)
-    elif X_WF is None:
-        weld_free_foot(plant, foot, contact_points_F)
+    elif not stand.file_welded:
+        plant.WeldFrames(plant.world_frame(), foot.body_frame(), X_WF)
     actuated = add_missing_actuators(plant)
+    # A file's transmissions give actuators its effort limits, at which
+    # Drake's continuous plant would clamp (q̈ = u broken): none kept.
+    plant.RemoveAllJointActuatorEffortLimits()
     filter_self_collisions(plant, scene_graph, parsed.instance)
     plant.mutable_gravity_field().set_gravity_vector(np.asarray(gravity, dtype=float))
     plant.Finalize()
     if ground:
-        control = copy_tree(
-            plant, stance_foot_body=robot.stance_foot_body, weld_foot=True, X_WF=X_WF
-        )
+        control = copy_tree(plant, stance_foot_body=foot.name(), weld_foot=True, X_WF=X_WF)
     else:
         control = plant
-        check_fixed_base(
-            plant, model_file=robot.model_file, stance_foot_body=robot.stance_foot_body
-        )
-    p_WAnkle = ankle_position(control, control.CreateDefaultContext(), robot.stance_foot_body)
-    vertices_W = sole_in_world(control, robot.stance_foot_body, sole_F)
+        check_fixed_base(plant, model_file=robot.model_file, stance_foot_body=foot.name())
+    p_WAnkle = ankle_position(control, control.CreateDefaultContext(), foot.name())
+    vertices_W = sole_in_world(control, foot.name(), sole_F)
     sole = SolePolygon(vertices=vertices_W, p_WAnkle_xy=p_WAnkle[:2])
+    contact_points_F = stand.contact_points_F
     return Robot(
         plant=control,
-        stance_foot_body=robot.stance_foot_body,
+        stance_foot_body=foot.name(),
         sole=sole,
         p_WAnkle=p_WAnkle,
         sole_F=[list(v) for v in sole_F],
@@ -177,12 +196,99 @@ def add_robot(builder, *, robot, gravity) -> Robot:
         effort_limits=parsed.effort_limits,
         sim_plant=plant,
         contact=robot.contact,
-        foot_inertia=foot_inertia_fix(plant, plant.GetBodyByName(robot.stance_foot_body), sole_F)
-        if ground
-        else None,
+        foot_inertia=foot_inertia_fix(plant, foot, sole_F) if ground else None,
         contact_points_F=contact_points_F
         if contact_points_F.size
         else np.vstack([np.asarray(sole_F, dtype=float).T, np.zeros(len(sole_F))]),
         contact_stiffness=stiffness if ground else 0.0,
         X_WF_flat=X_WF if ground else None,
+        named_foot_body=robot.stance_foot_body,
+        sole_frame=stand.describe(),
+        locked_joints=parsed.locked_joints,
+        base_body=stand.base,
+        up_in_base=stand.up_in_base,
+        scene_graph=scene_graph,
+    )
+
+
+@dataclass
+class _Stand:
+    """How the stance foot stands: the body the plants weld or float (the
+    named foot, or its sole frame), the sole in that body's frame and where
+    it rests."""
+
+    foot: object  # the stance body
+    sole_F: list
+    X_WF: object  # RigidTransform of the stance body
+    contact_points_F: np.ndarray  # the foot's contact candidates in its frame (3, N)
+    file_welded: bool
+    sole_z: float = 0.0  # the sole's height in the stance body's frame, m
+    sole: object = None  # upright.SoleFrame (floating models)
+    named: str = ""
+    base: str | None = None  # the model's base body (floating models)
+    up_in_base: np.ndarray | None = None  # up at the zero configuration, in the base
+
+    def describe(self) -> dict:
+        """For details.json: the stance body, and how its up was decided."""
+        if self.sole is None:
+            return {"body": self.foot.name(), "welded_by": "the model file"}
+        return {
+            "body": self.foot.name(),
+            "named": self.named,
+            "sole_normal_F": [float(x) for x in self.sole.up_F],
+            "sole_normal": self.sole.how,
+            "sole_geometry": self.sole.source,
+        }
+
+
+def _stand(plant, scene_graph, instance, named, robot) -> _Stand:
+    """Before Finalize: the thesis's models keep the weld of their file; a
+    floating model's foot must end a leg, its up is found (upright.py), and
+    its sole frame becomes the stance body when the foot's own frame is not
+    level on the sole."""
+    if welded_to_world(plant, named):
+        points = foot_contact_points(plant, scene_graph, named)
+        sole_F = robot.sole_polygon or sole_from_points(points)
+        return _Stand(named, sole_F, weld_pose(plant, named), points, True)
+    check_leg(plant, instance, named)
+    frame = find_sole_frame(
+        plant, scene_graph, named, sole_normal_F=getattr(robot, "sole_normal_F", None)
+    )
+    foot = add_sole_body(plant, named, frame.R_FS) if frame.turned else named
+    points = frame.points_S
+    if robot.sole_polygon:
+        sole_F = robot.sole_polygon
+    elif frame.source == "none":
+        raise ModelError(
+            f"the stance foot {named.name()!r} has no collision or visual geometry to take "
+            "the sole from; give robot.sole_polygon (its vertices in the foot's frame, m; "
+            "the frame's origin is then put on the ground)"
+        )
+    else:
+        try:
+            sole_F = sole_from_points(points)
+        except ModelError:  # its lowest points span no area
+            sole_F = []
+        check_sole_area(np.asarray(sole_F, dtype=float).reshape(-1, 2), named.name())
+    # The contact candidates are the collision shapes' alone (the ground
+    # touches no visual mesh).
+    collision = frame.source == "collision"
+    sole_z = float(points[2].min()) if points.size else 0.0
+    base = root_bodies(plant, instance)
+    up_in_base = None
+    if base:
+        X_FB = zero_configuration(plant, named).get(base[0].index())
+        if X_FB is not None:
+            up_in_base = X_FB.rotation().inverse() @ frame.up_F
+    return _Stand(
+        foot,
+        sole_F,
+        resting_pose(points),
+        points if collision else np.zeros((3, 0)),
+        False,
+        sole_z=sole_z,
+        sole=frame,
+        named=named.name(),
+        base=base[0].name() if base else None,
+        up_in_base=up_in_base,
     )

@@ -184,6 +184,14 @@ class GroundClearance:
     def lowest_z(self, plant_context) -> float:
         return min(self._lowest_z_of(plant_context, row) for row in range(len(self._frames)))
 
+    def lowest_by_body(self, plant_context) -> dict:
+        """Body name -> the height of its lowest point of interest (its mass
+        centre, the joint origins on it)."""
+        return {
+            frame.body().name(): self._lowest_z_of(plant_context, row)
+            for row, (frame, _) in enumerate(self._frames)
+        }
+
     def below_ground(self, plant_context, q) -> bool:
         """True once a point is below z = 0 at positions q (the context's)."""
         # One product per step; all bodies are checked again together once

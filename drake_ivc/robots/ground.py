@@ -16,6 +16,7 @@ from pydrake.geometry import (
     AddContactMaterial,
     Box,
     ProximityProperties,
+    Role,
     RoleAssign,
     Sphere,
 )
@@ -65,30 +66,45 @@ def _contact_properties(*, stiffness, friction) -> ProximityProperties:
     return properties
 
 
-def add_ground_contact(plant, scene_graph, foot_bodies, *, sole_F, total_mass, gravity, friction):
+def add_ground_contact(
+    plant, scene_graph, foot_bodies, *, sole_F, total_mass, gravity, friction, sole_z=0.0,
+    sole_body=None,
+):  # fmt: skip
     """The ground half-space on the world body, and the foot's contact
-    geometry: its own collision shapes (their proximity properties replaced)
-    or spheres at the sole's vertices. The stiffness puts the penetration
-    at EDGE_PENETRATION_M under the robot's weight on two contact points.
-    Returns the stiffness of each point, N/m."""
+    geometry: its own collision shapes where they are all spheres (their
+    proximity properties replaced), else spheres whose lowest points are the
+    sole's vertices at height sole_z, on ``sole_body`` (the first of
+    foot_bodies by default; the sole's frame): point contact gives one
+    point per shape pair, so a mesh or a box would rest on one point and
+    rock. The stiffness puts the penetration at EDGE_PENETRATION_M under
+    the robot's weight on two contact points. Returns (the stiffness of each
+    point, N/m; the contact points in the sole body's frame, (3, N), or None
+    where the foot's own spheres are kept)."""
     own = [(body, g) for body in foot_bodies for g in plant.GetCollisionGeometriesForBody(body)]
+    inspector = scene_graph.model_inspector()
+    spheres = all(isinstance(inspector.GetShape(g), Sphere) for _, g in own)
     weight = total_mass * float(np.linalg.norm(gravity))
     stiffness = weight / (2 * EDGE_PENETRATION_M)
     properties = _contact_properties(stiffness=stiffness, friction=friction)
-    if own:
+    points = None
+    if own and spheres:
         for _, g in own:
             scene_graph.AssignRole(plant.get_source_id(), g, properties, RoleAssign.kReplace)
     else:
-        foot = foot_bodies[0]
+        # The foot's other shapes leave the contact (their illustration kept).
+        for _, g in own:
+            scene_graph.RemoveRole(plant.get_source_id(), g, Role.kProximity)
+        body = sole_body if sole_body is not None else foot_bodies[0]
         r = SOLE_SPHERE_RADIUS_M
         for i, (x, y) in enumerate(sole_F):
             plant.RegisterCollisionGeometry(
-                foot, RigidTransform([x, y, r]), Sphere(r), f"sole_contact_{i}", properties
-            )
+                body, RigidTransform([x, y, sole_z + r]), Sphere(r), f"sole_contact_{i}",
+                properties,
+            )  # fmt: skip
+        points = np.vstack([np.asarray(sole_F, dtype=float).T, np.full(len(sole_F), sole_z)])
     # Every other collision shape of the robot (a link that may reach the
     # ground) the same material: Drake's point contact aborts the process on
     # a shape without a stiffness.
-    inspector = scene_graph.model_inspector()
     foot_ids = {g for _, g in own}
     for i in range(plant.num_bodies()):
         for g in plant.GetCollisionGeometriesForBody(plant.get_body(BodyIndex(i))):
@@ -107,7 +123,7 @@ def add_ground_contact(plant, scene_graph, foot_bodies, *, sole_F, total_mass, g
         "ground",
         ground,
     )
-    return stiffness
+    return stiffness, points
 
 
 def settled_pose(X_WF_flat, p_FC, p_WCop_xy, *, weight, stiffness) -> RigidTransform:
@@ -138,11 +154,19 @@ def foot_inertia_fix(plant, foot, sole_F):
     none to rotate with (the thesis's point-mass foot): a uniform slab of the
     sole's extent, 25 mm thick, of the foot's mass about its own mass centre
     (mass and CoM unchanged; a welded foot never needed it). None when the
-    model's foot can rotate already."""
+    model's foot can rotate already, on its own or with the bodies welded
+    to it (a massless sole frame under a real foot)."""
+    from drake_ivc.robots.upright import rigid_foot
+
     M = foot.default_spatial_inertia()
     inertia = M.CalcRotationalInertia().CopyToFullMatrix3()
     if np.linalg.eigvalsh(inertia).min() > 1e-9 or M.get_mass() <= 0:
         return None
+    for body, _ in rigid_foot(plant, foot):
+        M_B = body.default_spatial_inertia()
+        I_B = M_B.CalcRotationalInertia().CopyToFullMatrix3()
+        if body.index() != foot.index() and np.linalg.eigvalsh(I_B).min() > 1e-9:
+            return None
     points = np.asarray(sole_F, dtype=float)
     lx, ly = np.ptp(points[:, 0]), np.ptp(points[:, 1])
     slab = SpatialInertia.SolidBoxWithMass(M.get_mass(), lx, ly, 0.025)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -9,7 +11,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.multibody.parsing import PackageMap, Parser
 
-from drake_ivc.errors import ModelError
+from drake_ivc.errors import ModelError, ScenarioError
 
 
 def _sdf_dir() -> Path:
@@ -39,6 +41,20 @@ def _add_our_packages(packages: PackageMap) -> None:
     xml = _example_robot_data_xml()
     if xml is not None:
         _add_package(packages, xml)
+
+
+def our_packages() -> dict:
+    """Package name -> folder of the packages added here (drake_ivc's sdf/,
+    example-robot-data where installed): a model's mesh URLs into them are
+    converted like its own."""
+    from drake_ivc.robots.published import package_names
+
+    folders = {}
+    xmls = [SDF_DIR / "package.xml", _example_robot_data_xml()]
+    for xml in [x for x in xmls if x is not None and x.is_file()]:
+        for name in package_names(xml):
+            folders.setdefault(name, xml.parent)
+    return folders
 
 
 def make_package_map() -> PackageMap:
@@ -72,41 +88,106 @@ def resolve_model_path(model_file: str) -> Path | None:
 
 @dataclass
 class ParsedRobot:
-    """What parse_robot added: the model instance and the file's effort limits."""
+    """What parse_robot added: the model instance, the file's effort limits
+    and the joints locked in the parsed copy."""
 
     instance: object  # ModelInstanceIndex
     effort_limits: dict = field(default_factory=dict)  # joint name -> N·m (or N)
+    locked_joints: dict = field(default_factory=dict)  # name -> {"angle_deg", "why"}
 
 
-def parse_robot(plant, *, model_file: str, stance_foot_body: str) -> ParsedRobot:
+# Drake's parser warnings that say what this package does anyway: joint
+# friction is ignored (the plant has none), and every joint gets its own
+# actuator (a non-simple transmission is ignored). They reach Python through
+# the "drake" logger (spdlog), not the warnings module.
+_KNOWN_PARSER_WARNINGS = (
+    "MultibodyPlant does not currently support non-zero joint friction",
+    "Drake only supports 'SimpleTransmission'",
+)
+
+
+class _ParserMessages(logging.Filter):
+    """During a parse: drops the known warnings, and names the user's file
+    where a message names its rewritten copy (same lines)."""
+
+    def __init__(self, copy: Path | None, original: Path | None):
+        super().__init__()
+        self._copy, self._original = copy, original
+
+    def filter(self, record) -> bool:
+        message = record.getMessage()
+        if any(known in message for known in _KNOWN_PARSER_WARNINGS):
+            return False
+        if self._copy is not None and str(self._copy) in message:
+            record.msg, record.args = message.replace(str(self._copy), str(self._original)), ()
+        return True
+
+
+@contextlib.contextmanager
+def _parser_messages(copy=None, original=None):
+    drake = logging.getLogger("drake")
+    messages = _ParserMessages(copy, original)
+    drake.addFilter(messages)
+    try:
+        yield
+    finally:
+        drake.removeFilter(messages)
+
+
+def parse_robot(
+    plant, *, model_file: str, stance_foot_body: str, locked_joints: dict | None = None
+) -> ParsedRobot:
     """Adds the robot to an unfinalized plant, from the user's file as it is
-    (a published model's STL meshes converted, its own package.xml used)."""
-    from drake_ivc.robots.published import prepare_model
+    (a published model's STL meshes converted, its own package.xml used, the
+    joints in ``locked_joints`` (name -> deg) and its mimic joints locked)."""
+    from drake_ivc.robots.published import did_you_mean, prepare_model
 
     parser = make_parser(plant)
-    limits = {}
+    prepared = None
     try:
         if model_file.startswith("package://drake_ivc/"):
-            models = parser.AddModels(url=model_file)
+            if locked_joints:
+                raise ScenarioError(
+                    "robot.locked_joints: the built-in models have no joint to lock "
+                    "(locked joints are for a URDF model file)"
+                )
+            with _parser_messages():
+                models = parser.AddModels(url=model_file)
         else:
             path = resolve_model_path(model_file)
             if path is None or not path.is_file():
                 raise ModelError(f"model file not found: {model_file}")
-            prepared = prepare_model(path)
-            limits = prepared.effort_limits
+            prepared = prepare_model(path, locked_joints)
             for package_xml in prepared.package_xmls:
                 _add_package(parser.package_map(), package_xml)
-            models = parser.AddModels(file_name=str(prepared.path))
-    except ModelError:
+            with _parser_messages(prepared.path, prepared.original):
+                models = parser.AddModels(file_name=str(prepared.path))
+    except (ModelError, ScenarioError):
         raise
     except Exception as e:  # noqa: BLE001 - Drake's parser raises RuntimeError/ValueError
-        first = " ".join(str(e).split())[:300]
-        raise ModelError(f"cannot load model {model_file}: {first}") from None
+        # The whole message, on one line, naming the user's file: the copy
+        # keeps its lines.
+        message = " ".join(str(e).split())
+        if prepared is not None and prepared.original is not None:
+            message = message.replace(str(prepared.path), str(prepared.original))
+        raise ModelError(f"cannot load model {model_file}: {message}") from None
     if len(models) != 1:
         raise ModelError(f"model {model_file} must hold exactly one model, found {len(models)}")
     if not plant.HasBodyNamed(stance_foot_body, models[0]):
-        raise ModelError(f"model {model_file} has no stance-foot body named {stance_foot_body!r}")
-    return ParsedRobot(models[0], limits)
+        from drake_ivc.robots.upright import candidate_feet
+
+        bodies = [plant.get_body(b).name() for b in plant.GetBodyIndices(models[0])]
+        candidates = candidate_feet(plant, models[0])
+        raise ModelError(
+            f"model {model_file} has no stance-foot body named {stance_foot_body!r}"
+            + did_you_mean(stance_foot_body, bodies)
+            + (f"; candidate stance feet: {', '.join(candidates)}" if candidates else "")
+        )
+    return ParsedRobot(
+        models[0],
+        prepared.effort_limits if prepared else {},
+        prepared.locked_joints if prepared else {},
+    )
 
 
 def _add_package(packages, package_xml: Path) -> None:

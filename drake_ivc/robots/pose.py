@@ -13,6 +13,7 @@ from pydrake.multibody.inverse_kinematics import ComPositionConstraint, InverseK
 from pydrake.solvers import Solve
 
 from drake_ivc.errors import ScenarioError
+from drake_ivc.robots.published import did_you_mean
 
 
 @dataclass
@@ -40,11 +41,25 @@ def balanced_posture(robot, *, guess_q, fixed_deg: dict, tolerance_m: float = 1e
     half = 0.99 * tolerance_m / math.sqrt(2.0)
     ik.prog().AddBoundingBoxConstraint(centroid - half, centroid + half, p_WCom[:2])
     guess = np.array(guess_q, dtype=float)
+    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
     for name, deg in fixed_deg.items():
         if not plant.HasJointNamed(name) or plant.GetJointByName(name).num_positions() != 1:
-            raise ScenarioError(f"pose: the model has no one-degree-of-freedom joint {name!r}")
+            moving = [
+                plant.get_joint(j).name()
+                for j in plant.GetJointIndices()
+                if plant.get_joint(j).num_positions() == 1
+            ]
+            raise ScenarioError(
+                f"pose: the model has no one-degree-of-freedom joint {name!r}"
+                + did_you_mean(name, moving)
+            )
         i = plant.GetJointByName(name).position_start()
         guess[i] = math.radians(deg)
+        if not lower[i] <= guess[i] <= upper[i]:
+            raise ScenarioError(
+                f"pose: --fix {name}={deg:g} is outside the joint's limits "
+                f"[{math.degrees(lower[i]):.3f}°, {math.degrees(upper[i]):.3f}°]"
+            )
         ik.prog().AddBoundingBoxConstraint(guess[i], guess[i], q[i])
     ik.prog().AddQuadraticErrorCost(np.eye(len(guess)), guess, q)
     context = plant.CreateDefaultContext()
@@ -52,14 +67,18 @@ def balanced_posture(robot, *, guess_q, fixed_deg: dict, tolerance_m: float = 1e
     start = np.concatenate([guess, plant.CalcCenterOfMassPositionInWorld(context)])
     result = Solve(ik.prog(), start)
     if not result.is_success():
+        # The constraint missed: the CoM where the solver stopped.
+        plant.SetPositions(context, result.GetSolution(q))
+        reached = np.linalg.norm(plant.CalcCenterOfMassPositionInWorld(context)[:2] - centroid)
         raise ScenarioError(
-            f"pose: no posture found with the CoM over the sole ({result.get_solution_result()}); "
-            "hold fewer joints or start nearer"
+            f"pose: no posture found with the CoM within {1000 * tolerance_m:g} mm of the "
+            f"sole's centroid ({result.get_solution_result()}; the solver stopped "
+            f"{1000 * reached:.1f} mm from it, the joints inside their limits and as --fix "
+            "holds them); hold fewer joints or start nearer"
         )
     # In degrees to 6 decimals, as the user will write it, and inside the
     # limits after that rounding (the solver may end 1e-9 beyond a bound).
-    lower = np.degrees(plant.GetPositionLowerLimits())
-    upper = np.degrees(plant.GetPositionUpperLimits())
+    lower, upper = np.degrees(lower), np.degrees(upper)
     q_deg = np.round(np.degrees(result.GetSolution(q)), 6)
     q_deg = np.clip(
         q_deg, np.ceil((lower + 1e-9) * 1e6) / 1e6, np.floor((upper - 1e-9) * 1e6) / 1e6

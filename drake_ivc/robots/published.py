@@ -8,13 +8,20 @@ plant without editing the user's file.
   in that cache whose mesh references are absolute paths.
 - ``package://`` URLs resolve through the model's own package.xml files
   (at or above its folder) besides package://drake_ivc.
-- Mimic joints are refused with one line (Drake 1.51 ignores their
-  constraint on a continuous plant); effort limits are read from the file.
+- Locked joints (robot.locked_joints, and every mimic joint) become fixed
+  joints in that copy, their origin composed with the motion at the locked
+  angle, so every plant built from it agrees (docs/method.md §11.1); a
+  fixed joint loses a <mimic> tag, and a fixed or locked joint's <limit>
+  counts for nothing. Effort limits are read from the file.
+- The copy keeps the file's line numbers (each edit keeps its newlines), so
+  a parser message about the copy names the user's file and line.
 """
 
 from __future__ import annotations
 
+import difflib
 import hashlib
+import math
 import os
 import re
 import xml.etree.ElementTree as ET
@@ -23,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_ivc.errors import ModelError
+from drake_ivc.errors import ModelError, ScenarioError
 
 _MESH_REFERENCE = re.compile(r'(filename|file)="([^"]+)"|<uri>\s*([^<\s]+)\s*</uri>')
 
@@ -67,11 +74,23 @@ class PreparedModel:
     package_xmls: list  # the model's own packages, for the parser's map
     effort_limits: dict = field(default_factory=dict)  # joint name -> N·m (or N)
     converted_meshes: int = 0
+    # Joints made fixed in the copy: name -> {"angle_deg" (or "position_m"), "why"}.
+    locked_joints: dict = field(default_factory=dict)
+    original: Path | None = None  # the user's file (path is its copy when they differ)
+
+
+def did_you_mean(name: str, candidates) -> str:
+    """' (did you mean 'x'?)' for the closest of ``candidates``, or ''."""
+    close = difflib.get_close_matches(name, list(candidates), n=3, cutoff=0.6)
+    if not close:
+        return ""
+    return " (did you mean " + " or ".join(repr(c) for c in close) + "?)"
 
 
 def _resolve(reference: str, model_path: Path, packages: dict) -> Path | None:
     if reference.startswith("package://"):
-        name, _, rest = reference[len("package://") :].partition("/")
+        # package:///name/... (Talos's full URDFs) meant package://name/...
+        name, _, rest = reference[len("package://") :].lstrip("/").partition("/")
         return packages[name] / rest if name in packages else None  # else: the parser's map
     if reference.startswith("file://"):
         return Path(reference[len("file://") :])
@@ -127,11 +146,23 @@ def _obj_for(stl: Path) -> Path:
     return out
 
 
-def _effort_limits(root) -> dict:
-    """URDF <joint><limit effort=…>; SDF <joint><axis><limit><effort>."""
+def _model_joints(root) -> list:
+    """The model's joints: a URDF's top-level <joint> elements (a
+    <transmission> names joints too), an SDF's every <joint>."""
+    return root.findall("joint") if root.tag == "robot" else list(root.iter("joint"))
+
+
+_MOVING = ("revolute", "continuous", "prismatic")
+
+
+def _effort_limits(root, locked=()) -> dict:
+    """URDF <joint><limit effort=…>; SDF <joint><axis><limit><effort>; of the
+    joints that move (a fixed joint's <limit>, iCub's neck_yaw, is nothing)."""
     limits = {}
-    for joint in root.iter("joint"):
+    for joint in _model_joints(root):
         name = joint.get("name")
+        if joint.get("type") == "fixed" or name in locked:
+            continue
         limit = joint.find("limit")
         if limit is not None and limit.get("effort") is not None:
             limits[name] = float(limit.get("effort"))
@@ -142,15 +173,9 @@ def _effort_limits(root) -> dict:
 
 
 def _check_joints(root, model_path: Path) -> None:
-    mimics = [j.get("name") for j in root.iter("joint") if j.find("mimic") is not None]
-    if mimics:
-        raise ModelError(
-            f"model {model_path}: mimic joints {', '.join(mimics)} are not supported (Drake "
-            "ignores their constraint on a continuous plant); use a model variant without them"
-        )
     unsupported = [
         f"{j.get('name')} ({j.get('type')})"
-        for j in root.iter("joint")
+        for j in _model_joints(root)
         if j.get("type") in ("planar", "ball", "screw", "universal", "gearbox")
     ]
     if unsupported:
@@ -160,8 +185,149 @@ def _check_joints(root, model_path: Path) -> None:
         )
 
 
-def prepare_model(model_path: Path) -> PreparedModel:
-    """Reads the model file, refuses what cannot run, converts its STL
+def _floats(text, default) -> np.ndarray:
+    return np.array([float(x) for x in text.split()]) if text else np.array(default, float)
+
+
+def _locks(root, model_path: Path, locked_deg: dict) -> dict:
+    """The joints to make fixed: name -> (value in the joint's unit, rad or
+    m; the details' entry). The scenario's, then every moving mimic joint at
+    multiplier·q_leader + offset, its leader at its locked value or at 0 (the
+    model's zero, where the plants start unless told otherwise)."""
+    joints = {j.get("name"): j for j in _model_joints(root)}
+    if locked_deg and root.tag != "robot":
+        raise ScenarioError(
+            f"robot.locked_joints: model {model_path} is not a URDF; joints are locked in "
+            "a URDF only"
+        )
+    moving = [name for name, j in joints.items() if j.get("type") in _MOVING]
+    locks = {}
+    for name, value in locked_deg.items():
+        if name not in joints:
+            raise ScenarioError(
+                f"robot.locked_joints: the model has no joint {name!r}{did_you_mean(name, moving)}"
+            )
+        kind = joints[name].get("type")
+        if kind not in _MOVING:
+            raise ScenarioError(f"robot.locked_joints: joint {name!r} is {kind}, it cannot move")
+        if not math.isfinite(float(value)):
+            raise ScenarioError(f"robot.locked_joints: {name}: {value} is not finite")
+        if kind == "prismatic":  # a slider is locked at a position, m
+            locks[name] = (float(value), {"position_m": float(value), "why": "scenario"})
+        else:
+            locks[name] = (math.radians(value), {"angle_deg": float(value), "why": "scenario"})
+
+    def value_of(name, seen=()):
+        """The joint's locked value, or 0 where it moves freely."""
+        if name in locks:
+            return locks[name][0]
+        joint = joints.get(name)
+        mimic = joint.find("mimic") if joint is not None else None
+        if mimic is None or joint.get("type") not in _MOVING or name in seen:
+            return 0.0
+        return float(mimic.get("multiplier", 1.0)) * value_of(
+            mimic.get("joint"), (*seen, name)
+        ) + float(mimic.get("offset", 0.0))
+
+    for name, joint in joints.items():
+        mimic = joint.find("mimic")
+        if mimic is None or joint.get("type") not in _MOVING or name in locks:
+            continue
+        leader = mimic.get("joint")
+        if leader not in joints:
+            raise ModelError(
+                f"model {model_path}: joint {name!r} mimics {leader!r}, which is not a joint "
+                "of the model"
+            )
+        value = value_of(name)
+        unit = ("position_m", value) if joint.get("type") == "prismatic" else (
+            "angle_deg", math.degrees(value)
+        )  # fmt: skip
+        locks[name] = (value, {unit[0]: unit[1], "why": f"mimic of {leader}"})
+    return locks
+
+
+def _fixed_origin(joint, value) -> tuple[np.ndarray, np.ndarray]:
+    """(xyz, rpy) of X_PC = X_PJ · (motion about or along the joint's axis by
+    value): the joint's pose at that value as a fixed origin (URDF's rpy is
+    Drake's RollPitchYaw)."""
+    from pydrake.common.eigen_geometry import AngleAxis
+    from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+
+    origin = joint.find("origin")
+    xyz = _floats(origin.get("xyz") if origin is not None else None, [0, 0, 0])
+    rpy = _floats(origin.get("rpy") if origin is not None else None, [0, 0, 0])
+    axis_element = joint.find("axis")
+    axis = _floats(axis_element.get("xyz") if axis_element is not None else None, [1, 0, 0])
+    axis = axis / np.linalg.norm(axis)
+    X_PJ = RigidTransform(RollPitchYaw(rpy), xyz)
+    if joint.get("type") == "prismatic":
+        X_JC = RigidTransform(value * axis)
+    else:
+        X_JC = RigidTransform(RotationMatrix(AngleAxis(value, axis)), np.zeros(3))
+    X_PC = X_PJ @ X_JC
+    return X_PC.translation(), RollPitchYaw(X_PC.rotation()).vector()
+
+
+def _spans(text: str, pattern: re.Pattern) -> list:
+    """Matches of pattern outside XML comments."""
+    comments = [m.span() for m in re.finditer(r"<!--.*?-->", text, re.DOTALL)]
+    return [m for m in pattern.finditer(text) if not any(a <= m.start() < b for a, b in comments)]
+
+
+def _joint_pattern(name: str) -> re.Pattern:
+    # A model joint has a type attribute; a transmission's <joint> has none.
+    quoted = re.escape(name)
+    return re.compile(
+        rf"<joint\b(?=[^>]*\btype\s*=)(?=[^>]*\bname\s*=\s*[\"']{quoted}[\"'])[^>]*>.*?</joint>",
+        re.DOTALL,
+    )
+
+
+def _same_lines(old: str, new: str) -> str:
+    """new, followed by the newlines old held (line numbers kept)."""
+    return new + "\n" * old.count("\n")
+
+
+def _rewrite_joints(text: str, root, locks: dict) -> str:
+    """Each locked joint as a fixed joint at its locked pose; the <mimic> tag
+    of every fixed joint dropped (Drake refuses a 0-DOF joint that mimics)."""
+    fmt = lambda v: " ".join(repr(float(x)) for x in v)  # noqa: E731 - every digit kept
+    for joint in _model_joints(root):
+        name = joint.get("name")
+        if name in locks:
+            xyz, rpy = _fixed_origin(joint, locks[name][0])
+            parent, child = joint.find("parent").get("link"), joint.find("child").get("link")
+            new = (
+                f'<joint name="{name}" type="fixed"><parent link="{parent}"/>'
+                f'<child link="{child}"/><origin xyz="{fmt(xyz)}" rpy="{fmt(rpy)}"/></joint>'
+            )
+        elif joint.get("type") == "fixed" and joint.find("mimic") is not None:
+            new = None
+        else:
+            continue
+        (match,) = _spans(text, _joint_pattern(name))[:1] or [None]
+        if match is None:
+            continue  # written in a way this search does not find: the parser decides
+        old = match.group(0)
+        if new is None:
+            new = re.sub(r"<mimic\b[^>]*/>|<mimic\b.*?</mimic>", "", old, flags=re.DOTALL)
+            new = new.replace("\n", " ")
+        text = text[: match.start()] + _same_lines(old, new) + text[match.end() :]
+    if locks:
+        # A transmission of a locked joint has nothing left to drive.
+        pattern = re.compile(r"<transmission\b.*?</transmission>", re.DOTALL)
+        for match in reversed(_spans(text, pattern)):
+            element = ET.fromstring(match.group(0))
+            if any(j.get("name") in locks for j in element.iter("joint")):
+                old = match.group(0)
+                text = text[: match.start()] + _same_lines(old, "") + text[match.end() :]
+    return text
+
+
+def prepare_model(model_path: Path, locked_deg: dict | None = None) -> PreparedModel:
+    """Reads the model file, refuses what cannot run, locks the joints asked
+    (name -> deg, or m for a slider) and every mimic joint, converts its STL
     meshes, and returns what to parse."""
     text = model_path.read_text()
     try:
@@ -169,11 +335,17 @@ def prepare_model(model_path: Path) -> PreparedModel:
     except ET.ParseError as e:
         raise ModelError(f"cannot load model {model_path}: not valid XML ({e})") from None
     _check_joints(root, model_path)
+    locks = _locks(root, model_path, dict(locked_deg or {}))
     package_xmls = own_package_xmls(model_path)
     packages = {}
     for xml in package_xmls:
         for name in package_names(xml):
             packages.setdefault(name, xml.parent)
+    from drake_ivc.robots.loading import our_packages
+
+    # A copy of a published model elsewhere still names its package.
+    for name, folder in our_packages().items():
+        packages.setdefault(name, folder)
     converted = 0
 
     def rewrite(match):
@@ -188,13 +360,18 @@ def prepare_model(model_path: Path) -> PreparedModel:
         target = target.resolve()
         return f'{match.group(1)}="{target}"' if match.group(2) else f"<uri>{target}</uri>"
 
-    rewritten = _MESH_REFERENCE.sub(rewrite, text)
-    limits = _effort_limits(root)
-    if converted == 0:
-        return PreparedModel(model_path, package_xmls, limits)
+    rewritten = _rewrite_joints(text, root, locks) if root.tag == "robot" else text
+    edited = rewritten != text
+    rewritten = _MESH_REFERENCE.sub(rewrite, rewritten)
+    limits = _effort_limits(root, locks)
+    details = {name: entry for name, (_, entry) in locks.items()}
+    if converted == 0 and not edited:
+        return PreparedModel(model_path, package_xmls, limits, locked_joints=details)
     digest = hashlib.sha256(rewritten.encode()).hexdigest()[:20]
     copy = mesh_cache_dir() / f"{model_path.stem}-{digest}{model_path.suffix}"
     if not copy.is_file():
         copy.parent.mkdir(parents=True, exist_ok=True)
-        copy.write_text(rewritten)
-    return PreparedModel(copy, package_xmls, limits, converted)
+        tmp = copy.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(rewritten)
+        os.replace(tmp, copy)
+    return PreparedModel(copy, package_xmls, limits, converted, details, model_path)

@@ -6,14 +6,12 @@ geometry."""
 from __future__ import annotations
 
 import numpy as np
-from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, Mesh, Sphere
+from pydrake.geometry import CollisionFilterDeclaration, GeometrySet
 from pydrake.math import RigidTransform
-from pydrake.multibody.tree import WeldJoint
+from pydrake.multibody.tree import SpatialInertia
 
 from drake_ivc.errors import ModelError
-
-# Mesh vertices this close to the lowest count as the sole, m.
-SOLE_MESH_TOLERANCE_M = 1e-3
+from drake_ivc.robots.upright import SOLE_MESH_TOLERANCE_M, rigid_foot, shape_points
 
 
 def welded_to_world(plant, foot) -> bool:
@@ -27,63 +25,13 @@ def welded_to_world(plant, foot) -> bool:
     return False
 
 
-def _shape_points(shape, X_FG) -> np.ndarray:
-    """Candidate lowest points of one collision shape, in the foot frame F
-    (3, k); assumes the foot frame level on the ground."""
-    if isinstance(shape, Sphere):
-        return (X_FG.translation() - [0.0, 0.0, shape.radius()])[:, None]
-    if isinstance(shape, Mesh):
-        import trimesh
-
-        vertices = np.asarray(trimesh.load(shape.source().path(), force="mesh").vertices)
-        return X_FG @ (shape.scale3()[:, None] * vertices.T)
-    if hasattr(shape, "size"):  # Box: its eight corners
-        half = np.asarray(shape.size()) / 2
-        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-        return X_FG @ (corners * half).T
-    raise ModelError(
-        f"the stance foot's collision shape {type(shape).__name__} cannot give the sole; "
-        "give robot.sole_polygon"
-    )
-
-
-def rigid_foot(plant, foot) -> list:
-    """The foot and the bodies fixed to it by weld joints (a force-sensor
-    link, a sole frame), each as (body, X_FB); before or after Finalize.
-    Drake keeps such bodies apart, so their geometry and joints count as the
-    foot's."""
-    world = plant.world_body().index()
-    found = {foot.index(): RigidTransform()}
-    todo = [foot.index()]
-    welds = [
-        plant.get_joint(j)
-        for j in plant.GetJointIndices()
-        if plant.get_joint(j).type_name() == WeldJoint.kTypeName
-    ]
-    while todo:
-        b = todo.pop()
-        for joint in welds:
-            X_PC = (
-                joint.frame_on_parent().GetFixedPoseInBodyFrame()
-                @ joint.X_FM()
-                @ joint.frame_on_child().GetFixedPoseInBodyFrame().inverse()
-            )
-            parent, child = joint.parent_body().index(), joint.child_body().index()
-            if parent == b and child not in found and child != world:
-                found[child] = found[b] @ X_PC
-                todo.append(child)
-            elif child == b and parent not in found and parent != world:
-                found[parent] = found[b] @ X_PC.inverse()
-                todo.append(parent)
-    return [(plant.get_body(index), X_FB) for index, X_FB in found.items()]
-
-
 def foot_contact_points(plant, scene_graph, foot) -> np.ndarray:
     """The lowest candidate points of the collision geometry on the foot and
     on the bodies welded to it, in the foot's frame (3, N)."""
     inspector = scene_graph.model_inspector()
+    down = np.array([0.0, 0.0, -1.0])
     points = [
-        X_FB @ _shape_points(inspector.GetShape(g), inspector.GetPoseInFrame(g))
+        X_FB @ shape_points(inspector.GetShape(g), inspector.GetPoseInFrame(g), down)
         for body, X_FB in rigid_foot(plant, foot)
         for g in plant.GetCollisionGeometriesForBody(body)
     ]
@@ -135,6 +83,18 @@ def weld_pose(plant, foot) -> RigidTransform:
             )
             return X_PC if joint.parent_body().index() == world else X_PC.inverse()
     raise ModelError(f"the stance foot {foot.name()!r} is not welded to the world")
+
+
+def add_sole_body(plant, foot, R_FS):
+    """A massless body welded to the foot at (R_FS, its origin): the sole
+    frame S, z up, that the plants weld or float when the foot's own frame
+    is not level on its sole (upright.find_sole_frame). Returns it."""
+    name = f"{foot.name()}_sole"
+    while plant.HasBodyNamed(name):
+        name += "_"
+    sole = plant.AddRigidBody(name, foot.model_instance(), SpatialInertia.Zero())
+    plant.WeldFrames(foot.body_frame(), sole.body_frame(), RigidTransform(R_FS))
+    return sole
 
 
 def weld_free_foot(plant, foot, contact_points_F) -> RigidTransform:
