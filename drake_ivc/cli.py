@@ -291,6 +291,7 @@ def _cmd_pose(args) -> int:
 
     from drake_ivc.robots.builder import add_robot
     from drake_ivc.robots.pose import balanced_posture
+    from drake_ivc.robots.start import check_posture
     from drake_ivc.scenario import bind, load_scenario
 
     scenario = load_scenario(args.scenario, args.overrides)
@@ -305,9 +306,10 @@ def _cmd_pose(args) -> int:
             raise DrakeIvcError(f"--fix expects JOINT=DEG, got {item!r}")
     robot = add_robot(DiagramBuilder(), robot=scenario.robot, gravity=scenario.gravity)
     guess = bind(scenario, robot.plant).q0
-    posture = balanced_posture(
-        robot, guess_q=guess, fixed_deg=fixed, tolerance_m=args.tolerance_mm / 1000
-    )
+    tolerance_m = args.tolerance_mm / 1000
+    posture = balanced_posture(robot, guess_q=guess, fixed_deg=fixed, tolerance_m=tolerance_m)
+    # Its own constraints, or exit 2 naming the one missed.
+    check_posture(robot, posture.q, com_offset_m=posture.com_offset_m, tolerance_m=tolerance_m)
     named = {k: v for k, v in posture.by_joint_deg.items() if abs(v) > 1e-6}
     print(f"# CoM {1000 * posture.com_offset_m:.2f} mm from the sole's centroid; lowest link")
     print(f"# {1000 * posture.lowest_link_z_m:.1f} mm above the ground (the fall rule's points)")
@@ -326,18 +328,27 @@ def _cmd_list(args) -> int:
 
 
 def _cmd_run(args) -> int:
+    import numpy as np
+
+    from drake_ivc.diagram import build_diagram
     from drake_ivc.io import write_json, write_npz, write_text
-    from drake_ivc.scenario import dump_scenario, load_scenario
+    from drake_ivc.robots.start import check_start
+    from drake_ivc.scenario import bind, dump_scenario, load_scenario
     from drake_ivc.simulation import simulate
 
     scenario = load_scenario(args.scenario, args.overrides)
-    result = simulate(scenario)
+    balance = build_diagram(scenario)
+    # A start no plant can begin from is refused, not run to a fall at 1 ms.
+    check_start(balance.robot, bind(scenario, balance.plant).q0)
+    result = simulate(scenario, balance=balance)
     if result.details["message"]:
         print(f"drake-ivc: run stopped: {result.details['message']}", file=sys.stderr)
     if args.output is not None:
         from drake_ivc.report.figures import run_figures
 
-        write_npz(args.output / "logs.npz", result.logs)
+        # The joint columns' names (q, qdot, q_des, u, tau, ...), as details.json lists them.
+        names = np.array(result.details["joint_names"])
+        write_npz(args.output / "logs.npz", {**result.logs, "joint_names": names})
         write_json(args.output / "summary.json", result.summary)
         write_json(args.output / "details.json", result.details)
         write_text(args.output / "scenario.yaml", dump_scenario(scenario))

@@ -206,6 +206,7 @@ def simulate(scenario: Scenario, *, balance: BalanceDiagram | None = None) -> Si
         torque_limited_steps=torque_limited_steps,
         joint_limit_steps=_joint_limit_steps(balance.plant, logs),
     )
+    names = joint_names(balance.plant)
     details = {
         "joint_beyond_90deg_s": outcome.joint_beyond_90deg_s,
         "settled_s": outcome.settled_s,
@@ -213,10 +214,17 @@ def simulate(scenario: Scenario, *, balance: BalanceDiagram | None = None) -> Si
         "message": message,
         # CPU time of Initialize and AdvanceTo alone (the sweeps' overhead ratio).
         "advance_cpu_s": cpu_s,
+        # The joints in the logs' column order (q, qdot, u, tau, ...: the
+        # plant's velocity order), every list of joints below in that order.
+        "joint_names": names,
         # The sole used, in the stance foot's frame, and the joints the model
         # had no actuator on (given one here).
         "sole_polygon_F": balance.robot.sole_F,
-        "actuated_joints": balance.robot.actuated_joints,
+        "actuated_joints": [n for n in names if n in set(balance.robot.actuated_joints)],
+        # Joints made fixed (robot.locked_joints, mimic joints): value and why;
+        # and how the stance foot stands (its sole frame, found or given).
+        "locked_joints": balance.robot.locked_joints,
+        "stance_foot": balance.robot.sole_frame,
     }
     return SimulationResult(
         logs=logs,
@@ -226,6 +234,16 @@ def simulate(scenario: Scenario, *, balance: BalanceDiagram | None = None) -> Si
         details=details,
         joints=joints,
     )
+
+
+def joint_names(plant) -> list[str]:
+    """The joints in the plant's velocity order: the logs' joint columns."""
+    names = [""] * plant.num_velocities()
+    for j in plant.GetJointIndices():
+        joint = plant.get_joint(j)
+        for k in range(joint.num_velocities()):
+            names[joint.velocity_start() + k] = joint.name()
+    return names
 
 
 def corrective_episode_starts(logs) -> np.ndarray:
