@@ -81,6 +81,9 @@ def add_ground_contact(
     point, N/m; the contact points in the sole body's frame, (3, N), or None
     where the foot's own spheres are kept)."""
     own = [(body, g) for body in foot_bodies for g in plant.GetCollisionGeometriesForBody(body)]
+    # By value, now: the plant's lists hold references into vectors that
+    # registering a geometry moves (the ids in ``own`` are used before that).
+    foot_ids = {g.get_value() for _, g in own}
     inspector = scene_graph.model_inspector()
     spheres = all(isinstance(inspector.GetShape(g), Sphere) for _, g in own)
     weight = total_mass * float(np.linalg.norm(gravity))
@@ -105,10 +108,9 @@ def add_ground_contact(
     # Every other collision shape of the robot (a link that may reach the
     # ground) the same material: Drake's point contact aborts the process on
     # a shape without a stiffness.
-    foot_ids = {g for _, g in own}
     for i in range(plant.num_bodies()):
-        for g in plant.GetCollisionGeometriesForBody(plant.get_body(BodyIndex(i))):
-            if g in foot_ids:
+        for g in list(plant.GetCollisionGeometriesForBody(plant.get_body(BodyIndex(i)))):
+            if g.get_value() in foot_ids:
                 continue
             props = inspector.GetProximityProperties(g)
             if props is None or not props.HasProperty("material", "point_contact_stiffness"):
