@@ -188,7 +188,10 @@ def test_an_unknown_stance_foot_or_locked_joint_gets_a_did_you_mean(capsys):
     assert main(args) == 2
     args = ["run", "g1_one_leg_dance", "--set", "robot.locked_joints={left_kne_joint: 3}"]
     assert main(args) == 2
-    foot, joint = capsys.readouterr().err.strip().splitlines()
+    args = ["run", "g1_one_leg_dance", "--set", "initial_q_deg={right_knee_jiont: 3}"]
+    assert main(args) == 2
+    foot, joint, start = capsys.readouterr().err.strip().splitlines()
+    assert "no joint 'right_knee_jiont' (did you mean 'right_knee_joint'" in start
     assert "did you mean 'left_ankle_roll_link'" in foot
     # The candidates: the bodies with collision geometry ending a leg.
     assert "candidate stance feet: left_ankle_roll_link, right_ankle_roll_link" in foot

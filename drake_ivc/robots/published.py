@@ -81,7 +81,7 @@ class PreparedModel:
 
 def did_you_mean(name: str, candidates) -> str:
     """' (did you mean 'x'?)' for the closest of ``candidates``, or ''."""
-    close = difflib.get_close_matches(name, list(candidates), n=3, cutoff=0.6)
+    close = difflib.get_close_matches(name, list(candidates), n=2, cutoff=0.7)
     if not close:
         return ""
     return " (did you mean " + " or ".join(repr(c) for c in close) + "?)"

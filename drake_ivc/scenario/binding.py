@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from drake_ivc.errors import ScenarioError
+from drake_ivc.robots.published import did_you_mean
 from drake_ivc.scenario.schema import PER_JOINT_DEFAULTS, ControllerConfig, Scenario
 
 # The thesis's gains, where neither a number nor the bandwidth gives one.
@@ -43,11 +44,17 @@ def _vector(values, n, name, plant=None, default=0.0) -> np.ndarray:
         for joint_name, value in values.items():
             if not plant.HasJointNamed(joint_name):
                 joints = [plant.get_joint(j).name() for j in plant.GetJointIndices()]
-                names = ", ".join(j for j in joints if plant.GetJointByName(j).num_velocities())
+                moving = [j for j in joints if plant.GetJointByName(j).num_velocities()]
                 raise ScenarioError(
-                    f"{name}: the model has no joint {joint_name!r}; joints: {names}"
+                    f"{name}: the model has no joint {joint_name!r}"
+                    f"{did_you_mean(joint_name, moving)}; joints: {', '.join(moving)}"
                 )
             joint = plant.GetJointByName(joint_name)
+            if joint.num_velocities() == 0:
+                raise ScenarioError(
+                    f"{name}: joint {joint_name!r} is fixed (in the model file, or locked: "
+                    "robot.locked_joints, a mimic joint)"
+                )
             if joint.num_velocities() != 1:
                 raise ScenarioError(f"{name}: joint {joint_name!r} has no single degree of freedom")
             array[joint.velocity_start()] = value
@@ -148,11 +155,22 @@ def torque_limits(scenario: Scenario, plant, effort_limits: dict) -> np.ndarray 
     return limits if np.any(np.isfinite(limits)) else None
 
 
+def _robot(plant):
+    """The robot's model instance (the plant's last: world and default first)."""
+    from pydrake.multibody.tree import ModelInstanceIndex
+
+    return ModelInstanceIndex(plant.num_model_instances() - 1)
+
+
 def check_push_bodies(pushes, plant) -> None:
     """Every pushed body exists and is not welded to the world."""
     for k, push in enumerate(pushes):
         if not plant.HasBodyNamed(push.body):
-            raise ScenarioError(f"pushes[{k}]: the model has no body named {push.body!r}")
+            bodies = [plant.get_body(b).name() for b in plant.GetBodyIndices(_robot(plant))]
+            raise ScenarioError(
+                f"pushes[{k}]: the model has no body named {push.body!r}"
+                + did_you_mean(push.body, bodies)
+            )
         if plant.IsAnchored(plant.GetBodyByName(push.body)):
             raise ScenarioError(
                 f"pushes[{k}]: body {push.body!r} is welded to the world; a push there "
