@@ -94,13 +94,6 @@ def _check_sole_normal(normal) -> None:
         )
 
 
-def _check_sole_normal(normal) -> None:
-    if normal and (len(normal) != 3 or not np.linalg.norm(normal) > 0):
-        raise ScenarioError(
-            f"robot.sole_normal_F must be [] (found) or a non-zero 3-vector, got {normal}"
-        )
-
-
 def _check_simulator_config(config: SimulatorConfig) -> None:
     for name in ("max_step_size", "accuracy"):
         value = getattr(config, name)
@@ -146,6 +139,5 @@ def check(scenario: Scenario) -> None:
     _check_gravity(scenario.gravity)
     _check_plant_step(scenario)
     _check_pushes(scenario.pushes)
-    _check_sole_normal(scenario.robot.sole_normal_F)
     _check_sole_normal(scenario.robot.sole_normal_F)
     _check_simulator_config(scenario.simulator_config)

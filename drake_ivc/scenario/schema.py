@@ -153,13 +153,6 @@ class RobotConfig:
     # The stance foot's sole normal, pointing up into the foot, in its frame
     # (3 numbers, any length > 0); [] = found from the foot's geometry.
     sole_normal_F: list[float] = field(default_factory=list)
-    # Joints welded at these values in every plant: deg by joint name (m for a
-    # prismatic joint). Every mimic joint is locked as well, at multiplier ·
-    # q_leader + offset (docs/method.md §11.1). In a URDF model.
-    locked_joints: dict[str, float] = field(default_factory=dict)
-    # The stance foot's sole normal, pointing up into the foot, in its frame
-    # (3 numbers, any length > 0); [] = found from the foot's geometry.
-    sole_normal_F: list[float] = field(default_factory=list)
 
 
 @dataclass
