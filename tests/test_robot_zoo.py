@@ -78,6 +78,26 @@ def test_talos_loads_its_gripper_mimics_untagged_and_its_warnings_filtered(caplo
     np.testing.assert_allclose(qdd, u, atol=1e-8)
 
 
+@pytest.mark.parametrize(
+    "name", ["talos_reduced_box", "talos_reduced_corrected", "talos_full_v2", "talos_full_v2_box"]
+)
+def test_every_talos_humanoid_file_loads(name):
+    """The other four: materials named before they are defined (the full
+    files define them at the end), one defined twice in two colours, one
+    never defined; the full files' grippers move, their mimics locked."""
+    model = R + f"talos_data/robots/{name}.urdf"
+    joints = urdf_joints(model)
+    mimics = {
+        j.get("name") for j in joints if j.find("mimic") is not None and j.get("type") in MOVING
+    }
+    talos = robot(model, "left_sole_link")
+    assert set(talos.locked_joints) == mimics
+    assert len(mimics) == (12 if "full" in name else 0)
+    assert talos.plant.num_velocities() == sum(j.get("type") in MOVING for j in joints) - len(
+        mimics
+    )
+
+
 def test_romeo_locks_its_22_finger_mimics_at_their_leaders_zero():
     model = R + "romeo_description/urdf/romeo.urdf"
     joints = urdf_joints(model)

@@ -314,14 +314,93 @@ def _rewrite_joints(text: str, root, locks: dict) -> str:
             new = re.sub(r"<mimic\b[^>]*/>|<mimic\b.*?</mimic>", "", old, flags=re.DOTALL)
             new = new.replace("\n", " ")
         text = text[: match.start()] + _same_lines(old, new) + text[match.end() :]
-    if locks:
-        # A transmission of a locked joint has nothing left to drive.
-        pattern = re.compile(r"<transmission\b.*?</transmission>", re.DOTALL)
-        for match in reversed(_spans(text, pattern)):
-            element = ET.fromstring(match.group(0))
-            if any(j.get("name") in locks for j in element.iter("joint")):
-                old = match.group(0)
-                text = text[: match.start()] + _same_lines(old, "") + text[match.end() :]
+    return _drop_stray_transmissions(text, root, locks)
+
+
+def _unique_materials(text: str, root) -> str:
+    """Materials as Drake reads them, in one pass: every coloured material
+    defined first, on the <robot> tag's line (Talos's full URDFs define them
+    at the end, after their use; ROS's parser reads the whole file), a
+    top-level definition moved there, one never defined grey; a definition
+    in a visual with another colour renamed (Talos gives DarkGrey two), the
+    colour only painting it."""
+    pattern = re.compile(
+        r'(<material\b[^>]*\bname\s*=\s*")([^"]+)("[^>]*>\s*<color\b[^>]*\brgba\s*=\s*")'
+        r'([^"]+)"[^>]*/>\s*</material>',
+        re.DOTALL,
+    )
+    head = re.search(r"<robot\b[^>]*>", text)
+    if head is None:
+        return text
+    matches = _spans(text, pattern)
+    top = {
+        m.get("name"): " ".join(m.find("color").get("rgba").split())
+        for m in root.findall("material")
+        if m.find("color") is not None and m.find("color").get("rgba")
+    }
+    colour = dict(top)
+    for match in matches:
+        colour.setdefault(match.group(2), " ".join(match.group(4).split()))
+    depth = _depths(text)
+    out, end = [], 0
+    for match in matches:
+        name, rgba = match.group(2), " ".join(match.group(4).split())
+        if depth(match.start()) == 1 and name in top:  # moved to the head
+            out.append(text[end : match.start()] + _same_lines(match.group(0), ""))
+            end = match.end()
+        elif rgba != colour[name]:
+            k = 2
+            while colour.setdefault(f"{name}_{k}", rgba) != rgba:
+                k += 1
+            out.append(text[end : match.start(2)] + f"{name}_{k}")
+            end = match.end(2)
+    text = "".join(out) + text[end:]
+    # One named and never defined (talos_reduced_corrected's FlatBlack): grey.
+    textured = {m.get("name") for m in root.iter("material") if m.find("texture") is not None}
+    for m in root.iter("material"):
+        if m.get("name") and m.get("name") not in colour and m.get("name") not in textured:
+            colour[m.get("name")] = "0.5 0.5 0.5 1"
+    defined = "".join(
+        f'<material name="{name}"><color rgba="{rgba}"/></material>'
+        for name, rgba in colour.items()
+    )
+    return text[: head.end()] + defined + text[head.end() :]
+
+
+def _depths(text: str):
+    """position -> how many elements are open there (1 inside <robot>)."""
+    tags = [
+        (m.start(), -1 if m.group(1) else (0 if m.group(3) else 1))
+        for m in re.finditer(r"<(/)?([A-Za-z_][\w:.-]*)\b[^>]*?(/)?>", text)
+        if not text.startswith("<!--", m.start())
+    ]
+    comments = [m.span() for m in re.finditer(r"<!--.*?-->", text, re.DOTALL)]
+    tags = [(p, d) for p, d in tags if not any(a <= p < b for a, b in comments)]
+    import bisect
+
+    positions = [p for p, _ in tags]
+    levels, level = [], 0
+    for _, d in tags:
+        level += d
+        levels.append(level)
+
+    def depth(position):
+        k = bisect.bisect_left(positions, position)
+        return levels[k - 1] if k else 0
+
+    return depth
+
+
+def _drop_stray_transmissions(text: str, root, locks) -> str:
+    """A transmission of a locked joint, or of none the model has, drives
+    nothing (Talos's left-arm file names the arm's first joint, absent)."""
+    joints = {j.get("name") for j in _model_joints(root)} - set(locks)
+    pattern = re.compile(r"<transmission\b.*?</transmission>", re.DOTALL)
+    for match in reversed(_spans(text, pattern)):
+        element = ET.fromstring(match.group(0))
+        if any(j.get("name") not in joints for j in element.iter("joint")):
+            old = match.group(0)
+            text = text[: match.start()] + _same_lines(old, "") + text[match.end() :]
     return text
 
 
@@ -361,6 +440,8 @@ def prepare_model(model_path: Path, locked_deg: dict | None = None) -> PreparedM
         return f'{match.group(1)}="{target}"' if match.group(2) else f"<uri>{target}</uri>"
 
     rewritten = _rewrite_joints(text, root, locks) if root.tag == "robot" else text
+    if root.tag == "robot":
+        rewritten = _unique_materials(rewritten, root)
     edited = rewritten != text
     rewritten = _MESH_REFERENCE.sub(rewrite, rewritten)
     limits = _effort_limits(root, locks)
