@@ -103,3 +103,21 @@ def test_corner_rule(sole):
             assert distances[vertex] == pytest.approx(min(distances), abs=1e-12)
             count += 1
     assert count > 0
+
+
+def test_a_soles_least_width_and_the_sole_frames_turn(rng):
+    """upright.least_width against a rectangle's and a rotated rectangle's
+    short side; rotation_to takes z to each axis asked (and any vector)."""
+    from pydrake.math import RotationMatrix
+
+    from drake_ivc.robots.upright import least_width, rotation_to
+
+    for angle in (0.0, 0.3, 1.2):
+        R = RotationMatrix.MakeZRotation(angle).matrix()[:2, :2]
+        rectangle = np.array([[0, 0], [0.2, 0], [0.2, 0.05], [0, 0.05]]) @ R.T
+        assert least_width(rectangle) == pytest.approx(0.05, abs=1e-12)
+    assert least_width(np.zeros((2, 2))) == 0.0
+    for up in (*np.eye(3), *-np.eye(3), rng.normal(size=3)):
+        R_FS = rotation_to(up).matrix()
+        np.testing.assert_allclose(R_FS[:, 2], up / np.linalg.norm(up), atol=1e-12)
+        np.testing.assert_allclose(R_FS.T @ R_FS, np.eye(3), atol=1e-12)

@@ -148,7 +148,7 @@ def check_start(robot, q) -> None:
     """A start the plant can begin from: no link below the ground; a
     floating model not lying down. ScenarioError otherwise."""
     context = _context(robot, q)
-    z, name, what = lowest_links(robot, context)[0]
+    z, name, what = (lowest_links(robot, context) or [(0.0, "", "")])[0]
     if z < -GROUND_TOLERANCE_M:
         raise ScenarioError(
             f"impossible start: link {name!r} is {1000 * -z:.1f} mm below the ground ({what}); "
