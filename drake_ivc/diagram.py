@@ -121,7 +121,7 @@ class BalanceDiagram:
 
 
 def structure_key(scenario: Scenario) -> str:
-    """What a built diagram fixes: the model and its sole, gravity, the
+    """What a built diagram fixes: the model, its locked joints and its sole, gravity, the
     controller's mode, solution and period, the ZMP method, and each push's
     body and pulse times (events). Everything else is set per run."""
     r, c = scenario.robot, scenario.controller
@@ -130,6 +130,8 @@ def structure_key(scenario: Scenario) -> str:
             r.model_file,
             r.stance_foot_body,
             r.sole_polygon,
+            r.locked_joints,
+            r.sole_normal_F,
             scenario.gravity,
             c.mode,
             c.options,
