@@ -9,8 +9,6 @@ from pathlib import Path
 
 from drake_ivc import modes
 from drake_ivc.errors import DrakeIvcError
-from drake_ivc.experiments import robot_registry
-from drake_ivc.experiments.declarations import PRESETS
 
 # What ``reproduce --smoke`` computes (seconds, with the quick preset).
 SMOKE_EXPERIMENTS = ("upright_limit", "basin")
@@ -38,7 +36,18 @@ def _parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("list", help="list the built-in scenarios")
+    _add_run_commands(sub)
+    _add_report_commands(sub)
+    _add_pose(sub)
+    for p in (*_add_sweep(sub), *_add_limit(sub)):
+        p.add_argument("--output", type=Path, default=Path(f"out/{'_'.join(p.prog.split()[1:])}"))
+        p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+        p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+        p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT")
+    return parser
 
+
+def _add_run_commands(sub) -> None:
     run = sub.add_parser("run", help="simulate a scenario")
     _add_scenario_args(run)
     run.add_argument("--output", type=Path, help="folder for logs (.npz), summary and figures")
@@ -48,14 +57,20 @@ def _parser() -> argparse.ArgumentParser:
     _add_scenario_args(diagram)
     diagram.add_argument("--output", type=Path, required=True, help="the .svg file to write")
 
+
+def _add_report_commands(sub) -> None:
+    from drake_ivc.experiments import robot_registry
+    from drake_ivc.experiments.declarations import PRESETS
+
     figures = sub.add_parser("figures", help="the thesis's figures for one robot")
-    figures.add_argument("robot", choices=["two_dof", "seven_dof"])
+    figures.add_argument("robot", choices=list(robot_registry.having("figures")))
     figures.add_argument("--output", type=Path, required=True, help="folder for the PNGs")
     figures.add_argument(
         "--falling-start-deg",
         type=float,
         default=12.0,
-        help="two_dof: the falling upright start (a, a) shown beside the recovering one",
+        help="where the figures show upright starts: the falling one (a, a), beside the "
+        "recovering one",
     )
     reproduce = sub.add_parser("reproduce", help="every thesis experiment, as an HTML report")
     reproduce.add_argument("--output", type=Path, default=Path("report"))
@@ -84,6 +99,8 @@ def _parser() -> argparse.ArgumentParser:
         "--smoke", action="store_true", help="seconds long: the 2-DOF once and the tapes check"
     )
 
+
+def _add_pose(sub) -> None:
     pose = sub.add_parser(
         "pose", help="a statically balanced posture: the CoM over the sole's centroid"
     )
@@ -97,19 +114,30 @@ def _parser() -> argparse.ArgumentParser:
     )
     pose.add_argument("--tolerance-mm", type=float, default=1.0, help="CoM to centroid, mm")
 
+
+def _add_sweep(sub) -> tuple:
+    """sweep basin and sweep push; --robot: the robots with that sweep's base."""
+    from drake_ivc.experiments import robot_registry
+
     sweep = sub.add_parser("sweep", help="map where balance holds")
     sweep_sub = sweep.add_subparsers(dest="sweep", required=True)
     basin = sweep_sub.add_parser("basin", help="basin map over upright starts (fig. 4.17)")
-    basin_robots = list(robot_registry.BASIN)
-    basin.add_argument("--robot", default=basin_robots[0], choices=basin_robots)
+    robots = list(robot_registry.having("basin"))
+    basin.add_argument("--robot", default=robots[0], choices=robots)
     basin.add_argument("--grid", type=int, default=21, help="cells per axis")
     basin.add_argument("--range-deg", type=float, default=20.0, help="q(0) in [-R, R]^2")
     basin.add_argument("--controller", default="invariance", choices=modes.names())
     push = sweep_sub.add_parser("push", help="push envelope: impulse survived per direction")
-    push_robots = list(robot_registry.PUSH_ENVELOPE)
-    push.add_argument("--robot", default=push_robots[0], choices=push_robots)
+    robots = list(robot_registry.having("envelope"))
+    push.add_argument("--robot", default=robots[0], choices=robots)
     push.add_argument("--directions", type=int, default=16)
     push.add_argument("--tolerance", type=float, default=0.05, help="bisection tolerance, N·s")
+    return basin, push
+
+
+def _add_limit(sub) -> tuple:
+    from drake_ivc.experiments import robot_registry
+
     limit = sub.add_parser(
         "limit", help="the limit of balance: the recoverable set (viability kernel)"
     )
@@ -147,16 +175,11 @@ def _parser() -> argparse.ArgumentParser:
     )
     for p in (limit_basin, limit_push):
         _add_overrides(p)
-    for p in (basin, push, limit_basin, limit_push):
-        p.add_argument("--output", type=Path, default=Path(f"out/{'_'.join(p.prog.split()[1:])}"))
-        p.add_argument("--json", action="store_true", help="print the result as one JSON object")
-        p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
-        p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT")
-    return parser
+    return limit_basin, limit_push
 
 
 def _cmd_reproduce(args) -> int:
-    from drake_ivc.report.reproduce import reproduce
+    from drake_ivc.experiments.reproduce import reproduce
 
     preset, only = args.preset, args.only.split(",") if args.only else None
     if args.smoke:
@@ -210,22 +233,29 @@ def _cmd_sweep(args) -> int:
             args,
             envelope,
             "push_envelope",
-            push_envelope_figure,
+            lambda e, path: push_envelope_figure(
+                e["theta_deg"], e["invariance_Ns"], e["nominal_zmp_inside_Ns"], e["lip_bound_Ns"],
+                path,
+            ),
             f"push envelope over {args.directions} directions",
-        )
+        )  # fmt: skip
     if args.grid < 2 or not args.range_deg > 0:
         raise DrakeIvcError("--grid must be >= 2 and --range-deg > 0")
     basin = basin_map(
         grid=args.grid, range_deg=args.range_deg, controller=args.controller, **common
     )
     return _write_sweep(
-        args, basin, "basin", basin_figure, f"basin {args.grid}x{args.grid}: {basin['counts']}"
+        args,
+        basin,
+        "basin",
+        lambda b, path: basin_figure(b["q1_deg"], b["q2_deg"], b["class"], path),
+        f"basin {args.grid}x{args.grid}: {basin['counts']}",
     )
 
 
 def _cmd_limit(args) -> int:
+    from drake_ivc.experiments.how_close import LimitBasin, PushTable, draw_push_table, draw_slices
     from drake_ivc.limit.kernel import SLICES, limit_basin, limit_push
-    from drake_ivc.report.figures import limit_push_figure, limit_slices_figure
     from drake_ivc.scenario import load_scenario
 
     scenario = load_scenario(args.scenario, args.overrides)
@@ -256,7 +286,7 @@ def _cmd_limit(args) -> int:
         )  # fmt: skip
         kernel = [r["kernel_Ns"] for r in table["directions"]]
         return _write_sweep(
-            args, table, "limit_push", limit_push_figure,
+            args, table, "limit_push", lambda t, path: draw_push_table(PushTable.of(t), path),
             f"kernel push limit per direction (N·s, inner approximation): {kernel}",
         )  # fmt: skip
     slices = tuple(s for s in args.slices.split(",") if s)
@@ -270,7 +300,7 @@ def _cmd_limit(args) -> int:
         slices=slices, **common,
     )  # fmt: skip
     return _write_sweep(
-        args, basin, "limit_basin", limit_slices_figure,
+        args, basin, "limit_basin", lambda b, path: draw_slices(LimitBasin.of(b), path),
         f"kernel cells (inner approximation): {basin['kernel_cells']}; "
         f"share recovered: {basin['fraction_of_kernel']}",
     )  # fmt: skip
@@ -381,15 +411,17 @@ def _cmd_diagram(args) -> int:
 
 
 def _cmd_figures(args) -> int:
-    from drake_ivc.experiments import chapter4
-    from drake_ivc.report.figures import seven_dof_figures, two_dof_figures
+    """The report experiment that draws the robot's figures, run alone (its
+    settings from the options it takes; no sweeps), into --output."""
+    import inspect
 
-    if args.robot == "two_dof":
-        _, results = chapter4.two_dof_runs(falling_start_deg=args.falling_start_deg)
-        two_dof_figures(results, args.output)
-    else:
-        _, results = chapter4.seven_dof_runs()
-        seven_dof_figures(results, args.output)
+    from drake_ivc.experiments import registry, robot_registry
+
+    experiment = registry.get(robot_registry.get(args.robot).figures)
+    options = {"falling_start_deg": args.falling_start_deg}
+    taken = inspect.signature(experiment.compute).parameters
+    result, runs = experiment.run(**{k: v for k, v in options.items() if k in taken})
+    experiment.figures(result, runs, args.output)
     print(f"wrote figures to {args.output}")
     return 0
 

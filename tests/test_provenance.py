@@ -6,8 +6,9 @@ import shutil
 import pytest
 
 from drake_ivc import provenance
-from drake_ivc.experiments.registry import EXPERIMENTS, PRESETS
-from drake_ivc.report import reproduce
+from drake_ivc.experiments import reproduce
+from drake_ivc.experiments.declarations import PRESETS
+from drake_ivc.experiments.registry import EXPERIMENTS
 
 
 @pytest.fixture
@@ -33,7 +34,7 @@ def test_simulation_closure_has_the_systems_and_not_the_report():
 
 
 def test_a_controller_constant_changes_the_keys_a_report_edit_does_not(package_copy, monkeypatch):
-    experiments = "drake_ivc.experiments.chapter4"
+    experiments = "drake_ivc.experiments.upright_limit"
     before = {
         m: provenance.source_digest(m, root=package_copy)
         for m in ("drake_ivc.simulation", experiments)

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from drake_ivc.report.reproduce import reproduce
+from drake_ivc.experiments.reproduce import reproduce
 
 from .browser import errors, open_page
 

@@ -1,4 +1,6 @@
-"""What is run: the registry of the thesis's experiments and claims, the
-sweeps (upright limit, basin map, push envelope), the controller comparison,
-the reference tapes, and the runner that spreads runs over a process pool or
-a Dask cluster and stores each finished one."""
+"""What is run: the report's experiments, one module each that exports
+``EXPERIMENT`` (experiment.Experiment: its runs, typed result, figures and
+claims), listed in registry.py and run by reproduce.py; the robots the
+sweeps, the bench and the report know (robot_registry.py); the runs several
+users share and the presets (declarations.py); the sweeps (sweeps.py) and
+the reference tapes (tapes/)."""

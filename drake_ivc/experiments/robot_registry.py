@@ -183,9 +183,7 @@ def having(base: str) -> dict:
     return {r.name: getattr(r, base) for r in ROBOTS if getattr(r, base) is not None}
 
 
-# Per robot, by role (the registry's order).
+# Per robot, by role (the registry's order), for the bench and the tests.
 BENCH = having("bench")
 BENCH_GROUND = having("bench_ground")
-BASIN = having("basin")
-PUSH_ENVELOPE = having("envelope")
 LIMIT_PUSHES = having("limit_push")

@@ -1,10 +1,13 @@
 """Searches over scenarios: the upright limit (thesis 4.1.2) by bisection,
-the basin map (fig. 4.17) and the push envelope (per-direction thresholds)."""
+the basin map (fig. 4.17) and the push envelope (per-direction thresholds).
+They return plain data (the CLI's JSON); ``BasinMap`` and ``PushEnvelope``
+are their typed form, which the report's experiments hold."""
 
 from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -63,6 +66,28 @@ def nominal_first_exit() -> dict:
 BASIN_CLASSES = ("nominal_ok", "corrected_ok", "fell")
 
 
+@dataclass
+class BasinMap:
+    """basin_map's result, typed: ``classes[i][j]`` (its "class") is the
+    class of the start (q1_deg[i], q2_deg[j]); ``counts`` per class."""
+
+    q1_deg: list[float]
+    q2_deg: list[float]
+    classes: list[list[str]]
+    counts: dict[str, int]
+    wall_s: float
+
+    @classmethod
+    def of(cls, basin: dict) -> BasinMap:
+        return cls(
+            q1_deg=basin["q1_deg"],
+            q2_deg=basin["q2_deg"],
+            classes=basin["class"],
+            counts=basin["counts"],
+            wall_s=basin["wall_s"],
+        )
+
+
 def classify(summary: dict) -> str:
     if summary["outcome"] == "fell":
         return "fell"
@@ -72,7 +97,7 @@ def classify(summary: dict) -> str:
 def basin_scenarios(*, robot=None, grid=21, range_deg=20.0, controller="invariance"):
     """The grid's axis (deg) and its scenarios, q1 slowest; ``robot``: a
     robot with a basin base (robot_registry; default: the first)."""
-    bases = robot_registry.BASIN
+    bases = robot_registry.having("basin")
     robot = robot if robot is not None else next(iter(bases))
     if robot not in bases:
         raise ValueError(f"basin maps exist for {sorted(bases)}, not {robot!r}")
@@ -121,6 +146,24 @@ def basin_map(
 
 
 # Push envelope (beyond the thesis) --------------------------------------------
+
+
+@dataclass
+class PushEnvelope:
+    """push_envelope's result, typed (the same names): per direction θ (deg)
+    the largest impulse (N·s) survived under invariance control and with
+    the nominal controller's ZMP inside (None: not even 0), each capped at
+    the bracket's upper limit (``*_capped``: survived even that)."""
+
+    theta_deg: list[float]
+    invariance_Ns: list[float | None]
+    nominal_zmp_inside_Ns: list[float | None]
+    lip_bound_Ns: list[float]
+    tolerance_Ns: float
+    upper_limit_Ns: list[float] | float
+    invariance_capped: list[bool]
+    nominal_capped: list[bool]
+    wall_s: float
 
 
 # Per controller mode, what "survived" means for the envelope.
@@ -184,11 +227,7 @@ def push_envelope(
     The bisections of all directions advance together, one round of parallel
     runs at a time; each run is stored, so a rerun resumes.
     """
-    bases = robot_registry.PUSH_ENVELOPE
-    robot = robot if robot is not None else next(iter(bases))
-    if robot not in bases:
-        raise ValueError(f"push envelopes exist for {sorted(bases)}, not {robot!r}")
-    envelope = bases[robot]
+    envelope = _envelope_base(robot)
     base = envelope.variant.build({"duration_s": duration_s or envelope.duration_s})
     thetas = np.linspace(0.0, 2 * math.pi, directions, endpoint=False)
     bounds = _lip_bounds(base, thetas)
@@ -219,15 +258,36 @@ def push_envelope(
     result = bisect_together(keys, hi, tol, run)
     return {
         "theta_deg": np.degrees(thetas).tolist(),
-        "invariance_Ns": [result[("invariance", k)][0] for k in range(directions)],
-        "nominal_zmp_inside_Ns": [result[("nominal", k)][0] for k in range(directions)],
+        **_envelope_columns(result, hi, directions),
         "lip_bound_Ns": bounds,
         "tolerance_Ns": tol,
+        **_envelope_columns(result, hi, directions, capped=True),
+        "wall_s": time.perf_counter() - start,
+    }
+
+
+def _envelope_base(robot):
+    """The robot's EnvelopeBase (robot_registry; None: the first robot with one)."""
+    bases = robot_registry.having("envelope")
+    robot = robot if robot is not None else next(iter(bases))
+    if robot not in bases:
+        raise ValueError(f"push envelopes exist for {sorted(bases)}, not {robot!r}")
+    return bases[robot]
+
+
+def _envelope_columns(result: dict, hi, directions: int, *, capped: bool = False) -> dict:
+    """push_envelope's per-direction columns from bisect_together's result:
+    the impulses survived, or the upper limit and where it was survived
+    ("at least")."""
+    if not capped:
+        return {
+            "invariance_Ns": [result[("invariance", k)][0] for k in range(directions)],
+            "nominal_zmp_inside_Ns": [result[("nominal", k)][0] for k in range(directions)],
+        }
+    return {
         "upper_limit_Ns": [hi[("invariance", k)] for k in range(directions)]
         if isinstance(hi, dict)
         else hi,
-        # True where the impulse survived even the upper limit: "at least".
         "invariance_capped": [result[("invariance", k)][1] for k in range(directions)],
         "nominal_capped": [result[("nominal", k)][1] for k in range(directions)],
-        "wall_s": time.perf_counter() - start,
     }
