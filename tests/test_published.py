@@ -2,8 +2,6 @@
 (floating base, STL meshes, no transmissions, effort limits) welded at its
 stance foot, and a hand-written pelvis-rooted URDF for the error cases."""
 
-import shutil
-
 import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder

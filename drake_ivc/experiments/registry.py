@@ -15,6 +15,7 @@ from drake_ivc.experiments import (
     how_close,
     humanoid,
     on_real_ground,
+    robots,
     seven_dof_runs,
     two_dof_runs,
     upright_limit,
@@ -30,6 +31,7 @@ EXPERIMENTS: tuple[Experiment, ...] = (
     envelope.EXPERIMENT,
     controllers.EXPERIMENT,
     humanoid.EXPERIMENT,
+    robots.EXPERIMENT,
     on_real_ground.EXPERIMENT,
     how_close.EXPERIMENT,
 )

@@ -59,6 +59,7 @@ class Robot:
     limit_basin: Variant | None = None  # the limit of balance's slices
     limit_push: tuple[Variant, int] | None = None  # its push table: (run, which push)
     figures: str | None = None  # the report experiment ``drake-ivc figures NAME`` draws
+    one_leg: Variant | None = None  # its one-leg scenario (the report's "Robots")
     presets: Mapping[str, RobotPreset] = field(default_factory=dict)  # by preset name
 
     def preset(self, preset) -> RobotPreset:
@@ -160,6 +161,7 @@ ROBOTS = (
         bench_ground=Variant("g1_one_leg_dance"),
         envelope=EnvelopeBase(_G1_STANDING_PUSH, 4.3, hi_lip_multiple=2.0),
         limit_push=(Variant("g1_push_lateral"), 0),
+        one_leg=Variant("g1_one_leg"),
         presets={
             "full": RobotPreset(16, 0.1, limit_angles_deg=(0, 90, 180, 270),
                                 limit_tolerance_Ns=0.25),
@@ -167,7 +169,48 @@ ROBOTS = (
             "quick": RobotPreset(2, 2.0, limit_tolerance_Ns=1.0),
         },
     ),
+    # The other published humanoids of example-robot-data, each on one foot
+    # (scripts/make_robot_scenarios.py wrote their scenarios).
+    *(
+        Robot(name, model=name, scenarios=(f"{name}_one_leg",), one_leg=Variant(f"{name}_one_leg"))
+        for name in ("talos", "romeo", "icub", "alexander")
+    ),
 )  # fmt: skip
+
+# Published legged models that cannot stand on one flat foot, refused by
+# name (the report's "Robots" shows each one's line).
+_ERD = "package://example-robot-data/robots/"
+
+
+def _refused(model_file: str, foot: str, sole=()) -> Variant:
+    return Variant(
+        "two_dof_sine",
+        {
+            "robot.model_file": _ERD + model_file,
+            "robot.stance_foot_body": foot,
+            "robot.sole_polygon": [list(v) for v in sole],
+            "robot.fall_rule": "link_below_ground",
+            "reference.amplitude_deg": {},
+            "reference.frequency_hz": {},
+            "reference.offset_deg": {},
+            "initial_q_deg": {},
+            "controller.weights": [],
+        },
+    )
+
+
+REFUSED = {
+    # Point feet.
+    "bolt": _refused("bolt_description/robots/bolt.urdf", "FL_FOOT"),
+    "solo12": _refused("solo_description/robots/solo12.urdf", "FL_FOOT"),
+    # No legs: the foot named is the base.
+    "alex": _refused("alex_description/urdf/alex_nub_hands.urdf", "Pelvis"),
+    # No geometry, and the other ankle's mass centre 0.2 m below its ankle.
+    "simple_humanoid": _refused(
+        "simple_humanoid_description/urdf/simple_humanoid.urdf", "l_ankle",
+        sole=((-0.05, 0.04), (0.15, 0.04), (0.15, -0.04), (-0.05, -0.04)),
+    ),
+}  # fmt: skip
 
 
 def get(name: str) -> Robot:
@@ -187,3 +230,4 @@ def having(base: str) -> dict:
 BENCH = having("bench")
 BENCH_GROUND = having("bench_ground")
 LIMIT_PUSHES = having("limit_push")
+ONE_LEG = having("one_leg")

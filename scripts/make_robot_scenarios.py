@@ -1,0 +1,368 @@
+"""Writes each published humanoid's built-in scenario ``<robot>_one_leg``
+(drake_ivc/scenarios/), by the same search for every robot, and records
+that search in the file's header:
+
+1. the posture: the statically balanced one nearest the lifted-leg guess
+   (robots/pose.balanced_posture: the CoM over the sole's centroid, the
+   swing leg's hip and knee held), as ``drake-ivc pose`` finds it;
+2. the motion: the moving joints swing in phase at a frequency about that
+   posture; the amplitude is the smallest whole degree (from 2°, up to the
+   joints' limits) at which nominal control's ZMP leaves the sole by at
+   least EXIT_MM welded, found by doubling and then bisection; where the
+   joints' limits do not allow it, the spec's next frequency (slow
+   first), then its next motion;
+3. the check: under invariance control the welded ZMP stays on the sole,
+   and on the ground the foot stays flat (tilt below FLAT_DEG).
+
+Every number of a file comes from this script's run, printed as it goes.
+Run: ``.venv/bin/python scripts/make_robot_scenarios.py [ROBOT ...]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import sys
+import tempfile
+import textwrap
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder
+
+from drake_ivc.robots.builder import add_robot
+from drake_ivc.robots.pose import balanced_posture
+from drake_ivc.scenario import bind, load_scenario, vary
+from drake_ivc.simulation import simulate
+
+SCENARIO_DIR = Path(__file__).resolve().parent.parent / "drake_ivc" / "scenarios"
+# Nominal control's ZMP must leave the sole by at least this, mm (welded).
+EXIT_MM = 5.0
+# On the ground under invariance control the foot must stay this flat, deg.
+FLAT_DEG = 0.5
+# The ZMP kept this far inside the sole (controller.margin_m), the first of
+# these with which invariance control holds both welded and on the ground:
+# holding it on the very edge rocks a real foot (README "On real ground"),
+# but a narrow sole may leave no room for more.
+MARGINS_M = (0.003, 0.0)
+DURATION_S = 4.0
+# An exit beyond this, mm, is the foot unloading (D -> 0), not a tip.
+MODERATE_MM = 50.0
+ERD = "package://example-robot-data/robots"
+
+
+@dataclass(frozen=True)
+class Spec:
+    """A robot as its scenario needs it: the model as published, the stance
+    foot (a body or its sole frame), the swing leg's hip and knee held to
+    lift it (deg), the joints that swing (in phase, sign ±1)."""
+
+    robot: str
+    title: str
+    model_file: str
+    stance_foot_body: str
+    lift_deg: dict
+    motion: dict
+    frequency_hz: float = 0.5
+    # Motions to try, in turn, where ``motion`` cannot move the ZMP enough.
+    alternatives: tuple[dict, ...] = ()
+    frequencies_hz: tuple[float, ...] = (0.5, 1.0)  # tried in turn, Hz
+    notes: tuple[str, ...] = ()
+    extra: dict = field(default_factory=dict)
+
+
+SPECS = {
+    "g1": Spec(
+        "g1",
+        "Unitree G1 (29 DOF)",
+        f"{ERD}/g1_description/urdf/g1_29dof_rev_1_0.urdf",
+        "left_ankle_roll_link",
+        {"right_knee_joint": 60, "right_hip_pitch_joint": -40},
+        {"left_shoulder_roll_joint": 1, "right_shoulder_roll_joint": 1},
+        alternatives=({"waist_roll_joint": 1},),
+    ),
+    "talos": Spec(
+        "talos",
+        "PAL Talos (full v2)",
+        f"{ERD}/talos_data/robots/talos_full_v2.urdf",
+        "left_sole_link",
+        {"leg_right_4_joint": 60, "leg_right_3_joint": -40},
+        {"leg_right_2_joint": 1},
+        frequencies_hz=(0.5, 1.0, 1.5),
+        alternatives=({"torso_1_joint": 1}, {"torso_2_joint": 1}),
+        notes=("the grippers' mimic joints locked (robot.locked_joints)",),
+    ),
+    "romeo": Spec(
+        "romeo",
+        "Aldebaran Romeo (small)",
+        f"{ERD}/romeo_description/urdf/romeo_small.urdf",
+        "l_sole",
+        {"RKneePitch": 60, "RHipPitch": -40},
+        {"RHipRoll": -1},
+        alternatives=({"LShoulderPitch": 1, "RShoulderPitch": 1}, {"TrunkYaw": 1}),
+    ),
+    "icub": Spec(
+        "icub",
+        "iCub (reduced)",
+        f"{ERD}/icub_description/robots/icub_reduced.urdf",
+        "l_sole",
+        {"r_knee": -60, "r_hip_pitch": 40},
+        {"torso_roll": 1},
+        alternatives=({"r_hip_roll": 1}, {"torso_pitch": 1}),
+    ),
+    "simple_humanoid": Spec(
+        "simple_humanoid",
+        "simple_humanoid",
+        f"{ERD}/simple_humanoid_description/urdf/simple_humanoid.urdf",
+        "LLEG_LINK6",
+        {"RLEG_KNEE": 60, "RLEG_HIP_P": -30},
+        {"WAIST_R": 1},
+        alternatives=({"RLEG_HIP_R": 1}, {"WAIST_P": 1}),
+    ),
+    "human": Spec(
+        "human",
+        "human_description (y-up)",
+        f"{ERD}/human_description/robots/human.urdf",
+        "left_foot",
+        {"right_knee_Z": 60, "right_hip_Z": 40},
+        {"middle_lumbar_X": 1},
+        alternatives=({"right_hip_X": 1}, {"middle_lumbar_Z": 1}),
+    ),
+    "alexander": Spec(
+        "alexander",
+        "Alexander v1 (lower body)",
+        f"{ERD}/alexander_description/urdf/alexander_v1.lowerBodyOnly.urdf",
+        "LEFT_FOOT",
+        {"RIGHT_KNEE_Y": 60, "RIGHT_HIP_Y": -40},
+        {"RIGHT_HIP_X": -1},
+        notes=("no upper body: the swing leg's abduction is the motion",),
+    ),
+}
+
+
+def _base_yaml(spec: Spec, posture: dict | None, amplitude_deg: float, margin_m=0.0) -> str:
+    """The scenario as YAML text (posture None: zero, for the pose search)."""
+    lines = [
+        f"name: {spec.robot}_one_leg",
+        "robot:",
+        f"  name: {spec.robot}",
+        f"  model_file: {spec.model_file}",
+        f"  stance_foot_body: {spec.stance_foot_body}",
+        "  sole_polygon: []                 # from the foot's collision geometry",
+        "  fall_rule: link_below_ground",
+        "  torque_limits: model             # the URDF's <limit effort>",
+        "zmp:",
+        "  method: wrench                   # the links' real inertias",
+        "controller:",
+        f"  margin_m: {margin_m:g}                  # kept inside every edge, m",
+    ]
+    if posture is not None:
+        amplitude = {j: round(s * amplitude_deg, 3) for j, s in spec.motion.items()}
+        frequency = dict.fromkeys(spec.motion, spec.frequency_hz)
+        lines += [
+            "reference:                         # q_des,i = A_i sin(2π f_i t) + c_i",
+            f"  amplitude_deg: {_flow(amplitude)}",
+            f"  frequency_hz: {_flow(frequency)}",
+            f"  offset_deg: &posture {_flow(posture)}",
+            "start_on_reference: true",
+            "initial_q_deg: *posture",
+        ]
+    lines += [f"duration_s: {DURATION_S}"]
+    return "\n".join(lines) + "\n"
+
+
+def _flow(mapping: dict) -> str:
+    return "{" + ", ".join(f"{k}: {v:g}" for k, v in mapping.items()) + "}"
+
+
+def _load(text: str):
+    with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as f:
+        f.write(text)
+    try:
+        return load_scenario(f.name)
+    finally:
+        Path(f.name).unlink()
+
+
+def find_posture(spec: Spec) -> tuple[dict, object]:
+    scenario = _load(_base_yaml(spec, None, 0.0))
+    robot = add_robot(DiagramBuilder(), robot=scenario.robot, gravity=scenario.gravity)
+    guess = bind(scenario, robot.plant).q0
+    posture = balanced_posture(robot, guess_q=guess, fixed_deg=spec.lift_deg, tolerance_m=1e-3)
+    named = {k: v for k, v in posture.by_joint_deg.items() if abs(v) > 1e-6}
+    return named, posture
+
+
+def _limit_room_deg(spec: Spec, posture: dict, scenario) -> float:
+    """The largest amplitude that keeps every moving joint inside its limits."""
+    robot = add_robot(DiagramBuilder(), robot=scenario.robot, gravity=scenario.gravity)
+    plant = robot.plant
+    room = math.inf
+    for name in spec.motion:
+        joint = plant.GetJointByName(name)
+        c = posture.get(name, 0.0)
+        lo, hi = (
+            np.degrees(joint.position_lower_limits()[0]),
+            np.degrees(joint.position_upper_limits()[0]),
+        )
+        room = min(room, c - lo, hi - c)
+    return float(room)
+
+
+def nominal_exit_mm(spec: Spec, posture: dict, amplitude: float) -> float:
+    """How far nominal control's ZMP leaves the sole, welded, mm (≤ 0: inside)."""
+    scenario = vary(_load(_base_yaml(spec, posture, amplitude)), {"controller.mode": "nominal"})
+    summary = simulate(scenario).summary
+    violation = summary["max_zmp_violation_m"]
+    return 1000.0 * violation if violation is not None else math.inf
+
+
+def find_amplitude(spec: Spec, posture: dict, log) -> tuple[float | None, list]:
+    """The smallest whole-degree amplitude with the nominal exit ≥ EXIT_MM."""
+    room = _limit_room_deg(spec, posture, _load(_base_yaml(spec, posture, 0.0)))
+    tried = []
+
+    def exits(a):
+        mm = nominal_exit_mm(spec, posture, a)
+        tried.append((a, mm))
+        log(f"  {spec.robot}: amplitude {a:g} deg -> nominal ZMP {mm:+.1f} mm off the sole")
+        return mm >= EXIT_MM
+
+    lo, hi = 0.0, 2.0
+    while hi <= room and not exits(hi):
+        lo, hi = hi, 2.0 * hi
+    if hi > room:
+        hi = math.floor(room)
+        if hi <= lo or not exits(hi):
+            return None, tried
+    while hi - lo > 1.0:
+        mid = math.floor(0.5 * (lo + hi))
+        if mid <= lo:
+            break
+        if exits(mid):
+            hi = mid
+        else:
+            lo = mid
+    return hi, tried
+
+
+def find_motion(spec: Spec, posture: dict, log):
+    """The first (motion, frequency) whose amplitude search succeeds with a
+    moderate exit (at most MODERATE_MM: beyond it the nominal run is
+    unloading the foot, not tipping it) and under which invariance control
+    holds (check): the spec with it, the amplitude, its tries, the check,
+    and what failed before it."""
+    failed = []
+    for motion in (spec.motion, *spec.alternatives):
+        for frequency in spec.frequencies_hz:
+            candidate = dataclasses.replace(spec, motion=motion, frequency_hz=frequency)
+            amplitude, tried = find_amplitude(candidate, posture, log)
+            what = f"{', '.join(motion)} at {frequency:g} Hz"
+            if amplitude is None:
+                best = max(tried, key=lambda t: t[1], default=(0.0, -math.inf))
+                failed.append(f"{what} reached {best[1]:+.1f} mm (at {best[0]:g}°, the limits)")
+                continue
+            exit_mm = dict(tried)[amplitude]
+            if exit_mm > MODERATE_MM:
+                failed.append(f"{what}: {exit_mm:+.0f} mm at {amplitude:g}° (not moderate)")
+                continue
+            checked = check(candidate, posture, amplitude)
+            if checked["holds"]:
+                return candidate, amplitude, tried, checked, failed
+            _, w, g = checked["tried"][-1]
+            failed.append(
+                f"{what}, {amplitude:g}°: invariance control welded {w['outcome']} "
+                f"({w['fall_reason']}), ground {g['outcome']} ({g['fall_reason']})"
+            )
+    return spec, None, [], None, failed
+
+
+def check(spec: Spec, posture: dict, amplitude: float) -> dict:
+    """Invariance control at each margin in turn, welded and on the ground,
+    until one holds both (the ZMP on the sole, the foot flat)."""
+    tried = []
+    for margin in MARGINS_M:
+        scenario = _load(_base_yaml(spec, posture, amplitude, margin))
+        welded = simulate(scenario).summary
+        ground = simulate(vary(scenario, {"robot.contact": "ground"})).summary
+        tried.append((margin, welded, ground))
+        flat = ground["max_foot_tilt_deg"] is not None and ground["max_foot_tilt_deg"] < FLAT_DEG
+        holds = welded["outcome"] == "balanced" and ground["outcome"] == "balanced" and flat
+        if holds:
+            break
+    return {"margin_m": margin, "welded": welded, "ground": ground, "tried": tried,
+            "holds": holds}  # fmt: skip
+
+
+def write(spec: Spec, posture_result, posture, amplitude, tried, checked, failed) -> Path:
+    w, g = checked["welded"], checked["ground"]
+    fixes = " ".join(f"--fix {k}={v:g}" for k, v in spec.lift_deg.items())
+    tried_text = ", ".join(f"{a:g}° -> {mm:+.1f} mm" for a, mm in tried)
+    paragraphs = [
+        f"{spec.title} as published, on one foot ({spec.stance_foot_body}), the other leg "
+        "lifted, a slow motion; written by scripts/make_robot_scenarios.py.",
+        f"Posture: `drake-ivc pose` with {fixes} (CoM {1000 * posture_result.com_offset_m:.1f} "
+        f"mm from the sole's centroid, lowest moving link "
+        f"{1000 * posture_result.lowest_link_z_m:.0f} mm up).",
+        f"Motion: {', '.join(spec.motion)} in phase at {spec.frequency_hz:g} Hz; the amplitude "
+        f"is the smallest whole degree with nominal control's ZMP at least {EXIT_MM:g} mm off "
+        f"the sole, welded (doubling from 2°, then bisection). Tried: {tried_text}.",
+        *(f"Not enough: {f}." for f in failed),
+        *(
+            f"At margin {1000 * m:g} mm invariance control did not hold: welded "
+            f"{tw['outcome']} ({tw['fall_reason']}), ground {tg['outcome']} "
+            f"({tg['fall_reason']}, tilt {tg['max_foot_tilt_deg']:.2f}°)."
+            for m, tw, tg in checked["tried"][:-1]
+        ),
+        f"Checked (margin {1000 * checked['margin_m']:g} mm): invariance control welded: "
+        f"{w['outcome']}, "
+        f"ZMP left the sole: {w['zmp_left_sole']}; on the ground: {g['outcome']}, max tilt "
+        f"{g['max_foot_tilt_deg']:.3f}° (asked < {FLAT_DEG:g}°), CoP within "
+        f"{1000 * g['max_cop_error_m']:.1f} mm of the ZMP.",
+        *(f"Note: {n}." for n in spec.notes),
+    ]
+    header = []
+    for paragraph in paragraphs:
+        header += ["# " + line for line in textwrap.wrap(paragraph, 86)] + ["#"]
+    header = header[:-1]
+    text = "\n".join(header) + "\n" + _base_yaml(spec, posture, amplitude, checked["margin_m"])
+    path = SCENARIO_DIR / f"{spec.robot}_one_leg.yaml"
+    path.write_text(text)
+    return path
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("robots", nargs="*", help=f"default: all of {', '.join(SPECS)}")
+    args = parser.parse_args(argv)
+    unknown = [r for r in args.robots if r not in SPECS]
+    if unknown:
+        parser.error(f"unknown robots {unknown}; robots: {', '.join(SPECS)}")
+    status = 0
+    for name in args.robots or list(SPECS):
+        spec = SPECS[name]
+        print(f"{name}: posture ...", flush=True)
+        try:
+            posture, found = find_posture(spec)
+            spec, amplitude, tried, checked, failed = find_motion(spec, posture, print)
+        except Exception as e:  # noqa: BLE001 - report every robot, then fail
+            print(f"{name}: FAILED: {e}", file=sys.stderr)
+            status = 1
+            continue
+        if amplitude is None:
+            print(f"{name}: no motion found: " + "; ".join(failed))
+            status = 1
+            continue
+        path = write(spec, found, posture, amplitude, tried, checked, failed)
+        g = checked["ground"]
+        print(
+            f"{name}: amplitude {amplitude:g} deg; welded {checked['welded']['outcome']}, "
+            f"ground {g['outcome']} tilt {g['max_foot_tilt_deg']:.3f} deg; wrote {path}"
+        )
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())
