@@ -23,8 +23,10 @@ ZMP_EXIT_TOLERANCE_M = 1e-6
 # The summary's schema (``drake-ivc run --json``, stored runs): the version
 # goes up with any change to its keys or its outcomes (tests/test_cli.py pins
 # the keys and outcomes of every version; the README lists them).
-SUMMARY_SCHEMA_VERSION = 1
-OUTCOMES = ("balanced", "fell")
+SUMMARY_SCHEMA_VERSION = 2
+# balanced; would_tip: welded, the ZMP left the sole (a real foot would have
+# tipped there; its time is the first exit); fell: a fall rule ended the run.
+OUTCOMES = ("balanced", "would_tip", "fell")
 # A torque counts as cut by its limit beyond this relative excess.
 TORQUE_LIMIT_RTOL = 1e-9
 
@@ -286,13 +288,21 @@ def summarize(
         float(np.degrees(np.max(np.abs(logs["q_des"][-1] - logs["q"][-1])))) if len(t) else 0.0
     )
     fall = asdict(outcome)
+    welded = scenario.robot.contact == "welded"
+    if not fall["fall_reason"] and welded and len(outside):
+        # A welded foot supplies any moment: the run goes on, but it has not
+        # balanced (docs/method.md §8).
+        fall.update(fall_reason="zmp_left_sole", fall_time_s=float(t[outside[0]]))
+        result = "would_tip"
+    else:
+        result = "fell" if fall["fall_reason"] else "balanced"
     return {
         "schema_version": SUMMARY_SCHEMA_VERSION,
         "scenario": scenario.name,
         # The scenario's robot.name, else the model file's name.
         "robot": scenario.robot.name or Path(scenario.robot.model_file).stem,
         "simulated_s": float(simulated_s),
-        "outcome": "fell" if fall["fall_reason"] else "balanced",
+        "outcome": result,
         "fall_time_s": fall["fall_time_s"],
         "fall_reason": fall["fall_reason"],
         # When the run stopped as settled (stop_when_settled_deg), else null.

@@ -39,7 +39,11 @@ SUMMARY_TYPES = {
 
 # Every summary schema's keys and outcomes, by version: a change to either
 # without a new version (simulation.SUMMARY_SCHEMA_VERSION) fails here.
-SCHEMAS = {1: (frozenset(SUMMARY_TYPES), ("balanced", "fell"))}
+SCHEMAS = {
+    1: (frozenset(SUMMARY_TYPES), ("balanced", "fell")),
+    # would_tip: a welded run whose ZMP left the sole.
+    2: (frozenset(SUMMARY_TYPES), ("balanced", "would_tip", "fell")),
+}
 
 
 def run_json(capsys, *args):

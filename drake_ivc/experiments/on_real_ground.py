@@ -192,7 +192,7 @@ def _side_by_side_claim(g: OnRealGround) -> Claim:
                 f"{ground.max_foot_tilt_deg:.2f}°, CoP error "
                 f"{mm(ground.max_cop_error_m):.2f} mm"
             )
-            if welded.outcome == ground.outcome:
+            if (welded.outcome == "balanced") == (ground.outcome == "balanced"):
                 same += 1
             else:
                 changed.append(f"{name} / {mode}")
@@ -210,7 +210,8 @@ def _side_by_side_claim(g: OnRealGround) -> Claim:
         numbers,
         ["fig/fig_ground_tilt_cop.png"],
         "new",
-        f"{same} of {same + len(changed)} runs end alike (balanced, or fell, both ways); "
+        f"{same} of {same + len(changed)} runs end alike (balanced both ways, or neither: "
+        "fell or would tip); "
         f"{', '.join(changed) or 'none'} end otherwise: a welded foot supplies any "
         "moment, so where it 'falls' only by a rule (a link on the ground, D(u) ≤ 0) or "
         "survives with the ZMP on the edge, a real foot tips first. Where the ZMP stays "

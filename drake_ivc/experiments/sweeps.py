@@ -89,7 +89,7 @@ class BasinMap:
 
 
 def classify(summary: dict) -> str:
-    if summary["outcome"] == "fell":
+    if summary["outcome"] != "balanced":  # fell, or would have tipped
         return "fell"
     return "nominal_ok" if summary["corrective_steps"] == 0 else "corrected_ok"
 

@@ -40,8 +40,10 @@ def fmt_ns(value) -> str:
 
 
 def outcome(run) -> str:
-    """'balanced', or how and when it fell (a run with fall_reason and
-    fall_time_s)."""
+    """'balanced', or how and when it would have tipped or fell (a run with
+    outcome, fall_reason and fall_time_s)."""
+    if run.outcome == "would_tip":
+        return f"would tip (ZMP off the sole at {run.fall_time_s:.2f} s)"
     if run.fall_reason:
         return f"fell ({run.fall_reason} at {run.fall_time_s:.2f} s)"
     return "balanced"
