@@ -87,3 +87,35 @@ def test_the_cycle_finder_finds_a_cycle_inside_a_function(tmp_path):
         (tmp_path / name).write_text(text)
     cycle = find_cycle(layer_graph(tmp_path))
     assert cycle is not None and set(cycle) == {"drake_ivc.a", "drake_ivc.b"}
+
+
+def _readme_layers() -> dict[str, set[str]]:
+    """The README's table of layers: layer -> the layers it may import."""
+    import re
+
+    readme = (PACKAGE.parent / "README.md").read_text()
+    table = readme[readme.index("| layer | what it holds | may import |") :]
+    allowed = {}
+    for line in table.splitlines()[2:]:
+        if not line.startswith("| `drake_ivc/"):
+            break
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        name = re.match(r"`drake_ivc/([a-z_]+)(?:\.py|/)`", cells[0]).group(1)
+        may = cells[2]
+        allowed[f"drake_ivc.{name}"] = (
+            None if may == "every layer" else {f"drake_ivc.{m.strip()}" for m in may.split(",")
+                                               if m.strip() not in ("—", "")}
+        )  # fmt: skip
+    return allowed
+
+
+def test_every_layer_imports_only_what_the_readme_allows():
+    allowed = _readme_layers()
+    free = {"drake_ivc.errors", "drake_ivc.io", "drake_ivc.scenarios"}
+    graph = layer_graph()
+    assert set(graph) - free - {"drake_ivc"} == set(allowed), "a layer the README omits"
+    for layer, imports in graph.items():
+        if layer in free or layer == "drake_ivc" or allowed[layer] is None:
+            continue
+        extra = imports - allowed[layer] - free
+        assert not extra, f"{layer} imports {sorted(extra)}, beyond README's 'may import'"
