@@ -313,7 +313,10 @@ def test_g1_one_leg_dance_done_when(capsys):
     nominal = json.loads(capsys.readouterr().out)
     assert invariance["outcome"] == "balanced" and invariance["zmp_left_sole"] is False
     assert invariance["corrective_steps"] > 0 and invariance["torque_limited_steps"] == 0
-    assert nominal["outcome"] == "balanced" and nominal["zmp_left_sole"] is True
+    # Welded, the run goes on, but it would have tipped at the first exit.
+    assert nominal["outcome"] == "would_tip" and nominal["zmp_left_sole"] is True
+    assert nominal["fall_time_s"] == nominal["first_zmp_exit_s"]
+    assert nominal["fall_reason"] == "zmp_left_sole"
     assert nominal["max_zmp_violation_m"] >= 0.005
 
 
