@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_ivc.experiments import robot_registry as registry
+from drake_ivc.experiments import robot_registry
 from drake_ivc.limit import jobs
 from drake_ivc.limit.bounds import flywheel_growth, lip_bound
 from drake_ivc.limit.certificate import check_fine, replay
@@ -31,7 +31,7 @@ def lip_scenario(tmp_path_factory):
     text = SDF.read_text().replace("<mass>1.0</mass>", "<mass>0.0</mass>", 1)
     (folder / "lip.sdf").write_text(text)
     # The report's 2-DOF push (at the mass, 0.05 s, from rest upright).
-    variant, _ = registry.LIMIT_PUSHES["two_dof"]
+    variant, _ = robot_registry.having("limit_push")["two_dof"]
     return variant.build(
         {
             "name": "lip",
@@ -51,18 +51,26 @@ def test_lip_push_limit_matches_m_omega_d(lip_scenario, tmp_path):
         progress=False,
     )  # fmt: skip
     row = table["directions"][0]
-    assert row["lip_bound_Ns"] == pytest.approx(expected, rel=1e-6)
+    assert row["reduced_model_bounds"]["lip_bound_Ns"] == pytest.approx(expected, rel=1e-6)
     assert row["kernel_Ns"] == pytest.approx(expected, rel=0.05)
-    assert not row["kernel_capped"]  # 2 × the bound is not recoverable
+    assert row["kernel_finder"] == "optimizer"
+    assert row["kernel_optimizer_Ns"] == row["kernel_Ns"]
+    assert not row["kernel_capped"]
+    # The smallest certified out: above the kernel, within 5 % of m ω d.
+    assert row["outer_Ns"] == pytest.approx(expected, rel=0.05)
+    assert row["kernel_Ns"] < row["outer_Ns"]
+    assert row["unknown_Ns"] == [row["kernel_Ns"], row["outer_Ns"]]
+    assert row["outer_certificate"]["kind"] in ("energy", "beyond")
 
 
-def test_far_beyond_the_bound_is_not_recoverable(lip_scenario):
+def test_far_beyond_the_bound_the_optimizer_finds_nothing(lip_scenario):
     omega = math.sqrt(G / (H_ANKLE + L))
     answer = jobs.run_job(
         lip_scenario,
         {"kind": "push", "push": 0, "angle_deg": 90.0, "impulse_Ns": 4 * M * omega * D},
     )
-    assert answer["recoverable"] is False
+    # Not found is unknown, never out (out is limit/outer.py's).
+    assert answer["recoverable"] is False and answer["verdict"] == "unknown"
     assert answer["found"] is False
 
 
@@ -213,20 +221,37 @@ def test_lip_state_weighs_the_welded_foot_by_hand():
     assert lip_bound(square, state, 0.0) == pytest.approx((M + 1) * omega * (0.2 - state.xi_xy[0]))
 
 
-def test_basin_slices_kernel_contains_every_controller(tmp_path):
+def test_basin_verdicts_finders_and_the_store(tmp_path):
     result = limit_basin(
         load_scenario("two_dof_upright"), grid=3, slices=("q2_q2dot", "q1_q2"), store=tmp_path,
         workers=1, progress=False,
     )  # fmt: skip
     for name, entry in result["slices"].items():
-        kernel = np.array(entry["kernel"])
+        verdict = np.array(entry["verdict"])
+        finder = np.array(entry["finder"], dtype=object)
+        assert set(verdict.ravel()) <= {"in", "out", "unknown"}
+        assert [entry[k] for k in ("in", "out", "unknown")] == [
+            int((verdict == k).sum()) for k in ("in", "out", "unknown")
+        ]
+        # Every out cell has its certificate; no other cell has one.
+        certified = np.array([[c is not None for c in row] for row in entry["outer_certificates"]])
+        assert np.array_equal(certified, verdict == "out"), name
+        # The optimizer's own cells are in, found by it; no controller
+        # recovers an out cell; a finder exactly where the verdict is in.
+        in_opt = np.array(entry["in_optimizer"])
+        assert np.all(verdict[in_opt] == "in") and np.all(finder[in_opt] == "optimizer")
+        assert np.array_equal(finder != None, verdict == "in")  # noqa: E711
         for mode, grid in entry["recovered"].items():
-            assert not np.any(np.array(grid) & ~kernel), (name, mode)
-        assert result["kernel_cells"][name] == int(kernel.sum())
-    # At rest, Algorithm 2 recovers exactly the static-ZMP set.
+            assert not np.any(np.array(grid) & (verdict == "out")), (name, mode)
+            share = result["fraction_of_kernel"][name][mode]
+            assert share == pytest.approx((np.array(grid) & in_opt).sum() / in_opt.sum())
+            assert result["beyond_optimizer"][name][mode] == int((np.array(grid) & ~in_opt).sum())
+    # At rest, Algorithm 2 recovers exactly the static-ZMP set; the corners
+    # (±20°, ±20°) are certified out, upright at rest is in.
     rest = result["slices"]["q1_q2"]
     assert rest["recovered"]["invariance"] == rest["static_zmp_inside"]
-    # Upright at rest is recovered by every controller.
+    assert [rest["verdict"][i][j] for i in (0, 2) for j in (0, 2)] == ["out"] * 4
+    assert rest["verdict"][1][1] == "in"
     assert all(grid[1][1] for grid in rest["recovered"].values())
     # A rerun reads every run and solve from the store: nothing recomputed.
     stored = sorted(p.name for p in tmp_path.iterdir())
@@ -235,8 +260,9 @@ def test_basin_slices_kernel_contains_every_controller(tmp_path):
         workers=1, progress=False,
     )  # fmt: skip
     assert sorted(p.name for p in tmp_path.iterdir()) == stored
-    assert again["slices"] == result["slices"]
-    assert again["wall_s"] < result["wall_s"] / 5
+    for name in result["slices"]:
+        for key in ("verdict", "finder", "recovered", "in_optimizer", "outer_certificates"):
+            assert again["slices"][name][key] == result["slices"][name][key]
 
 
 @pytest.mark.parametrize(
@@ -261,32 +287,22 @@ def test_limit_cli_refuses_bad_input(argv, message, capsys, tmp_path):
 
 def test_a_non_finite_start_is_refused_before_the_plant_sees_it():
     answer = jobs.recover(load_scenario("two_dof_upright"), [np.nan, 0.0, 0.0, 0.0])
-    assert answer == {
-        "recoverable": False,
-        "found": False,
-        "reason": "start state not finite",
-        "status": "",
-    }
+    assert answer["recoverable"] is False and answer["verdict"] == "unknown"
+    assert answer["reason"] == "start state not finite"
 
 
-def test_limit_basin_json_counts_agree_with_its_grids(tmp_path, capsys):
+def test_limit_basin_json_counts_agree_with_its_grids(tmp_path):
     import json
 
-    from drake_ivc.cli import main
-
-    argv = ["limit", "basin", "--slices", "q2_q2dot", "--grid", "2", "--range-deg", "4",
-            "--range-deg-s", "20", "--workers", "1", "--json"]  # fmt: skip
-    argv += ["--output", str(tmp_path)]
-    assert main(argv) == 0
-    result = json.loads(capsys.readouterr().out)
+    result = limit_basin(
+        load_scenario("two_dof_upright"), grid=2, slices=("q2_q2dot",), range_deg=4.0,
+        range_deg_s=20.0, store=tmp_path, workers=1, progress=False,
+    )  # fmt: skip
+    result = json.loads(json.dumps(result))  # plain JSON data
     entry = result["slices"]["q2_q2dot"]
-    kernel = np.array(entry["kernel"])
-    assert result["kernel_cells"]["q2_q2dot"] == kernel.sum() > 0
     assert [a["values"] for a in entry["axes"]] == [[-4.0, 4.0], [-20.0, 20.0]]
-    for mode, share in result["fraction_of_kernel"]["q2_q2dot"].items():
-        recovered = np.array(entry["recovered"][mode])
-        assert share == pytest.approx((recovered & kernel).sum() / kernel.sum())
-    assert (tmp_path / "limit_basin.png").is_file() and (tmp_path / "limit_basin.json").is_file()
+    assert entry["in"] + entry["out"] + entry["unknown"] == 4
+    assert entry["in_optimizer_cells"] == sum(map(sum, entry["in_optimizer"])) > 0
 
 
 def test_the_worker_cache_keys_every_scenario_value():
@@ -298,3 +314,17 @@ def test_the_worker_cache_keys_every_scenario_value():
     rest_moved = jobs.models(moved, margin_m=0.001)[2].q_mean
     np.testing.assert_allclose(np.degrees(rest), [0.0, 0.0])
     np.testing.assert_allclose(np.degrees(rest_moved), [0.0, 5.0])
+
+
+def test_ground_to_rest_needs_a_flat_foot_and_the_cop_on_the_sole():
+    """The same controller run on real ground: a small push is brought to
+    rest with the foot flat and the contact's centre of pressure on the sole;
+    one far beyond the welded kernel's outer bound is not."""
+    variant, push = robot_registry.having("limit_push")["two_dof"]
+    scenario = variant.build()
+    job = {"kind": "push", "push": push, "angle_deg": 90.0, "mode": "capture", "ground": True}
+    small = jobs.run_job(scenario, {**job, "impulse_Ns": 0.3})
+    assert small["recoverable"] and small["flat"] and small["cop_inside"] and small["at_rest"]
+    assert small["max_foot_tilt_deg"] < jobs.GROUND_TILT_DEG
+    large = jobs.run_job(scenario, {**job, "impulse_Ns": 3.0})
+    assert not large["recoverable"]

@@ -1,19 +1,26 @@
 """One limit-of-balance job: is this start state (or this post-push state)
-recoverable? Run by the batch layer (a pool or Dask worker; stored by key,
-so reruns resume): a batch.runner.Task with a ``job`` and JOB_RUNNER.
+certified recoverable? Run by the batch layer (a pool or Dask worker; stored
+by key, so reruns resume): a batch.runner.Task with a ``job`` and JOB_RUNNER.
 
 A job is plain data:
 
-- ``{"kind": "recover", "q": [...], "v": [...]}`` (rad, rad/s): a start state;
+- ``{"kind": "recover", "q": [...], "v": [...]}`` (rad, rad/s): a start
+  state; with ``"warm": false`` the optimizer alone (from the blend, or
+  from ``"guess"``, a neighbouring start's trajectory the optimizer found
+  alone), with ``"from_mode": m`` from controller m's run (then m's run
+  itself as the history);
 - ``{"kind": "push", "angle_deg": θ, "impulse_Ns": J, "push": i}``: the state
   at the scenario's push i under its own controller until then, plus the
-  velocity change of an impulse J along θ at that push's body point; here a
-  warm mode's run that recovers it counts first (as the controllers' basins
-  do in limit_basin, where the optimizer runs on every cell alone); with
-  ``"mode": m``, only whether controller m's run recovers it.
+  velocity change of an impulse J along θ at that push's body point; the
+  optimizer first, then warm-started from the first warm mode's run, then
+  the warm modes' runs themselves; with ``"mode": m``, only whether
+  controller m's run recovers it.
 
-The answer: ``recoverable`` (found and certified), with how (``found``,
-``reason`` of the last failed check, solver status, times).
+The answer: ``recoverable`` (certified), ``verdict`` ("in" or "unknown":
+"out" is limit/outer.py's), ``finder`` (recover's docstring),
+``optimizer_alone``, with how (``found``, ``reason`` of the last failed
+check, solver status, attempts, times) and, from a recover job, the
+certified ``trajectory``.
 """
 
 from __future__ import annotations
@@ -31,6 +38,8 @@ from drake_ivc.batch.runner import Task
 from drake_ivc.limit.certificate import check_fine, replay
 from drake_ivc.limit.transcription import (
     ClearanceRows,
+    RecoveryProblem,
+    Trajectory,
     WrenchRows,
     problem_of,
     solve_recovery,
@@ -38,9 +47,13 @@ from drake_ivc.limit.transcription import (
 )
 from drake_ivc.scenario import Scenario, bind, vary
 
-# After a failed certificate: again from the trajectory found with the
-# margin times these, in turn.
-MARGIN_STEPS = (3.0, 10.0)
+# The optimizer's ZMP margin, times the scenario's limit.margin_m: it starts
+# at 1; infeasible there (SNOPT info 13), once at 0.1; after a failed
+# certificate, again from the trajectory found one rung up.
+MARGIN_LADDER = (0.1, 1.0, 3.0, 10.0)
+# A controller's run (knots every control period): the fine check's points
+# per period (0.5 ms at 1 kHz, finer than the optimizer's 2 ms).
+RUN_FINE = 2
 
 
 # How the batch layer runs a job of this module (batch.runner.Task.job_runner).
@@ -122,7 +135,7 @@ def post_push_state(scenario: Scenario, *, push: int, angle_deg: float, impulse_
 def _controller_run(scenario: Scenario, x0, mode: str):
     """A controller's run from x0 holding the mean posture over the horizon
     (stopped once settled): whether it recovers x0 (limit/kernel.recovered),
-    and its logs (a warm start)."""
+    and its logs (a warm start, or the history certify_run checks)."""
     from drake_ivc.limit.kernel import at_rest_base, recovered
     from drake_ivc.simulation import simulate
 
@@ -139,92 +152,274 @@ def _controller_run(scenario: Scenario, x0, mode: str):
     return recovered(result.summary, start), result.logs
 
 
-def recover(scenario: Scenario, x0, *, controllers: bool = False, warm: bool = True) -> dict:
-    """Whether x0 is recoverable: a found trajectory that passes both
-    certificates (attempts below), or, with ``controllers``, first a warm
-    mode's run from x0 that recovers it (the run is an admissible history,
-    checked at every control step by the Drake plant). ``warm=False``: the
-    optimizer alone, from the blend (no controller's run as a start)."""
+def trajectory_data(trajectory: Trajectory) -> dict:
+    """A trajectory as plain data (stored in an answer, sent in a job)."""
+    return {k: getattr(trajectory, k).tolist() for k in ("t", "q", "v", "u")}
+
+
+def trajectory_of(data: dict) -> Trajectory:
+    return Trajectory(**{k: np.asarray(data[k], float) for k in ("t", "q", "v", "u")})
+
+
+def shifted_guess(problem: RecoveryProblem, x0, data: dict) -> Trajectory | None:
+    """A neighbouring start's trajectory moved to start at x0: the start's
+    offset (and its velocity's drift) blended out over half a second. None
+    when the knots differ."""
+    found = trajectory_of(data)
+    t = problem.knot_times
+    if found.t.shape != t.shape or np.max(np.abs(found.t - t)) > 1e-12:
+        return None
+    n = problem.q_mean.shape[0]
+    x0 = np.asarray(x0, float)
+    dq, dv = x0[:n] - found.q[0], x0[n:] - found.v[0]
+    span = 0.5
+    s = np.clip(t / span, 0.0, 1.0)
+    w = 1.0 - s * s * (3.0 - 2.0 * s)
+    dw = np.where(t < span, -6.0 * s * (1.0 - s) / span, 0.0)
+    offset = dq + np.outer(t, dv)
+    q = found.q + w[:, None] * offset
+    v = found.v + dw[:, None] * offset + w[:, None] * dv
+    q[0], v[0] = x0[:n], x0[n:]
+    u = np.diff(v, axis=0) / np.diff(t)[:, None]
+    return Trajectory(t=t, q=q, v=v, u=u)
+
+
+def run_history(problem: RecoveryProblem, x0, logs) -> Trajectory:
+    """A controller's run as a history of u held per control period (its
+    logged commands), rolled out from x0, continued to the horizon (if the
+    run stopped once settled) under the replay's stiff PD to the mean posture
+    (held per period too)."""
+    from drake_ivc.limit.certificate import REPLAY_KD, REPLAY_KP
+
+    period = problem.period_s
+    steps = int(round(problem.horizon_s / period))
+    n = problem.q_mean.shape[0]
+    logged = np.asarray(logs["u"], float)[:steps]
+    q, v = np.asarray(x0[:n], float).copy(), np.asarray(x0[n:], float).copy()
+    Q, V, U = [q.copy()], [v.copy()], []
+    for k in range(steps):
+        if k < len(logged) and np.all(np.isfinite(logged[k])):
+            u = logged[k]
+        else:
+            u = REPLAY_KP * (problem.q_mean - q) - REPLAY_KD * v
+        q = q + period * v + 0.5 * period * period * u
+        v = v + period * u
+        Q.append(q.copy())
+        V.append(v.copy())
+        U.append(np.array(u, float))
+    t = np.arange(steps + 1) * period
+    return Trajectory(t=t, q=np.array(Q), v=np.array(V), u=np.array(U))
+
+
+def _certify(scenario, trajectory, *, robot, zmp_model, problem, clearance, fine=None):
+    """(passed, fine check, replay or None) of today's certificate."""
+    kwargs = dict(problem=problem, zmp_model=zmp_model)
+    extra = {} if fine is None else {"fine": fine}
+    checked = check_fine(
+        trajectory, sole=robot.sole, clearance=clearance, plant=robot.plant, **kwargs, **extra
+    )
+    if not checked.passed:
+        return False, checked, None
+    played = replay(trajectory, scenario=scenario, clearance=clearance is not None, **kwargs)
+    return played.passed, checked, played
+
+
+def recover(
+    scenario: Scenario, x0, *, controllers: bool = False, warm: bool = True, guess=None,
+    from_mode: str | None = None,
+) -> dict:  # fmt: skip
+    """Whether x0 is certified recoverable (docs/method.md §13), and who
+    found the history (``finder``):
+
+    - ``"optimizer"``: the optimizer alone, from the blend to rest (or from
+      ``guess``, a neighbouring start's trajectory_data that the optimizer
+      found alone);
+    - ``"optimizer+<mode>"``: the optimizer warm-started from the mode's run
+      (``warm``: the first warm-start mode's, after the blend got a third of
+      the iterations; ``from_mode``: that mode's, instead of the blend);
+    - ``"<mode>"``: the mode's run itself, as a history through the same
+      certificate (``from_mode``, or ``controllers``: every warm-start mode's
+      that recovers x0, after the optimizer's attempts).
+
+    Each attempt walks MARGIN_LADDER: infeasible with the margin, once with
+    a tenth of it; after a failed certificate, again from the trajectory
+    found with 3, then 10 times the margin. ``verdict``: "in"
+    when certified, else "unknown" (never "out": that is
+    limit/outer.py's); ``optimizer_alone``: certified with finder
+    "optimizer"; ``trajectory``: the certified history when the optimizer
+    found it."""
     start = time.perf_counter()
     x0 = np.asarray(x0, float)
-    attempts = []
-    answer = {"recoverable": False, "found": False, "reason": "", "status": ""}
+    answer = {
+        "recoverable": False, "verdict": "unknown", "finder": None, "optimizer_alone": False,
+        "found": False, "reason": "", "status": "",
+    }  # fmt: skip
     if not np.all(np.isfinite(x0)):
         answer["reason"] = "start state not finite"
         return answer
-    margin = scenario.limit.margin_m
-    # The controllers whose runs warm-start a second attempt, in order.
+    attempts = []
     warm_modes = modes.warm_start_modes()
-    warm_mode = warm_modes[0] if warm_modes else None
-    logs = None
-    if controllers:
-        for mode in warm_modes:
-            ok, run_logs = _controller_run(scenario, x0, mode)
-            logs = run_logs if mode == warm_mode else logs
-            if ok:
-                answer.update(recoverable=True, certified_by=f"controller: {mode}")
-                answer["wall_s"] = time.perf_counter() - start
-                return answer
-    # From a blend to rest; then from the warm mode's run; after a failed
-    # certificate (the ZMP between knots, the feedback's correction), from
-    # the trajectory found with 3, then 10 times the margin.
-    plan = [(None, margin), (warm_mode, margin)] if warm else [(None, margin)]
-    found = None
-    while plan:
-        mode, margin_m = plan.pop(0)
-        robot, zmp_model, problem, rows, clearance, above = models(scenario, margin_m=margin_m)
-        if mode == "found":
-            guess = found
+    runs: dict = {}
+
+    def run_of(mode):
+        if mode not in runs:
+            runs[mode] = _controller_run(scenario, x0, mode)
+        return runs[mode]
+
+    margin = scenario.limit.margin_m
+    # (finder, how to start, iterations): the optimizer's attempts in turn.
+    plan = []
+    if from_mode is not None:
+        plan.append((f"optimizer+{from_mode}", ("mode", from_mode), None))
+    else:
+        warm_mode = warm_modes[0] if warm and warm_modes else None
+        start_how = ("guess", guess) if guess is not None else ("blend", None)
+        # The blend gets a third of the iterations when a warm mode follows:
+        # where it does not converge fast, the mode's run is the better start
+        # (measured on the 7-DOF).
+        plan.append(("optimizer", start_how, None if warm_mode is None else 1 / 3))
+        if warm_mode is not None:
+            plan.append((f"optimizer+{warm_mode}", ("mode", warm_mode), None))
+    for finder, (how, what), share in plan:
+        robot, zmp_model, problem, rows, clearance, above = models(scenario, margin_m=margin)
+        if how == "mode":
+            guess_trajectory = warm_start(problem, x0, run_of(what)[1])
+        elif how == "guess":
+            guess_trajectory = shifted_guess(problem, x0, what) or warm_start(problem, x0)
         else:
-            if mode is not None and logs is None:
-                logs = _controller_run(scenario, x0, mode)[1]
-            guess = warm_start(problem, x0, logs if mode is not None else None)
-        # The blend gets a third of the iterations: where it does not converge
-        # fast, the warm mode's run is the better start (measured on the 7-DOF).
-        iterations = problem.solver_iterations // 3 if mode is None and warm else None
-        solved = solve_recovery(
-            problem, rows, x0, guess=guess, clearance=above, iterations=iterations
-        )
-        attempt = {"warm": mode or "blend", "margin_m": margin_m, "status": solved.status,
-                   "solve_s": solved.wall_s}  # fmt: skip
-        attempts.append(attempt)
-        answer["status"] = solved.status
-        if not solved.found:
-            answer["reason"] = "no feasible trajectory found"
-            continue
-        answer["found"] = True
-        kwargs = dict(problem=problem, zmp_model=zmp_model)
-        fine = check_fine(
-            solved.trajectory, sole=robot.sole, clearance=clearance, plant=robot.plant, **kwargs
-        )
-        attempt["fine"] = fine.reason or "passed"
-        played = None
-        if fine.passed:
-            played = replay(
-                solved.trajectory, scenario=scenario, clearance=clearance is not None, **kwargs
+            guess_trajectory = warm_start(problem, x0)
+        iterations = None if share is None else max(1, int(problem.solver_iterations * share))
+        rung = 1  # MARGIN_LADDER's: the scenario's margin first
+        while True:
+            margin_m = MARGIN_LADDER[rung] * margin
+            robot, zmp_model, problem, rows, clearance, above = models(scenario, margin_m=margin_m)
+            solved = solve_recovery(
+                problem, rows, x0, guess=guess_trajectory, clearance=above, iterations=iterations
             )
-            attempt["replay"] = played.reason or "passed"
-        if played is None or not played.passed:
+            attempt = {"finder": finder, "start": how, "margin_m": margin_m,
+                       "status": solved.status, "solve_s": solved.wall_s}  # fmt: skip
+            attempts.append(attempt)
+            answer["status"] = solved.status
+            if not solved.found:
+                answer["reason"] = "no feasible trajectory found"
+                if rung == 1 and "(info 13)" in solved.status:
+                    # Infeasible with the margin: once more with a tenth of it
+                    # (the certificate checks the sole itself).
+                    rung = 0
+                    continue
+                break
+            answer["found"] = True
+            passed, checked, played = _certify(
+                scenario, solved.trajectory, robot=robot, zmp_model=zmp_model, problem=problem,
+                clearance=clearance,
+            )  # fmt: skip
+            attempt["fine"] = checked.reason or "passed"
+            if played is not None:
+                attempt["replay"] = played.reason or "passed"
+            if passed:
+                answer.update(
+                    recoverable=True, verdict="in", finder=finder,
+                    optimizer_alone=finder == "optimizer", reason="",
+                    worst_zmp_h_m=max(checked.worst_zmp_h_m, played.worst_zmp_h_m),
+                    min_load_N=min(checked.min_load_N, played.min_load_N),
+                    u_max=float(np.max(np.abs(solved.trajectory.u))),
+                    trajectory=trajectory_data(solved.trajectory),
+                )  # fmt: skip
+                break
             answer["reason"] = (
-                f"fine check: {fine.reason}" if played is None else f"replay: {played.reason}"
+                f"fine check: {checked.reason}" if played is None else f"replay: {played.reason}"
             )
-            if margin_m < MARGIN_STEPS[-1] * margin:
-                # Again from the trajectory found, further inside the sole.
-                step = next(f for f in MARGIN_STEPS if f * margin > margin_m)
-                found, plan = solved.trajectory, [("found", step * margin)]
-            continue
-        answer.update(
-            recoverable=True,
-            certified_by="trajectory optimization",
-            reason="",
-            worst_zmp_h_m=max(fine.worst_zmp_h_m, played.worst_zmp_h_m),
-            min_load_N=min(fine.min_load_N, played.min_load_N),
-            u_max=float(np.max(np.abs(solved.trajectory.u))),
-        )
-        break
+            if rung + 1 >= len(MARGIN_LADDER):
+                break
+            # Again from the trajectory found, further inside the sole.
+            rung += 1
+            guess_trajectory = solved.trajectory
+        if answer["recoverable"]:
+            break
+    # A controller's run itself as the history.
+    candidates = [from_mode] if from_mode is not None else (warm_modes if controllers else ())
+    if not answer["recoverable"]:
+        for mode in candidates:
+            ok, logs = run_of(mode)
+            if not ok:
+                continue
+            robot, zmp_model, problem, rows, clearance, above = models(scenario, margin_m=margin)
+            history = run_history(problem, x0, logs)
+            passed, checked, played = _certify(
+                scenario, history, robot=robot, zmp_model=zmp_model, problem=problem,
+                clearance=clearance, fine=RUN_FINE,
+            )  # fmt: skip
+            attempts.append(
+                {
+                    "finder": mode,
+                    "start": "run",
+                    "fine": checked.reason or "passed",
+                    "replay": None if played is None else played.reason or "passed",
+                }
+            )
+            if passed:
+                answer.update(recoverable=True, verdict="in", finder=mode, reason="")
+                break
+            answer["reason"] = f"{mode}'s run: " + (
+                f"fine check: {checked.reason}" if played is None else f"replay: {played.reason}"
+            )
     answer["attempts"] = attempts
     answer["wall_s"] = time.perf_counter() - start
     return answer
+
+
+# On the ground, "flat": the foot tilted less than this throughout, deg.
+GROUND_TILT_DEG = 0.5
+
+
+def ground_to_rest(scenario: Scenario, job: dict) -> dict:
+    """Controller ``job["mode"]`` on real ground (robot.contact: ground) with
+    the reference held at the mean posture from the start, the push ``job
+    ["push"]`` replaced by J along θ (the scenario's pulse), over the push's
+    time plus the horizon: does it bring the robot to rest with the contact's
+    centre of pressure on the sole and the foot flat (tilt <
+    GROUND_TILT_DEG) throughout? (The welded to-rest run starts from the
+    post-push state after the scenario's own run; here there is no dance
+    before the push either.)"""
+    from drake_ivc.limit.kernel import _pushed, at_rest_base
+    from drake_ivc.simulation import simulate
+    from drake_ivc.systems.foot_sensor import FootReading
+
+    lim = scenario.limit
+    pushed = _pushed(scenario, job["push"], job["mode"], math.radians(job["angle_deg"]),
+                     job["impulse_Ns"])  # fmt: skip
+    held = at_rest_base(scenario)
+    run = vary(
+        pushed,
+        {
+            "robot.contact": "ground",
+            "reference.amplitude_deg": {},
+            "start_on_reference": False,
+            "duration_s": pushed.pushes[job["push"]].time_s + lim.horizon_s,
+            "stop_when_settled_deg": held.stop_when_settled_deg,
+        },
+    )
+    result = simulate(run)
+    summary, logs = result.summary, result.logs
+    foot = FootReading(np.asarray(logs["foot"]).T)
+    sole = result.balance.robot.sole
+    contact = np.asarray(foot.normal_force_N) > 1.0
+    cop = np.column_stack([foot.cop_x, foot.cop_y])
+    # In contact throughout, its centre of pressure on the sole.
+    inside = bool(contact.all()) and bool(np.all(np.max(sole.h(cop), axis=1) <= 1e-6))
+    flat = float(np.max(foot.tilt_deg)) < GROUND_TILT_DEG
+    at_rest = summary["settled_s"] is not None or (
+        summary["final_tracking_error_deg"] <= lim.rest_tolerance_deg
+        and summary["final_max_speed_deg_s"] <= lim.rest_tolerance_deg_s
+    )
+    ok = summary["outcome"] == "balanced" and inside and flat and at_rest and (
+        summary["torque_limited_steps"] == 0 and summary["joint_limit_steps"] == 0
+    )  # fmt: skip
+    return {
+        "recoverable": bool(ok), "mode": job["mode"], "ground": True,
+        "outcome": summary["outcome"], "cop_inside": inside, "flat": flat, "at_rest": at_rest,
+        "max_foot_tilt_deg": float(np.max(foot.tilt_deg)),
+    }  # fmt: skip
 
 
 def run_job(scenario: Scenario, job: dict) -> dict:
@@ -232,15 +427,25 @@ def run_job(scenario: Scenario, job: dict) -> dict:
     kind = job.get("kind")
     if kind == "recover":
         x0 = np.concatenate([job["q"], job["v"]])
-        return recover(scenario, x0, warm=job.get("warm", True))
+        return recover(
+            scenario, x0, warm=job.get("warm", True), guess=job.get("guess"),
+            from_mode=job.get("from_mode"),
+        )  # fmt: skip
+    if kind == "push" and job.get("ground"):
+        return ground_to_rest(scenario, job)
     if kind == "push":
         x0, fell = post_push_state(
             scenario, push=job["push"], angle_deg=job["angle_deg"], impulse_Ns=job["impulse_Ns"]
         )
         if fell:
-            return {"recoverable": False, "found": False, "reason": "fell before the push"}
+            return {
+                "recoverable": False, "verdict": "unknown", "finder": None,
+                "optimizer_alone": False, "found": False, "reason": "fell before the push",
+            }  # fmt: skip
         if "mode" in job:  # one controller, by the kernel's criterion
             ok, _ = _controller_run(scenario, x0, job["mode"])
-            return {"recoverable": bool(ok), "certified_by": f"controller: {job['mode']}"}
-        return recover(scenario, x0, controllers=True)
+            return {"recoverable": bool(ok), "mode": job["mode"]}
+        answer = recover(scenario, x0, controllers=True)
+        answer.pop("trajectory", None)
+        return answer
     raise ValueError(f"unknown limit job kind {kind!r}")
