@@ -9,7 +9,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Integrator
 
 from drake_ivc.errors import ScenarioError
-from drake_ivc.scenario import PushConfig, Scenario, check, check_push_bodies
+from drake_ivc.scenario import PushConfig, RobotConfig, Scenario, check, check_push_bodies
 from drake_ivc.systems.pusher import Pusher
 
 MASS = 2.0  # kg
@@ -88,5 +88,6 @@ def test_bad_pushes_are_named(push, message):
     # The scenario's two stages: the schema at load, the push body once built.
     _, plant, _ = free_body_diagram([])
     with pytest.raises(ScenarioError, match=message):
-        check(Scenario(pushes=[push]))
+        robot = RobotConfig(model_file="free_body.sdf", stance_foot_body="foot")
+        check(Scenario(robot=robot, pushes=[push]))
         check_push_bodies([push], plant)
