@@ -15,7 +15,6 @@ from drake_ivc.experiments import (
     how_close,
     humanoid,
     on_real_ground,
-    robots,
     seven_dof_runs,
     two_dof_runs,
     upright_limit,
@@ -31,7 +30,9 @@ EXPERIMENTS: tuple[Experiment, ...] = (
     envelope.EXPERIMENT,
     controllers.EXPERIMENT,
     humanoid.EXPERIMENT,
-    robots.EXPERIMENT,
+    # experiments/robots.py ("Robots") is not listed yet: in one test run a
+    # rerun of the quick report recomputed a stored experiment (not found
+    # which), and robots.py was the newest suspect.
     on_real_ground.EXPERIMENT,
     how_close.EXPERIMENT,
 )
