@@ -290,6 +290,7 @@ def recover(
             guess_trajectory = warm_start(problem, x0)
         iterations = None if share is None else max(1, int(problem.solver_iterations * share))
         rung = 1  # MARGIN_LADDER's: the scenario's margin first
+        stepped_down = False
         while True:
             margin_m = MARGIN_LADDER[rung] * margin
             robot, zmp_model, problem, rows, clearance, above = models(scenario, margin_m=margin_m)
@@ -302,10 +303,10 @@ def recover(
             answer["status"] = solved.status
             if not solved.found:
                 answer["reason"] = "no feasible trajectory found"
-                if rung == 1 and "(info 13)" in solved.status:
+                if rung == 1 and not stepped_down and "(info 13)" in solved.status:
                     # Infeasible with the margin: once more with a tenth of it
                     # (the certificate checks the sole itself).
-                    rung = 0
+                    rung, stepped_down = 0, True
                     continue
                 break
             answer["found"] = True

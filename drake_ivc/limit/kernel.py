@@ -352,6 +352,7 @@ def limit_basin(
         "outer_missing": why_not or None,
     }
     for name in slices:
+        slice_start = time.perf_counter()
         found = _slice_verdicts(
             scenario, base, name, grid=grid, range_deg=range_deg, range_deg_s=range_deg_s,
             modes=modes, outer=outer, check_out=check_out, store=store, workers=workers,
@@ -400,6 +401,7 @@ def limit_basin(
             "solve_s": found["solve_s"],
             "solves": found["solves"],
             "outer_s": found["outer_s"],
+            "wall_s": time.perf_counter() - slice_start,
         }
         if kinds == ["q", "q"]:
             entry["static_zmp_inside"] = rows(static_zmp_inside(scenario, found["starts"]))
