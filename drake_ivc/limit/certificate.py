@@ -91,8 +91,10 @@ def _rest_reason(problem: RecoveryProblem, q, v) -> str:
     return ""
 
 
-def check_fine(trajectory: Trajectory, *, problem, zmp_model, sole, clearance, plant) -> Check:
-    """Dynamics and constraints on a grid FINE times finer than the knots."""
+def check_fine(
+    trajectory: Trajectory, *, problem, zmp_model, sole, clearance, plant, fine: int = FINE
+) -> Check:
+    """Dynamics and constraints on a grid ``fine`` times finer than the knots."""
     rolled = trajectory.rolled_out()
     defect = max(
         float(np.max(np.abs(rolled.q - trajectory.q))),
@@ -108,8 +110,8 @@ def check_fine(trajectory: Trajectory, *, problem, zmp_model, sole, clearance, p
         return result(f"dynamics defect {defect:.2g}")
     t = rolled.t
     for k in range(len(rolled.u)):
-        for j in range(FINE + 1):
-            s = t[k] + (t[k + 1] - t[k]) * j / FINE
+        for j in range(fine + 1):
+            s = t[k] + (t[k + 1] - t[k]) * j / fine
             q, v, _ = rolled.state_at(s)
             u = rolled.u[k]  # held to the interval's end
             reason = _limits_reason(problem, q, v)
@@ -136,7 +138,13 @@ class _Tracker(LeafSystem):
         n = plant.num_velocities()
         self._n = n
         self._args = (zmp_model, sole, problem, clearance, plant, plant.CreateDefaultContext())
-        self._trajectory = trajectory
+        # The reference at every control step, once (the updates come at
+        # whole periods from 0): (q_ref, v_ref, u_ff) by step.
+        period = problem.period_s
+        steps = int(round(trajectory.t[-1] / period)) + 1
+        times = np.minimum(np.arange(steps) * period, trajectory.t[-1])
+        self._reference = trajectory.states_at(times)
+        self._period = period
         self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * n)
         index = self.DeclareDiscreteState(n + 4)
         self.DeclarePeriodicDiscreteUpdateEvent(problem.period_s, 0.0, self._Update)
@@ -150,8 +158,9 @@ class _Tracker(LeafSystem):
         x = self._state_port.Eval(context)
         n = self._n
         q, v = x[:n], x[n:]
-        t = context.get_time()
-        q_ref, v_ref, u_ff = self._trajectory.state_at(min(t, self._trajectory.t[-1]))
+        k = min(int(round(context.get_time() / self._period)), len(self._reference) - 1)
+        reference = self._reference[k]
+        q_ref, v_ref, u_ff = reference[:n], reference[n : 2 * n], reference[2 * n :]
         u = u_ff + self._kp * (q_ref - q) + self._kd * (v_ref - v)
         zmp_model = self._args[0]
         M, bias = zmp_model.calc_dynamics(x)

@@ -200,6 +200,14 @@ class Trajectory:
         u = self.u[k]
         return self.q[k] + s * self.v[k] + 0.5 * s * s * u, self.v[k] + s * u, u
 
+    def states_at(self, times) -> np.ndarray:
+        """state_at at many times at once: rows (q, v, u)."""
+        times = np.asarray(times, float)
+        k = np.clip(np.searchsorted(self.t, times, side="right") - 1, 0, len(self.u) - 1)
+        s = (times - self.t[k])[:, None]
+        u = self.u[k]
+        return np.hstack([self.q[k] + s * self.v[k] + 0.5 * s * s * u, self.v[k] + s * u, u])
+
     def rolled_out(self) -> Trajectory:
         """The states recomputed from q_0, v_0 and u alone (exact dynamics)."""
         q, v = [self.q[0]], [self.v[0]]
