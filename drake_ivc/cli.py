@@ -173,6 +173,10 @@ def _add_limit(sub) -> tuple:
     limit_push.add_argument(
         "--push", type=int, default=-1, help="which of the scenario's pushes (default: the last)"
     )
+    limit_push.add_argument(
+        "--ground", action="store_true",
+        help="each controller's to-rest threshold on real ground too (robot.contact: ground)",
+    )  # fmt: skip
     for p in (limit_basin, limit_push):
         _add_overrides(p)
     return limit_basin, limit_push
@@ -282,12 +286,15 @@ def _cmd_limit(args) -> int:
                 raise DrakeIvcError(f"--angles-deg: not numbers: {args.angles_deg!r}") from None
         table = limit_push(
             scenario, directions=args.directions, angles_deg=angles, push=args.push,
-            tol=args.tolerance, **common,
+            tol=args.tolerance, ground=args.ground, **common,
         )  # fmt: skip
-        kernel = [r["kernel_Ns"] for r in table["directions"]]
+        brackets = {
+            f"{r['angle_deg']:g} deg": [r["kernel_Ns"], r["outer_Ns"]] for r in table["directions"]
+        }
         return _write_sweep(
             args, table, "limit_push", lambda t, path: draw_push_table(PushTable.of(t), path),
-            f"kernel push limit per direction (N·s, inner approximation): {kernel}",
+            f"push limit per direction, [certified in, certified out] (N·s; None: not "
+            f"found): {brackets}",
         )  # fmt: skip
     slices = tuple(s for s in args.slices.split(",") if s)
     unknown = [s for s in slices if s not in SLICES]
@@ -301,8 +308,10 @@ def _cmd_limit(args) -> int:
     )  # fmt: skip
     return _write_sweep(
         args, basin, "limit_basin", lambda b, path: draw_slices(LimitBasin.of(b), path),
-        f"kernel cells (inner approximation): {basin['kernel_cells']}; "
-        f"share recovered: {basin['fraction_of_kernel']}",
+        "verdicts: " + "; ".join(
+            f"{name} {e['in']} in, {e['out']} out, {e['unknown']} unknown"
+            for name, e in basin["slices"].items()
+        ) + f"; share of the optimizer's own in-cells recovered: {basin['fraction_of_kernel']}",
     )  # fmt: skip
 
 

@@ -123,12 +123,19 @@ def test_typed_views_of_producers_name_what_they_lack():
     envelope["nominal_Ns"] = envelope.pop("nominal_zmp_inside_Ns")
     with pytest.raises(TypeError, match="nominal_Ns"):
         PushEnvelope(**envelope)
-    row = {"angle_deg": 0.0, "lip_bound_Ns": 1.0, "flywheel_bound_Ns": None, "kernel_Ns": 1.0,
-           "kernel_capped": False, "upper_limit_Ns": 2.0, "capture_Ns": 1.0,
-           "capture_to_rest_Ns": 0.5}  # fmt: skip
-    assert how_close.PushRow.of(row).to_rest_Ns == {"capture": 0.5}
-    with pytest.raises(KeyError, match="capture_survived_Ns"):
-        how_close.PushRow.of({**row, "capture_survived_Ns": row["capture_Ns"]})
+    row = {"angle_deg": 0.0, "kernel_Ns": 1.0, "kernel_finder": "optimizer",
+           "kernel_optimizer_Ns": 1.0, "kernel_capped": False, "outer_Ns": 1.1,
+           "outer_certificate": None, "unknown_Ns": [1.0, 1.1], "upper_limit_Ns": 2.0,
+           "survived_upper_limit_Ns": 2.0,
+           "reduced_model_bounds": {"lip_bound_Ns": 1.0, "flywheel_bound_Ns": None},
+           "capture_to_rest_Ns": 0.5, "capture_to_rest_ground_Ns": 0.25,
+           "capture_survived_Ns": 1.0}  # fmt: skip
+    typed = how_close.PushRow.of(row)
+    assert typed.to_rest_Ns == {"capture": 0.5} and typed.to_rest_ground_Ns == {"capture": 0.25}
+    assert typed.gap() == pytest.approx(0.1)
+    # A key the table does not know (the old "survived" name) fails there.
+    with pytest.raises(KeyError, match="capture_Ns"):
+        how_close.PushRow.of({**row, "capture_Ns": 1.0})
 
 
 def test_every_result_field_is_typed():

@@ -126,8 +126,10 @@ def test_every_subcommand_runs_from_the_installed_wheel(environment):
     # What the calls wrote: the limit's JSON counts its 3x3 grid, the report
     # its two smoke experiments' claims.
     limit = json.loads((work / "out" / "limit" / "limit_basin.json").read_text())
-    grid = limit["slices"]["q1_q2"]["kernel"]
+    q1_q2 = limit["slices"]["q1_q2"]
+    grid = q1_q2["verdict"]
     assert len(grid) == 3 and all(len(row) == 3 for row in grid)
+    assert q1_q2["in"] + q1_q2["out"] + q1_q2["unknown"] == 9
     assert (work / "out" / "report" / "index.html").is_file()
     claims = json.loads((work / "out" / "report" / "claims.json").read_text())
     assert len(claims) == 2 and {c["section"] for c in claims} == {"4.1.2"}

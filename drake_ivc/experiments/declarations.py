@@ -73,7 +73,7 @@ PRESETS = {
     "full": Preset("full", basin_grid=41, comparison_grid=21, upright_tolerance_deg=0.01,
                    limit_grid=21),
     "default": Preset("default", basin_grid=21, comparison_grid=11, upright_tolerance_deg=0.01,
-                      limit_grid=5),
+                      limit_grid=11),
     # For the browser test of the page: every experiment, coarsely.
     "quick": Preset("quick", basin_grid=3, comparison_grid=3, upright_tolerance_deg=1.0,
                     limit_grid=3),

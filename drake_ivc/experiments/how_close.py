@@ -1,7 +1,8 @@
 """Beyond the thesis: how close the controllers come to the limit of balance
 (docs/method.md §13). The 2-DOF kernel on three slices against nominal
-control, Algorithm 2 and the capture mode; per robot a push table (the LIP
-and LIP-plus-flywheel bounds, the kernel, Algorithm 2, capture); and the
+control, Algorithm 2 and the capture mode; per robot a push table (certified
+in and out, each controller to rest welded and on the ground, the LIP and
+LIP-plus-flywheel bounds of reduced models); and the
 thesis's 2.3 N·s lateral push on the 7-DOF robot revisited. The report's
 section "How close to the limit"; its figures serve ``drake-ivc limit`` too.
 
@@ -43,35 +44,54 @@ class Axis:
 
 @dataclass
 class Slice:
-    """One slice: per cell (row: the first axis), whether the kernel holds
-    it, who found it ("both", "trajopt", "controller", ""), each mode's
-    recovered set and the optimizer's alone."""
+    """One slice (row: the first axis): each cell's verdict ("in", "out",
+    "unknown"), who found an in-cell's history, what the optimizer found
+    alone, each mode's recovered set, the out-cells' certificates and why a
+    cell stayed unknown."""
 
     axes: list[Axis]
-    kernel: list[list[bool]]
-    source: list[list[str]]
+    verdict: list[list[str]]
+    finder: list[list[str | None]]
+    in_cells: int
+    out_cells: int
+    unknown_cells: int
+    in_optimizer: list[list[bool]]
+    in_optimizer_cells: int
     recovered: dict[str, list[list[bool]]]  # by mode
-    trajopt: list[list[bool]]
-    trajopt_cells: int
+    unknown_reason: list[list[str | None]]
+    outer_certificates: list[list[dict | None]]
+    outer_rejected: list[dict]
+    contradictions: list[int]
     solve_s: float
     solves: int
+    outer_s: float
+    wall_s: float
     static_zmp_inside: list[list[bool]] | None = None  # on a (q, q) slice
 
     @classmethod
     def of(cls, entry: dict) -> Slice:
-        return cls(**{**entry, "axes": [Axis(**a) for a in entry["axes"]]})
+        # "in", "out" and "unknown" are the JSON's counts (in: a keyword).
+        counts = {f"{k}_cells": entry[k] for k in ("in", "out", "unknown")}
+        rest = {k: v for k, v in entry.items() if k not in ("in", "out", "unknown")}
+        return cls(**{**rest, **counts, "axes": [Axis(**a) for a in entry["axes"]]})
+
+    def cells(self) -> int:
+        return self.in_cells + self.out_cells + self.unknown_cells
 
 
 @dataclass
 class LimitBasin:
     scenario: str
-    kernel: str
     horizon_s: float
     rest_tolerance_deg: float
     rest_tolerance_deg_s: float
-    kernel_cells: dict[str, int]  # by slice
-    fraction_of_kernel: dict[str, dict[str, float | None]]  # slice -> mode -> share
+    # slice -> mode -> |recovered ∩ in_optimizer| / |in_optimizer|
+    fraction_of_kernel: dict[str, dict[str, float | None]]
+    beyond_optimizer: dict[str, dict[str, int]]  # slice -> mode -> cells
+    beyond_optimizer_certified: dict[str, dict[str, int]]
     slices: dict[str, Slice]
+    outer: dict | None  # the outer bound's model, lines and regions
+    outer_missing: str | None  # why there is none
     wall_s: float
 
     @classmethod
@@ -80,36 +100,61 @@ class LimitBasin:
         return cls(**{**basin, "slices": slices})
 
 
-_ROW_KEYS = ("angle_deg", "lip_bound_Ns", "flywheel_bound_Ns", "kernel_Ns", "kernel_capped",
-             "upper_limit_Ns")  # fmt: skip
+_ROW_KEYS = ("angle_deg", "kernel_Ns", "kernel_finder", "kernel_optimizer_Ns", "kernel_capped",
+             "outer_Ns", "outer_certificate", "unknown_Ns", "upper_limit_Ns",
+             "survived_upper_limit_Ns", "reduced_model_bounds")  # fmt: skip
+_BY_MODE = ("_to_rest_ground_Ns", "_to_rest_Ns", "_survived_Ns")
 
 
 @dataclass
 class PushRow:
-    """One direction: the bounds (flywheel None: unbounded), the kernel's
-    limit (capped: at least), and per mode the largest impulse survived
-    running the scenario as it is and by the kernel's criterion (to rest)."""
+    """One direction: the largest impulse certified in (and by the optimizer
+    alone), the smallest certified out (None: no outer bound), the bracket
+    left open, the reduced models' bounds (flywheel None: unbounded) and per
+    mode the largest brought to rest, welded and on the ground, and
+    (labelled, never compared) the largest survived running the scenario."""
 
     angle_deg: float
+    kernel_Ns: float | None
+    kernel_finder: str | None
+    kernel_optimizer_Ns: float | None
+    kernel_capped: bool
+    outer_Ns: float | None
+    outer_certificate: dict | None
+    unknown_Ns: list[float | None]
+    upper_limit_Ns: float
+    survived_upper_limit_Ns: float
     lip_bound_Ns: float
     flywheel_bound_Ns: float | None
-    kernel_Ns: float | None
-    kernel_capped: bool
-    upper_limit_Ns: float
-    survived_Ns: dict[str, float | None]
     to_rest_Ns: dict[str, float | None]
+    to_rest_ground_Ns: dict[str, float | None]
+    survived_Ns: dict[str, float | None]
 
     @classmethod
     def of(cls, row: dict) -> PushRow:
-        by_mode = [k.removesuffix("_to_rest_Ns") for k in row if k.endswith("_to_rest_Ns")]
-        known = {*_ROW_KEYS, *(f"{m}_Ns" for m in by_mode), *(f"{m}_to_rest_Ns" for m in by_mode)}
-        if set(row) - known:
-            raise KeyError(f"PushRow: unknown key(s) {sorted(set(row) - known)}")
+        by_mode: dict[str, dict] = {suffix: {} for suffix in _BY_MODE}
+        for key, value in row.items():
+            if key in _ROW_KEYS:
+                continue
+            suffix = next((s for s in _BY_MODE if key.endswith(s)), None)
+            if suffix is None:
+                raise KeyError(f"PushRow: unknown key {key!r}")
+            by_mode[suffix][key.removesuffix(suffix)] = value
+        bounds = row["reduced_model_bounds"]
         return cls(
-            **{k: row[k] for k in _ROW_KEYS},
-            survived_Ns={m: row[f"{m}_Ns"] for m in by_mode},
-            to_rest_Ns={m: row[f"{m}_to_rest_Ns"] for m in by_mode},
+            **{k: row[k] for k in _ROW_KEYS if k != "reduced_model_bounds"},
+            lip_bound_Ns=bounds["lip_bound_Ns"],
+            flywheel_bound_Ns=bounds["flywheel_bound_Ns"],
+            to_rest_Ns=by_mode["_to_rest_Ns"],
+            to_rest_ground_Ns=by_mode["_to_rest_ground_Ns"],
+            survived_Ns=by_mode["_survived_Ns"],
         )
+
+    def gap(self) -> float | None:
+        """(outer − kernel) / kernel: how open the bracket is."""
+        if self.kernel_Ns and self.outer_Ns is not None:
+            return (self.outer_Ns - self.kernel_Ns) / self.kernel_Ns
+        return None
 
 
 @dataclass
@@ -130,9 +175,9 @@ class Flywheel:
 @dataclass
 class PushTable:
     scenario: str
-    kernel: str
     push: PushSpec
     rest_criterion: str
+    outer_missing: str | None
     flywheel: dict[str, Flywheel]  # by hip joint assumed a flywheel
     tolerance_Ns: float
     directions: list[PushRow]
@@ -208,7 +253,7 @@ def compute(*, grid: int, angles_deg: dict, tolerance_Ns: dict, store, workers=N
             continue
         pushes[model] = PushTable.of(limit_push(
             variant.build(), angles_deg=angles, push=push, modes=MODES,
-            tol=tolerance_Ns[model], store=store / model, workers=workers,
+            tol=tolerance_Ns[model], ground=True, store=store / model, workers=workers,
         ))  # fmt: skip
     return HowClose(
         basin=LimitBasin.of(basin),
@@ -218,26 +263,41 @@ def compute(*, grid: int, angles_deg: dict, tolerance_Ns: dict, store, workers=N
 
 
 SECTION = "How close to the limit"
+# What unknown may leave of a slice, and the inner-outer gap per direction
+# (the 2-DOF's outer bound is meant to be tight).
+UNKNOWN_TARGET = 0.05
+GAP_TARGET = {"two_dof": 0.05}
+GAP_TARGET_OTHER = 0.30
+
+
+def _count(values) -> dict[str, int]:
+    counts: dict[str, int] = {}
+    for value in values:
+        counts[value] = counts.get(value, 0) + 1
+    return counts
 
 
 def _slice_numbers(name: str, entry: Slice, basin: LimitBasin) -> dict:
-    fractions = basin.fraction_of_kernel[name]
-    capture = entry.recovered.get("capture")
-    lost = [
-        f"({entry.axes[0].values[i]:g}, {entry.axes[1].values[j]:g})"
-        for i, row in enumerate(entry.recovered.get("invariance", []))
-        for j, cell in enumerate(row)
-        if cell and not (capture if capture is not None else [[True] * len(row)] * len(row))[i][j]
-    ]
+    cells = entry.cells()
+    finders = _count(f for row in entry.finder for f in row if f is not None)
+    beyond = basin.beyond_optimizer[name]
+    certified = basin.beyond_optimizer_certified[name]
     return {
-        f"{name}: kernel cells (inner approx.)": (
-            f"{basin.kernel_cells[name]} of {len(entry.kernel) ** 2}; the optimizer alone "
-            f"finds {entry.trajopt_cells} ({entry.solves} solves, {entry.solve_s:.0f} s)"
+        f"{name}: verdicts": (
+            f"{entry.in_cells} in, {entry.out_cells} out, {entry.unknown_cells} unknown of "
+            f"{cells} ({share(entry.unknown_cells / cells)} unknown)"
         ),
-        f"{name}: share of the kernel recovered": ", ".join(
-            f"{mode} {share(v)}" for mode, v in fractions.items()
+        f"{name}: in, by who found the history": finders or "none",
+        f"{name}: share of the {entry.in_optimizer_cells} cells the optimizer found alone, "
+        "recovered": ", ".join(
+            f"{mode} {share(v)}" for mode, v in basin.fraction_of_kernel[name].items()
         ),
-        f"{name}: cells Algorithm 2 recovers and capture does not": ", ".join(lost) or "none",
+        f"{name}: recovered where the optimizer alone found nothing (then certified from "
+        "the run)": ", ".join(f"{m} {k} ({certified.get(m, 0)})" for m, k in beyond.items()),
+        f"{name}: contradictions (certified out, yet in or recovered)": len(entry.contradictions),
+        f"{name}: out certificates the verifier rejected": len(entry.outer_rejected),
+        f"{name}: time": f"{entry.solves} solves, {entry.solve_s:.0f} s of solving, "
+        f"{entry.wall_s:.0f} s wall",
     }
 
 
@@ -246,12 +306,14 @@ def _slices_claim(basin: LimitBasin) -> Claim:
         "recoverable": f"at rest within {basin.rest_tolerance_deg}° and "
         f"{basin.rest_tolerance_deg_s}°/s of the mean posture within {basin.horizon_s} s, "
         "every step admissible (ZMP on the sole, D ≥ D_min, joint rule)",
+        "outer bound": "none: " + (basin.outer_missing or "")
+        if basin.outer is None else "the point mass on a sphere (limit/outer.py)",
     }
-    velocity_ok = True
+    met = True
     for name, entry in basin.slices.items():
         numbers.update(_slice_numbers(name, entry, basin))
-        if name != "q1_q2" and (basin.fraction_of_kernel[name].get("capture") or 0.0) < 0.99:
-            velocity_ok = False
+        if entry.unknown_cells > UNKNOWN_TARGET * entry.cells() or entry.contradictions:
+            met = False
     rest = basin.slices.get("q1_q2")
     if rest is not None and rest.static_zmp_inside is not None:
         numbers["q1_q2: Algorithm 2's set at rest = the static-ZMP set"] = (
@@ -259,93 +321,117 @@ def _slices_claim(basin: LimitBasin) -> Claim:
         )
     return Claim(
         SECTION,
-        "The 2-DOF pendulum's viability kernel on three slices, computed without any "
-        "controller (SNOPT trajectory optimization, each found history certified on a 10x "
-        "finer grid and replayed through the Drake plant), against nominal control, "
-        "Algorithm 2 and the capture mode. Target: capture recovers at least 99 % of the "
-        "kernel on the velocity slices.",
+        "The 2-DOF pendulum's viability kernel on three slices, every cell certified in "
+        "(a history, whoever found it, checked on a 10x finer grid and replayed through the "
+        "Drake plant), certified out (an outer certificate re-verified by separate code) or "
+        "unknown; nominal control, Algorithm 2 and the capture mode scored by the same "
+        "criterion against what the optimizer found alone. Target: at most "
+        f"{UNKNOWN_TARGET:.0%} unknown per slice, and no cell both out and recovered.",
         numbers,
         ["fig/fig_limit_slices.png"],
         "new",
-        ("target met" if velocity_ok else "target NOT met on a velocity slice")
-        + "; the kernel is an inner approximation (a cell where no admissible history was "
-        "found is not proven unrecoverable)",
+        "target met" if met else "target NOT met",
     )
 
 
 def _push_row(r: PushRow) -> str:
-    kernel, capture = r.kernel_Ns, r.survived_Ns.get("capture")
     fly = r.flywheel_bound_Ns
-    return (
-        f"LIP {r.lip_bound_Ns:.2f} | LIP+flywheel "
-        f"{'unbounded' if fly is None else f'{fly:.2f}'} | kernel "
-        f"{'n/a' if kernel is None else f'{kernel:.2f}'}"
-        f"{' (at least: capped)' if r.kernel_capped else ''} | survived "
-        f"(to rest): Algorithm 2 {fmt_ns(r.survived_Ns.get('invariance'))} "
-        f"({fmt_ns(r.to_rest_Ns.get('invariance'))}), capture {fmt_ns(capture)} "
-        f"({fmt_ns(r.to_rest_Ns.get('capture'))})"
+    finder = f" ({r.kernel_finder})" if r.kernel_finder else ""
+    capped = " (at least: capped)" if r.kernel_capped else ""
+    gap = r.gap()
+    by_mode = "; ".join(
+        f"{_style(m, 'k')[1]} {fmt_ns(v)} welded, {fmt_ns(r.to_rest_ground_Ns.get(m))} ground"
+        for m, v in r.to_rest_Ns.items()
     )
+    return (
+        f"in up to {fmt_ns(r.kernel_Ns)}{finder}{capped} (optimizer alone "
+        f"{fmt_ns(r.kernel_optimizer_Ns)}) | out from {fmt_ns(r.outer_Ns)} | gap "
+        f"{share(gap)} | to rest: {by_mode} | reduced models: LIP {r.lip_bound_Ns:.2f}, "
+        f"LIP+flywheel {'unbounded' if fly is None else f'{fly:.2f}'}"
+    )
+
+
+def _worst_share(table: PushTable, field: str) -> dict[str, str]:
+    """Per mode, the smallest threshold / the optimizer's own kernel."""
+    worst = {}
+    for r in table.directions:
+        for mode, value in getattr(r, field).items():
+            if r.kernel_optimizer_Ns and value is not None:
+                ratio = value / r.kernel_optimizer_Ns
+                worst[mode] = min(worst.get(mode, ratio), ratio)
+    return {mode: share(v) for mode, v in worst.items()}
 
 
 def _push_claim(model: str, table: PushTable) -> Claim:
-    rows = {}
-    ratios, rest_ratios, beyond_lip = [], [], []
-    for r in table.directions:
-        kernel, capture = r.kernel_Ns, r.survived_Ns.get("capture")
-        to_rest = r.to_rest_Ns.get("capture")
-        rows[f"{r.angle_deg:g}°"] = _push_row(r)
-        if kernel and capture is not None:
-            ratios.append(capture / kernel)
-        if kernel and to_rest is not None:
-            rest_ratios.append(to_rest / kernel)
-        if kernel and kernel > r.lip_bound_Ns:
-            beyond_lip.append(capture is not None and capture > r.lip_bound_Ns)
+    rows = {f"{r.angle_deg:g}°": _push_row(r) for r in table.directions}
     rows["rest criterion"] = table.rest_criterion
     flywheel = {name: dataclasses.asdict(w) for name, w in table.flywheel.items()}
-    rows["flywheel assumed"] = flywheel or "none (no hip joint above the ankle)"
-    worst = min(ratios) if ratios else None
-    rows["capture survived / kernel, worst direction"] = share(worst)
-    rows["capture to rest / kernel, worst direction"] = share(
-        min(rest_ratios) if rest_ratios else None
+    rows["flywheel assumed (reduced model)"] = flywheel or "none (no hip joint above the ankle)"
+    rows["to rest, welded / the optimizer's kernel, worst direction"] = _worst_share(
+        table, "to_rest_Ns"
     )
-    met = worst is not None and worst >= 0.9 and all(beyond_lip)
+    rows["to rest, on the ground / the optimizer's kernel, worst direction"] = _worst_share(
+        table, "to_rest_ground_Ns"
+    )
+    rows["survived, the scenario as it is (another criterion, not compared)"] = {
+        f"{r.angle_deg:g}°": {m: fmt_ns(v) for m, v in r.survived_Ns.items()}
+        for r in table.directions
+    }
+    target = GAP_TARGET.get(model, GAP_TARGET_OTHER)
+    gaps = [r.gap() for r in table.directions]
+    if table.outer_missing:
+        rows["outer bound"] = f"none: {table.outer_missing}"
+    # The kernel's limit lies in [kernel_Ns, kernel_Ns + tolerance]: a gap
+    # the bisection's tolerance could close is not decided.
+    closable = [
+        (r.outer_Ns - r.kernel_Ns - table.tolerance_Ns) / r.kernel_Ns
+        for r, g in zip(table.directions, gaps, strict=True) if g is not None
+    ]  # fmt: skip
+    if any(g is None for g in gaps):
+        verdict = "target NOT met: no outer bound in some direction"
+    elif all(g <= target for g in gaps):
+        verdict = f"target met: largest gap {share(max(gaps))}"
+    elif all(c <= target for c in closable):
+        verdict = (
+            f"not decided: largest gap {share(max(gaps))}, within what the bisection's "
+            "tolerance leaves open"
+        )
+    else:
+        verdict = f"target NOT met: largest gap {share(max(gaps))}"
     return Claim(
         SECTION,
         f"{model}: the largest push per direction ({table.scenario}, at "
-        f"{table.push.time_s} s on {table.push.body}): bounds, kernel, "
-        "controllers. Target: capture survives at least 90 % of the kernel's limit, "
-        "and beyond the LIP bound where the kernel is.",
+        f"{table.push.time_s} s on {table.push.body}) certified in and the smallest certified "
+        "out, and each controller's largest brought to rest, welded and on the ground. "
+        f"Target: the inner-outer gap at most {target:.0%}.",
         rows,
         [f"fig/fig_limit_push_{model}.png"],
         "new",
-        ("target met" if met else "target NOT met")
-        + f"; bisection tolerance {table.tolerance_Ns} N·s",
+        verdict + f"; bisection tolerance {table.tolerance_Ns} N·s",
     )
 
 
-def _thesis_push_claim(t: ThesisPush, pushes: dict[str, PushTable]) -> Claim:
-    kernel, table = t.kernel, pushes.get(t.model)
-    bound = None
-    if table is not None:
-        bound = next(
-            (r.flywheel_bound_Ns for r in table.directions if r.angle_deg == t.angle_deg), None
-        )
+def _thesis_push_claim(t: ThesisPush) -> Claim:
+    kernel = t.kernel
     if kernel["recoverable"]:
         verdict_text = (
-            "the physics allows it: the kernel recovers it (certified), so the reconstructed "
-            "robot could survive the thesis's push; falling there is the controller's weakness"
+            "the physics allows it: the post-push state is certified in, so the reconstructed "
+            "robot could come to rest after the thesis's push; falling there is the "
+            "controller's weakness"
         )
-    elif bound is not None and bound < t.impulse_Ns:
-        verdict_text = "the physics rules it out: the LIP-plus-flywheel bound is below the push"
     else:
-        verdict_text = "undecided: no recovery found, and no outer bound rules it out"
+        verdict_text = "unknown: no history was certified, and nothing certifies it out"
     return Claim(
         SECTION,
         f"The 'differs' verdict of §4.2 revisited: can the reconstructed 7-DOF robot recover "
         f"from the thesis's {t.impulse_Ns} N·s lateral push at all?",
         {
-            "kernel (post-push state recoverable)": kernel["recoverable"],
-            "kernel: how": kernel.get("reason") or "found and certified",
+            "post-push state": "in" if kernel["recoverable"] else "unknown",
+            "in: who found the history": kernel.get("finder") or "n/a",
+            **(
+                {} if kernel["recoverable"]
+                else {"unknown: why": kernel.get("reason") or kernel.get("status") or "n/a"}
+            ),
             **{f"{m}, the scenario as it is": outcome(r) for m, r in t.controllers.items()},
         },
         [],
@@ -358,7 +444,7 @@ def claims(n: HowClose, needed) -> list[Claim]:
     return [
         _slices_claim(n.basin),
         *(_push_claim(model, table) for model, table in n.pushes.items()),
-        _thesis_push_claim(n.thesis_push, n.pushes),
+        _thesis_push_claim(n.thesis_push),
     ]
 
 
@@ -379,72 +465,88 @@ def _style(mode: str, colour: str) -> tuple[str, str]:
     return style.colour, style.label or mode
 
 
+VERDICT_COLOURS = {"in": "#a6dba0", "out": "#f4a582", "unknown": "#d9d9d9"}
+
+
 def draw_slices(basin: LimitBasin, path) -> None:
-    """Each slice: the cells each controller recovers (filled markers, one
-    colour per mode, drawn smallest set last) and the kernel's boundary."""
-    from matplotlib.lines import Line2D
+    """Each slice: the verdicts in three colours, and the cells each
+    controller recovers (markers, one colour per mode)."""
+    from matplotlib.patches import Patch
 
     names = list(basin.slices)
-    fig, axes = plt.subplots(1, len(names), figsize=(5.2 * len(names), 4.8), squeeze=False)
+    fig, axes = plt.subplots(1, len(names), figsize=(6.0 * len(names), 5.8), squeeze=False)
     for ax, name in zip(axes[0], names, strict=True):
-        _draw_slice(ax, basin.slices[name])
-        ax.set_title(f"{name}: kernel {basin.kernel_cells[name]} cells", fontsize=10)
-    handles, labels = axes[0][0].get_legend_handles_labels()
-    handles.append(Line2D([], [], color="k", label="kernel boundary (inner approx.)"))
+        entry = basin.slices[name]
+        _draw_slice(ax, entry)
+        ax.set_title(
+            f"{name}: {entry.in_cells} in, {entry.out_cells} out, "
+            f"{entry.unknown_cells} unknown", fontsize=10,
+        )  # fmt: skip
+    handles = [Patch(facecolor=c, edgecolor="0.4", label=v) for v, c in VERDICT_COLOURS.items()]
+    handles += axes[0][0].get_legend_handles_labels()[0]
     fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8)
     fig.tight_layout(rect=(0, 0.07, 1, 1))
     save(fig, path)
 
 
+def _edges(values: np.ndarray) -> np.ndarray:
+    """Cell edges around centres (one value: ±0.5)."""
+    if len(values) == 1:
+        return np.array([values[0] - 0.5, values[0] + 0.5])
+    mid = (values[1:] + values[:-1]) / 2
+    return np.concatenate([[2 * values[0] - mid[0]], mid, [2 * values[-1] - mid[-1]]])
+
+
 def _draw_slice(ax, entry: Slice) -> None:
+    from matplotlib.colors import ListedColormap
+
     a, b = (np.array(axis.values) for axis in entry.axes)
     A, B = np.meshgrid(a, b, indexing="ij")
-    kernel = np.array(entry.kernel, dtype=float)
-    ax.scatter(A, B, s=4, c="0.85")
-    sizes = {"nominal": 60, "capture": 38, "invariance": 18, "qp": 10}
+    order = list(VERDICT_COLOURS)
+    codes = np.array([[order.index(v) for v in row] for row in entry.verdict], dtype=float)
+    ax.pcolormesh(
+        _edges(a), _edges(b), codes.T, cmap=ListedColormap(list(VERDICT_COLOURS.values())),
+        vmin=-0.5, vmax=len(order) - 0.5, edgecolors="white", linewidth=0.3,
+    )  # fmt: skip
+    sizes = {"nominal": 70, "capture": 42, "invariance": 18, "qp": 10}
     # Largest markers first, so every set shows.
     for mode in sorted(entry.recovered, key=lambda m: -sizes.get(m, 20)):
         mask = np.array(entry.recovered[mode], dtype=bool)
         colour, label = _style(mode, "k")
-        ax.scatter(A[mask], B[mask], s=sizes.get(mode, 20), c=colour, label=label, alpha=0.8)
-    trajopt = np.array(entry.source) == "trajopt"
-    ax.scatter(A[trajopt], B[trajopt], s=30, marker="x", c="k", label="optimizer only")
-    missed = np.array(entry.source) == "controller"
-    ax.scatter(A[missed], B[missed], s=30, marker="+", c="r", label="controllers only")
-    if len(a) > 1 and kernel.any() and not kernel.all():
-        ax.contour(A, B, kernel, levels=[0.5], colors="k", linewidths=1.4)
+        ax.scatter(A[mask], B[mask], s=sizes.get(mode, 20), c=colour, label=label, alpha=0.85)
+    helped = (np.array(entry.verdict) == "in") & ~np.array(entry.in_optimizer, dtype=bool)
+    ax.scatter(A[helped], B[helped], s=40, marker="x", c="k",
+               label="in, found from a controller's run")  # fmt: skip
     (xa, ya) = entry.axes
     ax.set_xlabel(f"{xa.name}(0) ({xa.unit})")
     ax.set_ylabel(f"{ya.name}(0) ({ya.unit})")
 
 
-_BOUNDS = {  # field -> (label, colour)
-    "lip_bound_Ns": ("LIP ankle bound m·ω·d", "0.85"),
-    "flywheel_bound_Ns": ("LIP + flywheel bound", "0.65"),
-    "kernel_Ns": ("kernel (inner approx.)", "0.1"),
-}
-
-
 def _push_series(rows: list[PushRow]) -> list[tuple]:
-    """(label, values, colour, hatch) per bar of a direction: the bounds,
-    the kernel, then per mode survived and to rest."""
+    """(label, values, colour, hatch) per bar of a direction: the reduced
+    models' bounds, in and out, then per mode to rest welded and on the
+    ground (no "survived": another criterion)."""
     series = [
-        (label, [getattr(r, key) for r in rows], colour, None)
-        for key, (label, colour) in _BOUNDS.items()
+        ("LIP bound (reduced model)", [r.lip_bound_Ns for r in rows], "0.9", ".."),
+        ("LIP + flywheel (reduced model)", [r.flywheel_bound_Ns for r in rows], "0.75", ".."),
+        ("certified in (kernel)", [r.kernel_Ns for r in rows], VERDICT_COLOURS["in"], None),
+        ("certified out", [r.outer_Ns for r in rows], VERDICT_COLOURS["out"], None),
     ]
     for mode in rows[0].to_rest_Ns:
         colour, name = _style(mode, "0.3")
-        series.append((f"{name}, survived (scenario as it is)",
-                       [r.survived_Ns.get(mode) for r in rows], colour, None))  # fmt: skip
-        series.append((f"{name}, to rest", [r.to_rest_Ns.get(mode) for r in rows], colour, "//"))
+        series.append((f"{name}, to rest, welded", [r.to_rest_Ns.get(mode) for r in rows],
+                       colour, None))  # fmt: skip
+        if any(r.to_rest_ground_Ns for r in rows):
+            series.append((f"{name}, to rest, ground",
+                           [r.to_rest_ground_Ns.get(mode) for r in rows], colour, "//"))  # fmt: skip
     return series
 
 
 def draw_push_table(table: PushTable, path) -> None:
-    """Largest push per direction: bounds, kernel, controllers (bars)."""
+    """Largest push per direction: bounds, in, out, controllers (bars)."""
     rows = table.directions
     series = _push_series(rows)
-    fig, ax = plt.subplots(figsize=(1.6 + 1.9 * len(rows), 4.6))
+    fig, ax = plt.subplots(figsize=(2.4 + 2.4 * len(rows), 5.0))
     width = 0.8 / len(series)
     x = np.arange(len(rows))
     for i, (label, values, colour, hatch) in enumerate(series):
@@ -455,7 +557,8 @@ def draw_push_table(table: PushTable, path) -> None:
     ax.set_xticks(x, [f"{r.angle_deg:g}°" for r in rows])
     ax.set_ylabel("largest impulse (N·s)")
     ax.set_title(f"{table.scenario}: largest push per direction", fontsize=10)
-    ax.legend(fontsize=7, loc="upper right")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    fig.tight_layout()
     save(fig, path)
 
 
