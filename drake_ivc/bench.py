@@ -172,7 +172,9 @@ def ground_benchmark(*, repeats: int = 3, log=print) -> dict:
 SMOKE_DURATION_S = 1.0
 
 
-def run_benchmark(*, repeats: int = 3, basin: bool = True, smoke: bool = False, log=print) -> dict:
+def run_benchmark(
+    *, repeats: int = 3, basin: bool = True, limit: bool = True, smoke: bool = False, log=print
+) -> dict:
     """Every ratio of the bench; ``smoke``: a seconds-long subset (the 2-DOF
     robot once over SMOKE_DURATION_S, and the tapes check), to see that the
     bench runs, not to measure."""
@@ -182,7 +184,7 @@ def run_benchmark(*, repeats: int = 3, basin: bool = True, smoke: bool = False, 
     out: dict = {}
     robots = {"two_dof": BENCH["two_dof"]} if smoke else BENCH
     if smoke:
-        repeats, basin = 1, False
+        repeats, basin, limit = 1, False, False
         robots = {k: Variant(v.scenario, {**v.changes, "duration_s": SMOKE_DURATION_S})
                   for k, v in robots.items()}  # fmt: skip
     # Both sides use the scenario's integrator (fixed-step RK3 at the 1 ms
@@ -238,6 +240,8 @@ def run_benchmark(*, repeats: int = 3, basin: bool = True, smoke: bool = False, 
         del long_run
     if basin:
         out.update(sweep_benchmark(log=log))
+    if limit:
+        out.update(limit_benchmark(log=log))
     out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return out
 
@@ -305,3 +309,25 @@ def sweep_benchmark(*, log=print, old_way: bool = True) -> dict:
         out["basin_speedup_from_reuse"] = old["wall_s"] / new["wall_s"]
         log(f"basin 41x41 rebuilding per run: {old['wall_s']:.1f} s")
     return out
+
+
+def limit_benchmark(*, grid: int = 21, log=print) -> dict:
+    """The 2-DOF's (q2, q̇2) slice of the limit of balance at its default
+    grid, from scratch on every core: wall time and what it left unknown."""
+    from drake_ivc.experiments import robot_registry
+    from drake_ivc.limit.kernel import limit_basin
+
+    scenario = robot_registry.get("two_dof").limit_basin.build()
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory() as folder:
+        basin = limit_basin(
+            scenario, grid=grid, slices=("q2_q2dot",), store=folder, progress=False
+        )
+    wall = time.perf_counter() - start
+    entry = basin["slices"]["q2_q2dot"]
+    log(f"limit slice {grid}x{grid}: {wall:.1f} s, {entry['unknown']} unknown")
+    return {
+        f"limit_slice_{grid}x{grid}_wall_s": wall,
+        f"limit_slice_{grid}x{grid}_unknown_share": entry["unknown"] / grid**2,
+        "limit_workers": os.cpu_count(),
+    }

@@ -96,6 +96,9 @@ def _add_report_commands(sub) -> None:
     bench.add_argument("--repeats", type=int, default=3)
     bench.add_argument("--skip-basin", action="store_true", help="skip the 41x41 basin timing")
     bench.add_argument(
+        "--skip-limit", action="store_true", help="skip the 21x21 limit-of-balance slice timing"
+    )
+    bench.add_argument(
         "--smoke", action="store_true", help="seconds long: the 2-DOF once and the tapes check"
     )
 
@@ -202,6 +205,7 @@ def _cmd_bench(args) -> int:
     result = run_benchmark(
         repeats=args.repeats,
         basin=not args.skip_basin,
+        limit=not args.skip_limit,
         smoke=args.smoke,
         log=(lambda m: print(m, file=sys.stderr)) if args.json else print,
     )
