@@ -14,10 +14,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.math import RollPitchYaw
+from pydrake.multibody.tree import RotationalInertia, SpatialInertia
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (
     Demultiplexer,
+    DiscreteTimeDelay,
+    FirstOrderLowPassFilter,
     LogVectorOutput,
     MatrixGain,
     Multiplexer,
@@ -28,13 +32,38 @@ from drake_ivc import modes
 from drake_ivc.robots.builder import Robot, add_robot
 from drake_ivc.robots.ground import actuation_selector, joint_selector, settled_pose
 from drake_ivc.robots.sole import SolePolygon
-from drake_ivc.scenario import JointVectors, Scenario, bind, torque_limits
+from drake_ivc.scenario import (
+    JointVectors,
+    LinkError,
+    Scenario,
+    bind,
+    link_errors,
+    q_bias,
+    torque_limits,
+)
 from drake_ivc.systems.foot_sensor import FootSensor
 from drake_ivc.systems.nominal import NominalController
 from drake_ivc.systems.pusher import Pusher
 from drake_ivc.systems.reference import SineReference
 from drake_ivc.systems.switch import QP_FILTERS, Diagnostics, InvarianceSwitch, SwitchConfig
+from drake_ivc.systems.uncertainty import SampleHold, WeldReactionCop, weld_to_world
 from drake_ivc.systems.zmp import ZmpEstimator
+
+# SampleHold streams: the state's noise and the torque's, apart for one seed.
+_STATE_STREAM, _TORQUE_STREAM = 0, 1
+
+
+@dataclass
+class Sensing:
+    """The estimated-state path's systems (docs/method.md §14), None where a
+    level does not use them."""
+
+    state_hold: SampleHold  # x̂_k = x(t_{k−d}) + b + noise
+    torque_hold: SampleHold  # τ held over the period, + noise
+    measurement_delay: object = None  # DiscreteTimeDelay: d periods as read at t_k
+    actuation_delay: object = None  # DiscreteTimeDelay: a periods
+    torque_lag: object = None  # FirstOrderLowPassFilter
+    tau_commanded_port: object = None  # the held torque's input (τ_k, limited)
 
 
 @dataclass
@@ -54,7 +83,15 @@ class BalanceDiagram:
     structure: str  # structure_key() of the scenarios it serves
     tau_max: np.ndarray | None = None  # the torque limits applied (velocity order), N·m
     foot_sensor: object = None  # on the ground: the FootSensor
-    state_port: object = None  # the joints' (q, v) in the diagram
+    state_port: object = None  # the joints' true (q, v) in the diagram
+    # The estimated-state path (scenario.uncertainty active), else None.
+    sensing: Sensing | None = None
+
+    @property
+    def decides_at_instant(self) -> bool:
+        """The switch's outputs are the decision of t_k itself (a discrete
+        plant, or the held τ of the estimated path), not of t_{k−1}."""
+        return self.sim_plant.time_step() > 0 or self.sensing is not None
 
     @property
     def plant(self):
@@ -96,18 +133,69 @@ class BalanceDiagram:
             sim.SetPositions(sim_context, joints.q0)
             sim.SetVelocities(sim_context, joints.v0)
             return joints
-        # On the ground: the joints as asked, the foot settled under them
-        # (sunk and turned as its contact springs carry the weight with the
-        # centre of pressure at the ZMP of the first decision: not dropped).
-        robot = self.robot
         S = joint_selector(sim, self.plant)
         x = sim.GetPositionsAndVelocities(sim_context)
         x = x + S.T @ (np.concatenate([joints.q0, joints.v0]) - S @ x)
         sim.SetPositionsAndVelocities(sim_context, x)
-        foot = sim.GetBodyByName(robot.stance_foot_body)
+        robot = self.robot
         if robot.foot_inertia is not None:
+            foot = sim.GetBodyByName(robot.stance_foot_body)
             foot.SetSpatialInertiaInBodyFrame(sim_context, robot.foot_inertia)
-        first = Diagnostics(self.switch.GetOutputPort("diagnostics").Eval(mine(self.switch)))
+        if self.sensing is not None:
+            apply_link_errors(sim, sim_context, link_errors(scenario, sim))
+            self._configure_sensing(root_context, scenario, joints)
+        if robot.on_ground:
+            self._settle_foot(root_context, scenario)
+        if self.sensing is not None:
+            self._configure_actuation(root_context)
+        return joints
+
+    def _configure_sensing(self, root_context, scenario: Scenario, joints: JointVectors):
+        """The state's noise and bias, and the measurement delay's buffer
+        full of the initial state (the robot was there before t = 0)."""
+        sensing, u = self.sensing, scenario.uncertainty
+        nv = self.plant.num_velocities()
+        bias = np.concatenate([q_bias(scenario, self.plant), np.zeros(nv)])
+        sigma = np.repeat(np.radians([u.q_noise_deg, u.qdot_noise_deg_s]), nv)
+        hold = sensing.state_hold
+        hold.set_noise(hold.GetMyMutableContextFromRoot(root_context), bias=bias, sigma=sigma,
+                       seed=u.seed)  # fmt: skip
+        x0 = np.concatenate([joints.q0, joints.v0])
+        if sensing.measurement_delay is not None:
+            delay_context = sensing.measurement_delay.GetMyMutableContextFromRoot(root_context)
+            size = delay_context.get_discrete_state_vector().size()
+            delay_context.SetDiscreteState(np.tile(x0, size // len(x0)))
+        sensing.torque_hold.set_noise(
+            sensing.torque_hold.GetMyMutableContextFromRoot(root_context),
+            bias=0.0, sigma=u.torque_noise_Nm, seed=u.seed,
+        )  # fmt: skip
+
+    def _configure_actuation(self, root_context):
+        """The actuation delay's buffer, the held τ and the lag's output at
+        the first decision's torque (as if the robot had been holding it)."""
+        sensing = self.sensing
+        tau_0 = sensing.tau_commanded_port.Eval(
+            sensing.tau_commanded_port.get_system().GetMyContextFromRoot(root_context)
+        ).copy()
+        if sensing.actuation_delay is not None:
+            delay_context = sensing.actuation_delay.GetMyMutableContextFromRoot(root_context)
+            size = delay_context.get_discrete_state_vector().size()
+            delay_context.SetDiscreteState(np.tile(tau_0, size // len(tau_0)))
+        hold = sensing.torque_hold
+        hold.set_held(hold.GetMyMutableContextFromRoot(root_context), tau_0)
+        if sensing.torque_lag is not None:
+            lag = sensing.torque_lag
+            lag.set_initial_output_value(lag.GetMyMutableContextFromRoot(root_context), tau_0)
+
+    def _settle_foot(self, root_context, scenario: Scenario):
+        """On the ground: the joints as asked, the foot settled under them
+        (sunk and turned as its contact springs carry the weight with the
+        centre of pressure at the ZMP of the first decision: not dropped)."""
+        robot, sim = self.robot, self.sim_plant
+        sim_context = sim.GetMyMutableContextFromRoot(root_context)
+        foot = sim.GetBodyByName(robot.stance_foot_body)
+        switch_context = self.switch.GetMyContextFromRoot(root_context)
+        first = Diagnostics(self.switch.GetOutputPort("diagnostics").Eval(switch_context))
         p_WCop = np.array([first.zmp_x, first.zmp_y])
         if not np.all(np.isfinite(p_WCop)):
             p_WCop = sim.CalcCenterOfMassPositionInWorld(sim_context)[:2]
@@ -117,7 +205,6 @@ class BalanceDiagram:
             stiffness=robot.contact_stiffness,
         )  # fmt: skip
         sim.SetFreeBodyPose(sim_context, foot, X_WF)
-        return joints
 
 
 def structure_key(scenario: Scenario) -> str:
@@ -144,8 +231,61 @@ def structure_key(scenario: Scenario) -> str:
             r.time_step_s,
             r.friction,
             [(p.body, p.time_s, p.duration_s) for p in scenario.pushes],
+            # Only when active, so that every other key stays as it was.
+            *([_uncertainty_structure(scenario)] if scenario.uncertainty.active else []),
         ]
     )
+
+
+def _uncertainty_structure(scenario: Scenario) -> list:
+    """The estimated-state path's structure: its delays (buffers of state),
+    the lag's time constant, the real ground's tilt and friction (the plant's
+    gravity and contact geometry). Masses, noise, bias and seeds are set per
+    run."""
+    u = scenario.uncertainty
+    return [
+        "uncertainty",
+        u.delay_periods,
+        u.actuation_delay_periods,
+        u.torque_lag_s,
+        u.ground_tilt_deg,
+        u.friction,
+    ]
+
+
+def true_gravity(scenario: Scenario) -> np.ndarray:
+    """The simulated plant's gravity: the scenario's, in the frame of a ground
+    tilted by uncertainty.ground_tilt_deg (about x, then y)."""
+    roll, pitch = np.radians(scenario.uncertainty.ground_tilt_deg)
+    R_WG = RollPitchYaw(roll, pitch, 0.0).ToRotationMatrix().matrix()
+    return R_WG.T @ np.asarray(scenario.gravity, dtype=float)
+
+
+def apply_link_errors(plant, context, errors: list[LinkError]) -> None:
+    """Each link's mass, rotational inertia about its CoM and CoM, as the
+    errors say, in ``context`` (the simulated plant's: one diagram serves
+    every draw), from the values the context holds."""
+    for error in errors:
+        if error.neutral:
+            continue
+        body = plant.GetBodyByName(error.link)
+        M_BBo_B = body.CalcSpatialInertiaInBodyFrame(context)
+        mass = M_BBo_B.get_mass()
+        if not mass > 0:
+            continue
+        p_BoBcm_B = M_BBo_B.get_com()
+        I_BBcm_B = (
+            mass * M_BBo_B.get_unit_inertia().ShiftToCenterOfMass(p_BoBcm_B).CopyToFullMatrix3()
+        )
+        I_scaled = error.mass_scale * error.inertia_scale * I_BBcm_B
+        body.SetSpatialInertiaInBodyFrame(
+            context,
+            SpatialInertia.MakeFromCentralInertia(
+                error.mass_scale * mass,
+                p_BoBcm_B + np.asarray(error.com_shift_m),
+                RotationalInertia(*np.diag(I_scaled), *I_scaled[[0, 0, 1], [1, 2, 2]]),
+            ),
+        )
 
 
 def _switch_config(c, joints: JointVectors) -> SwitchConfig:
@@ -177,11 +317,13 @@ def _add_reference(builder, joints: JointVectors):
     return reference, split
 
 
-def _add_computed_torque(builder, robot: Robot, state_port, u_port, tau_max):
+def _add_computed_torque(builder, robot: Robot, state_port, u_port, tau_max, sensing=None):
     """τ = M(q) u + n(q, q̇) for the held u, on the controller's joint-space
     plant, saturated at ±τ_max where limits apply (Drake's continuous plant
     would clamp at an actuator's limit, but the ones built here are
-    unlimited); returns the commanded and the applied τ ports."""
+    unlimited); returns the commanded and the applied τ ports. With
+    ``sensing`` (a dict of _add_actuation's keywords) τ goes through the
+    actuators of the estimated-state path; returns their Sensing too."""
     plant = robot.plant
     computed_torque = builder.AddNamedSystem("computed_torque", InverseDynamics(plant))
     builder.Connect(state_port, computed_torque.get_input_port_estimated_state())
@@ -191,8 +333,75 @@ def _add_computed_torque(builder, robot: Robot, state_port, u_port, tau_max):
         saturation = builder.AddNamedSystem("torque_limits", Saturation(-tau_max, tau_max))
         builder.Connect(tau_port, saturation.get_input_port())
         tau_port = saturation.get_output_port()
-    connect_actuation(builder, robot.sim_plant, tau_port, joint_plant=plant)
-    return commanded, tau_port
+    if sensing is None:
+        connect_actuation(builder, robot.sim_plant, tau_port, joint_plant=plant)
+        return commanded, tau_port
+    actuators = _add_actuation(builder, robot, tau_port, **sensing)
+    return commanded, tau_port, actuators
+
+
+def _add_sensing(builder, state_port, *, size, period_s, delay_periods):
+    """x̂_k = x(t_{k−d}) + b + noise, sampled at t_k and held: a
+    DiscreteTimeDelay (of d − 1 updates: its output after the update at
+    t_{k−1}, which a reader updating at t_k sees, is x(t_{k−d})) and a
+    transparent SampleHold (noise and bias per run)."""
+    source, delay = state_port, None
+    if delay_periods > 0:
+        delay = builder.AddNamedSystem(
+            "measurement_delay", DiscreteTimeDelay(period_s, delay_periods - 1, size)
+        )
+        builder.Connect(state_port, delay.get_input_port())
+        source = delay.get_output_port()
+    hold = builder.AddNamedSystem(
+        "state_estimate",
+        SampleHold(size=size, period_s=period_s, stream=_STATE_STREAM, transparent=True),
+    )
+    builder.Connect(source, hold.GetInputPort("u"))
+    return hold, delay
+
+
+def _add_actuation(
+    builder, robot: Robot, tau_port, *, state_hold, measurement_delay, period_s,
+    actuation_delay_periods, torque_lag_s,
+) -> Sensing:  # fmt: skip
+    """τ_k held over [t_k, t_{k+1}) (a SampleHold with the torque's noise),
+    delayed by a periods (a DiscreteTimeDelay of a − 1 updates, as in
+    _add_sensing) and lagged (Drake's
+    FirstOrderLowPassFilter), to the simulated plant. The hold is
+    transparent for a plant that steps at t_k itself (it reads τ_k there);
+    a continuous plant, or the lag's continuous state, reads it after the
+    update at t_k, so it is the stored sample alone."""
+    nv = robot.plant.num_velocities()
+    sim = robot.sim_plant
+    source, delay, lag = tau_port, None, None
+    if actuation_delay_periods > 0:
+        delay = builder.AddNamedSystem(
+            "actuation_delay", DiscreteTimeDelay(period_s, actuation_delay_periods - 1, nv)
+        )
+        builder.Connect(tau_port, delay.get_input_port())
+        source = delay.get_output_port()
+    hold = builder.AddNamedSystem(
+        "torque_hold",
+        SampleHold(
+            size=nv, period_s=period_s, stream=_TORQUE_STREAM,
+            transparent=sim.time_step() > 0 and not torque_lag_s > 0,
+        ),
+    )  # fmt: skip
+    builder.Connect(source, hold.GetInputPort("u"))
+    applied = hold.GetOutputPort("y")
+    if torque_lag_s > 0:
+        lag = builder.AddNamedSystem("torque_lag", FirstOrderLowPassFilter(torque_lag_s, nv))
+        builder.Connect(applied, lag.get_input_port())
+        applied = lag.get_output_port()
+    connect_actuation(builder, sim, applied, joint_plant=robot.plant)
+    return Sensing(
+        state_hold=state_hold,
+        torque_hold=hold,
+        measurement_delay=measurement_delay,
+        actuation_delay=delay,
+        torque_lag=lag,
+        tau_commanded_port=tau_port,
+    )
 
 
 def connect_actuation(builder, plant, tau_port, *, joint_plant=None) -> None:
@@ -280,7 +489,8 @@ def _add_controller(
             config=config,
             period_s=c.period_s,
             tau_max=tau_max,
-            discrete_plant=robot.sim_plant.time_step() > 0,
+            # The estimated path holds τ of t_k: the decision of t_k itself.
+            discrete_plant=robot.sim_plant.time_step() > 0 or scenario.uncertainty.active,
             contact=contact,
             gravity=zmp_model.gravity if capture else None,
         ),
@@ -317,18 +527,46 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
     """Plant + reference + nominal controller + ZMP estimator + invariance
     switch + computed torque + pusher, with loggers at the control period."""
     builder = DiagramBuilder()
-    robot = add_robot(builder, robot=scenario.robot, gravity=scenario.gravity)
+    u = scenario.uncertainty
+    estimated = u.active
+    if not estimated:
+        robot = add_robot(builder, robot=scenario.robot, gravity=scenario.gravity)
+    else:
+        robot = add_robot(
+            builder, robot=scenario.robot, gravity=scenario.gravity,
+            sim_gravity=true_gravity(scenario), sim_friction=u.friction or None,
+            controller_copy=True,
+        )  # fmt: skip
     plant, sim = robot.plant, robot.sim_plant
     joints = bind(scenario, plant)
     state_port = _joint_state_port(builder, robot)
+    controller_state_port = state_port
+    period_s = scenario.controller.period_s
+    if estimated:
+        link_errors(scenario, sim)  # its link names, before anything runs
+        state_hold, measurement_delay = _add_sensing(
+            builder, state_port, size=2 * plant.num_velocities(), period_s=period_s,
+            delay_periods=u.delay_periods,
+        )  # fmt: skip
+        controller_state_port = state_hold.GetOutputPort("y")
     reference, split = _add_reference(builder, joints)
     tau_max = torque_limits(scenario, plant, robot.effort_limits)
     nominal, switch = _add_controller(
-        builder, robot, state_port, joints, scenario, split, tau_max=tau_max
+        builder, robot, controller_state_port, joints, scenario, split, tau_max=tau_max
     )
-    tau_port, tau_applied_port = _add_computed_torque(
-        builder, robot, state_port, switch.GetOutputPort("u"), tau_max
-    )
+    sensing = None
+    if not estimated:
+        tau_port, tau_applied_port = _add_computed_torque(
+            builder, robot, state_port, switch.GetOutputPort("u"), tau_max
+        )
+    else:
+        tau_port, tau_applied_port, sensing = _add_computed_torque(
+            builder, robot, controller_state_port, switch.GetOutputPort("u"), tau_max,
+            sensing=dict(
+                state_hold=state_hold, measurement_delay=measurement_delay, period_s=period_s,
+                actuation_delay_periods=u.actuation_delay_periods, torque_lag_s=u.torque_lag_s,
+            ),
+        )  # fmt: skip
 
     pusher = builder.AddNamedSystem("pusher", Pusher(plant=sim, pushes=scenario.pushes))
     builder.Connect(
@@ -359,6 +597,8 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
         groups["state_side"]["foot"] = foot_sensor.GetOutputPort("reading")
         # The floating plant's whole state (the foot's pose too), for replays.
         groups["state_side"]["x_sim"] = sim.get_state_output_port()
+    if sensing is not None:
+        _log_sensing(builder, robot, sensing, groups)
     loggers = _add_loggers(builder, groups, scenario.controller.period_s)
     diagram = builder.Build()
     diagram.set_name("invariance_controlled_balance")
@@ -374,7 +614,31 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
         tau_max=tau_max,
         foot_sensor=foot_sensor,
         state_port=state_port,
+        sensing=sensing,
     )
+
+
+def _log_sensing(builder, robot: Robot, sensing: Sensing, groups: dict) -> None:
+    """The estimated path's signals: x̂_k (as the controller read it at t_k),
+    the torque reaching the plant at t_k (the lag's output, or the held
+    sample), and, welded, the plant's own CoP at the weld; a continuous
+    plant's at t_k is under the torque held over [t_{k−1}, t_k), so it is
+    logged apart ("plant_side", shifted by one step in simulation.py)."""
+    state_side = groups["state_side"]
+    state_side["x_estimated"] = sensing.state_hold.GetOutputPort("y")
+    if sensing.torque_lag is not None:
+        state_side["tau_plant"] = sensing.torque_lag.get_output_port()
+    else:
+        state_side["tau_plant"] = sensing.torque_hold.GetOutputPort("sample")
+    if robot.on_ground:
+        return
+    sim = robot.sim_plant
+    cop = builder.AddNamedSystem(
+        "weld_reaction_cop",
+        WeldReactionCop(plant=sim, weld=weld_to_world(sim, robot.stance_foot_body)),
+    )
+    builder.Connect(sim.get_reaction_forces_output_port(), cop.GetInputPort("reaction_forces"))
+    groups["plant_side"] = {"p_WCop_true": cop.GetOutputPort("p_WCop")}
 
 
 def _joint_state_port(builder, robot: Robot):
@@ -382,9 +646,10 @@ def _joint_state_port(builder, robot: Robot):
     on the ground, selected out of the floating plant's (a C++ MatrixGain)."""
     if robot.sim_plant is robot.plant:
         return robot.plant.get_state_output_port()
-    select = builder.AddNamedSystem(
-        "joint_state", MatrixGain(joint_selector(robot.sim_plant, robot.plant))
-    )
+    S = joint_selector(robot.sim_plant, robot.plant)
+    if S.shape[0] == S.shape[1] and np.array_equal(S, np.eye(len(S))):
+        return robot.sim_plant.get_state_output_port()  # a welded copy, same order
+    select = builder.AddNamedSystem("joint_state", MatrixGain(S))
     builder.Connect(robot.sim_plant.get_state_output_port(), select.get_input_port())
     return select.get_output_port()
 

@@ -13,7 +13,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from drake_ivc.diagram import BalanceDiagram, build_diagram
 from drake_ivc.errors import ScenarioError
-from drake_ivc.scenario import JointVectors, Scenario
+from drake_ivc.scenario import JointVectors, Scenario, q_bias
 from drake_ivc.systems.fall_monitor import FallMonitor, FootRule, Outcome, SettleRule
 from drake_ivc.systems.foot_sensor import FootReading
 from drake_ivc.systems.switch import MODE_NOMINAL, MODE_POINT, Diagnostics
@@ -48,11 +48,18 @@ def _aligned_logs(balance: BalanceDiagram, context) -> dict[str, np.ndarray]:
     times = state_log.sample_times()
     K = len(times) - 1  # the last sample has no decision logged after it
     nv = balance.plant.num_velocities()
-    lag = 0 if balance.sim_plant.time_step() > 0 else 1
+    lag = 0 if balance.decides_at_instant else 1
     a = state_log.data()[:, :K].T
     b = decision_logger.FindLog(context).data()[:, lag : K + lag].T
     raw = {name: a[:, sl] for name, sl in state_slices.items()}
     raw.update({name: b[:, sl] for name, sl in decision_slices.items()})
+    if "plant_side" in balance.loggers:
+        # A continuous plant's reaction at t_{k+1} is under the torque held
+        # over [t_k, t_{k+1}): the end of step k's hold.
+        plant_logger, plant_slices = balance.loggers["plant_side"]
+        shift = 0 if balance.sim_plant.time_step() > 0 else 1
+        c = plant_logger.FindLog(context).data()[:, shift : K + shift].T
+        raw.update({name: c[:, sl] for name, sl in plant_slices.items()})
     logs = {"t": times[:K]}
     if "foot" in state_slices:
         logs["foot"] = raw["foot"]
@@ -74,7 +81,37 @@ def _aligned_logs(balance: BalanceDiagram, context) -> dict[str, np.ndarray]:
     logs["singular_fallback"] = d.singular.astype(bool)
     logs["foot_unloaded"] = d.unloaded.astype(bool)
     logs["qp_infeasible"] = d.infeasible.astype(bool)
+    if "x_estimated" in raw:
+        logs["q_estimated"] = raw["x_estimated"][:, :nv]
+        logs["qdot_estimated"] = raw["x_estimated"][:, nv:]
+        logs["tau_plant"] = raw["tau_plant"]
+    if "p_WCop_true" in raw:
+        logs["zmp_true"] = raw["p_WCop_true"][:, :2]
     return logs
+
+
+def _true_zmp(balance: BalanceDiagram, scenario: Scenario, logs) -> None:
+    """Under uncertainty, the ZMP the controller reports is its belief: the
+    true one is the plant's own CoP (welded: at the weld, logged; on the
+    ground: the contact CoP over the steps in contact), judged against the
+    real sole (moved by uncertainty.sole_offset_m). Adds zmp_true and
+    max_h_true (NaN where there is none) to the logs."""
+    if "foot" in logs:
+        foot = FootReading(logs["foot"].T)
+        cop = np.column_stack([foot.cop_x, foot.cop_y])
+        contact = np.asarray(foot.normal_force_N) > CONTACT_FORCE_MIN_N
+        logs["zmp_true"] = np.where(contact[:, None], cop, np.nan)
+    p = logs["zmp_true"]
+    # The sole's offset, from the foot's frame into the world (the foot level).
+    X_WF = balance.plant.GetBodyByName(balance.robot.stance_foot_body).EvalPoseInWorld(
+        balance.plant.CreateDefaultContext()
+    )
+    offset_W = X_WF.rotation().matrix()[:2, :2] @ np.asarray(scenario.uncertainty.sole_offset_m)
+    finite = np.all(np.isfinite(p), axis=1)
+    h = np.full(len(p), np.nan)
+    if finite.any():
+        h[finite] = np.max(balance.sole.h(p[finite] - offset_W), axis=1)
+    logs["max_h_true"] = h
 
 
 def _apply_torque_limits(balance: BalanceDiagram, scenario: Scenario, logs) -> int:
@@ -90,8 +127,10 @@ def _apply_torque_limits(balance: BalanceDiagram, scenario: Scenario, logs) -> i
     zmp_model = balance.robot.zmp_model(scenario.zmp.method)
     sole = balance.sole
     limited = 0
+    # The state the controller computed τ from (its estimate, if any).
+    q, qdot = logs.get("q_estimated", logs["q"]), logs.get("qdot_estimated", logs["qdot"])
     for k in range(len(logs["t"])):
-        plant.SetPositionsAndVelocities(context, np.concatenate([logs["q"][k], logs["qdot"][k]]))
+        plant.SetPositionsAndVelocities(context, np.concatenate([q[k], qdot[k]]))
         M = plant.CalcMassMatrix(context)
         n = plant.CalcBiasTerm(context) - plant.CalcGravityGeneralizedForces(context)
         tau_cmd = M @ logs["u"][k] + n
@@ -101,7 +140,7 @@ def _apply_torque_limits(balance: BalanceDiagram, scenario: Scenario, logs) -> i
         tau = np.clip(tau_cmd, -tau_max, tau_max)
         limited += 1
         u_applied = logs["u"][k] + np.linalg.solve(M, tau - tau_cmd)
-        zmp_map = zmp_model.calc(np.concatenate([logs["q"][k], logs["qdot"][k]]))
+        zmp_map = zmp_model.calc(np.concatenate([q[k], qdot[k]]))
         p = zmp_map.zmp(u_applied)
         logs["zmp_applied"][k] = p
         logs["max_h_applied"][k] = float(np.max(sole.h(p)))
@@ -199,6 +238,8 @@ def simulate(scenario: Scenario, *, balance: BalanceDiagram | None = None) -> Si
     logs = _aligned_logs(balance, context)
     # The applied ZMP where the torque limits cut the command, before the summary.
     torque_limited_steps = _apply_torque_limits(balance, scenario, logs)
+    if balance.sensing is not None:
+        _true_zmp(balance, scenario, logs)
     summary = summarize(
         scenario=scenario,
         logs=logs,
@@ -228,6 +269,8 @@ def simulate(scenario: Scenario, *, balance: BalanceDiagram | None = None) -> Si
         "locked_joints": balance.robot.locked_joints,
         "stance_foot": balance.robot.sole_frame,
     }
+    if balance.sensing is not None:
+        details["uncertainty"] = uncertainty_details(balance, scenario, context, logs)
     return SimulationResult(
         logs=logs,
         summary=summary,
@@ -236,6 +279,54 @@ def simulate(scenario: Scenario, *, balance: BalanceDiagram | None = None) -> Si
         details=details,
         joints=joints,
     )
+
+
+def uncertainty_details(balance: BalanceDiagram, scenario: Scenario, root_context, logs) -> dict:
+    """What the estimated-state path applied (read back from the run's
+    Context where it lives there: each link's mass, CoM and inertia), and
+    the controller's belief beside the truth."""
+    from pydrake.multibody.tree import BodyIndex
+
+    u = scenario.uncertainty
+    sim = balance.sim_plant
+    sim_context = sim.GetMyContextFromRoot(root_context)
+    nominal = sim.CreateDefaultContext()
+    links = []
+    for i in range(1, sim.num_bodies()):
+        body = sim.get_body(BodyIndex(i))
+        M0, M = (body.CalcSpatialInertiaInBodyFrame(c) for c in (nominal, sim_context))
+        if not M0.get_mass() > 0 and not M.get_mass() > 0:
+            continue
+        links.append(
+            {
+                "link": body.name(),
+                "mass_kg": M.get_mass(),
+                "nominal_mass_kg": M0.get_mass(),
+                "p_BoBcm_B": M.get_com().tolist(),
+                "nominal_p_BoBcm_B": M0.get_com().tolist(),
+                "I_BBo_B": M.CalcRotationalInertia().CopyToFullMatrix3().tolist(),
+                "nominal_I_BBo_B": M0.CalcRotationalInertia().CopyToFullMatrix3().tolist(),
+            }
+        )
+    max_h = np.where(logs["foot_unloaded"], np.nan, logs["max_h_applied"])
+    outside = np.flatnonzero(max_h > ZMP_EXIT_TOLERANCE_M)
+    gap = np.linalg.norm(logs["zmp_true"] - logs["zmp_applied"], axis=1)
+    return {
+        "errors": u.errors_given(),
+        "block": asdict(u),  # as given (maps by name), the delays in control periods
+        "links": links,
+        "q_bias_rad": q_bias(scenario, balance.plant).tolist(),
+        "gravity_sim": sim.gravity_field().gravity_vector().tolist(),
+        "gravity_controller": balance.plant.gravity_field().gravity_vector().tolist(),
+        "friction_sim": u.friction or scenario.robot.friction,
+        "sole_offset_m": list(u.sole_offset_m),
+        "seed": u.seed,
+        # The controller's belief: its ZMP of the applied u against its sole.
+        "belief_zmp_left_sole": bool(len(outside)),
+        "belief_max_zmp_violation_m": float(np.nanmax(max_h)) if np.isfinite(max_h).any() else None,
+        # The truth against the belief, over the steps with both.
+        "max_true_zmp_error_m": float(np.nanmax(gap)) if np.isfinite(gap).any() else None,
+    }
 
 
 def joint_names(plant) -> list[str]:
@@ -279,7 +370,8 @@ def summarize(
     """The run's summary (the keys of ``drake-ivc run --json``)."""
     t = logs["t"]
     # Unloaded steps (D ≤ 0) have no ZMP; they end the run as foot_unloaded.
-    max_h = np.where(logs["foot_unloaded"], np.nan, logs["max_h_applied"])
+    # Under uncertainty the truth counts, not the controller's belief.
+    max_h = np.where(logs["foot_unloaded"], np.nan, logs.get("max_h_true", logs["max_h_applied"]))
     outside = np.flatnonzero(max_h > ZMP_EXIT_TOLERANCE_M)
     mode = logs["mode"]
     tau = logs["tau"]

@@ -126,9 +126,16 @@ def sole_in_world(plant, stance_foot_body: str, vertices_F) -> np.ndarray:
     return (X_WF @ p_FV.T)[:2].T
 
 
-def add_robot(builder, *, robot, gravity) -> Robot:
+def add_robot(
+    builder, *, robot, gravity, sim_gravity=None, sim_friction=None, controller_copy=False
+) -> Robot:
     """Parses ``robot`` (a scenario RobotConfig) once into a continuous plant
-    in ``builder``, with the given gravity vector (m/s²). A floating-base
+    in ``builder``, with the given gravity vector (m/s²). The simulated plant
+    may differ from the controller's model (docs/method.md §14): its gravity
+    ``sim_gravity`` (a tilted ground), its sole's friction ``sim_friction``;
+    ``controller_copy`` gives a welded run a controller's plant of its own
+    (a copy, whose parameters the simulated plant's Context can leave
+    behind), as the ground always has. A floating-base
     model (a published URDF) has its stance foot welded flat on the ground
     and an actuator added on every joint without one; robot–robot contact
     is filtered; an empty ``robot.sole_polygon`` takes the sole from the
@@ -162,7 +169,7 @@ def add_robot(builder, *, robot, gravity) -> Robot:
         )
         stiffness, sole_points = add_ground_contact(
             plant, scene_graph, foot_bodies, sole_F=sole_F, total_mass=mass, gravity=gravity,
-            friction=robot.friction, sole_z=stand.sole_z, sole_body=foot,
+            friction=sim_friction or robot.friction, sole_z=stand.sole_z, sole_body=foot,
         )  # fmt: skip
         if sole_points is not None:  # spheres at the sole's vertices
             stand.contact_points_F = sole_points
@@ -175,13 +182,20 @@ def add_robot(builder, *, robot, gravity) -> Robot:
     # Drake's continuous plant would clamp (q̈ = u broken): none kept.
     plant.RemoveAllJointActuatorEffortLimits()
     filter_self_collisions(plant, scene_graph, parsed.instance)
-    plant.mutable_gravity_field().set_gravity_vector(np.asarray(gravity, dtype=float))
+    g_sim = gravity if sim_gravity is None else sim_gravity
+    plant.mutable_gravity_field().set_gravity_vector(np.asarray(g_sim, dtype=float))
     plant.Finalize()
     if ground:
-        control = copy_tree(plant, stance_foot_body=foot.name(), weld_foot=True, X_WF=X_WF)
+        control = copy_tree(
+            plant, stance_foot_body=foot.name(), weld_foot=True, X_WF=X_WF, gravity=gravity
+        )
     else:
-        control = plant
         check_fixed_base(plant, model_file=robot.model_file, stance_foot_body=foot.name())
+        control = plant
+        if controller_copy:
+            control = copy_tree(
+                plant, stance_foot_body=foot.name(), weld_foot=True, gravity=gravity
+            )
     p_WAnkle = ankle_position(control, control.CreateDefaultContext(), foot.name())
     vertices_W = sole_in_world(control, foot.name(), sole_F)
     sole = SolePolygon(vertices=vertices_W, p_WAnkle_xy=p_WAnkle[:2])

@@ -4,6 +4,7 @@ bodies, frames and joints as the simulated plant (docs/method.md §2)."""
 
 from __future__ import annotations
 
+import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import (
     BodyIndex,
@@ -47,9 +48,11 @@ def _joint_copy(joint, frame_on_parent, frame_on_child):
     return twin
 
 
-def copy_tree(plant, *, stance_foot_body: str, weld_foot: bool, X_WF=None) -> MultibodyPlant:
+def copy_tree(
+    plant, *, stance_foot_body: str, weld_foot: bool, X_WF=None, gravity=None
+) -> MultibodyPlant:
     """A new continuous MultibodyPlant with the (finalized) plant's bodies,
-    inertias, joints and gravity, and no geometry.
+    inertias, joints and gravity (or ``gravity``, m/s²), and no geometry.
 
     The joint between the stance foot and the world (a weld, or the floating
     joint of a plant on the ground) is dropped; with ``weld_foot`` the foot
@@ -101,6 +104,7 @@ def copy_tree(plant, *, stance_foot_body: str, weld_foot: bool, X_WF=None) -> Mu
                 bodies[foot.index()].body_frame(),
             )
         )
-    copy.mutable_gravity_field().set_gravity_vector(plant.gravity_field().gravity_vector())
+    g = plant.gravity_field().gravity_vector() if gravity is None else gravity
+    copy.mutable_gravity_field().set_gravity_vector(np.asarray(g, dtype=float))
     copy.Finalize()
     return copy

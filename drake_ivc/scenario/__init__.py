@@ -13,7 +13,15 @@ By job: ``schema`` (the dataclasses and each field's range), ``checks``,
 provenance's import closure follows them.
 """
 
-from drake_ivc.scenario.binding import JointVectors, bind, check_push_bodies, torque_limits
+from drake_ivc.scenario.binding import (
+    JointVectors,
+    LinkError,
+    bind,
+    check_push_bodies,
+    link_errors,
+    q_bias,
+    torque_limits,
+)
 from drake_ivc.scenario.checks import check
 from drake_ivc.scenario.data import dump_scenario, scenario_from_data, scenario_to_data
 from drake_ivc.scenario.loading import apply_override, builtin_scenarios, load_scenario, vary
@@ -29,6 +37,7 @@ from drake_ivc.scenario.schema import (
     ReferenceConfig,
     RobotConfig,
     Scenario,
+    UncertaintyConfig,
     ZmpConfig,
 )
 
@@ -39,18 +48,22 @@ __all__ = [
     "TORQUE_LIMITS",
     "ControllerConfig",
     "JointVectors",
+    "LinkError",
     "LimitConfig",
     "PerJoint",
     "PushConfig",
     "ReferenceConfig",
     "RobotConfig",
     "Scenario",
+    "UncertaintyConfig",
     "ZmpConfig",
     "apply_override",
     "bind",
     "builtin_scenarios",
     "check",
     "check_push_bodies",
+    "link_errors",
+    "q_bias",
     "dump_scenario",
     "load_scenario",
     "scenario_from_data",

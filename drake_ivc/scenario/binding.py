@@ -176,3 +176,58 @@ def check_push_bodies(pushes, plant) -> None:
                 f"pushes[{k}]: body {push.body!r} is welded to the world; a push there "
                 "would do nothing"
             )
+
+
+@dataclass(frozen=True)
+class LinkError:
+    """uncertainty's model error of one link of the simulated plant."""
+
+    link: str
+    mass_scale: float
+    inertia_scale: float
+    com_shift_m: tuple[float, float, float]  # in the link's frame
+
+    @property
+    def neutral(self) -> bool:
+        return self.mass_scale == 1.0 and self.inertia_scale == 1.0 and not any(self.com_shift_m)
+
+
+def link_errors(scenario: Scenario, plant) -> list[LinkError]:
+    """The uncertainty block's mass_scale, inertia_scale and com_shift_m for
+    every body of ``plant`` (the simulated one) but the world, in body
+    order: a number (vector) for every link, or a map by link name (a name
+    the model lacks is refused with a did-you-mean)."""
+    from pydrake.multibody.tree import BodyIndex
+
+    u = scenario.uncertainty
+    names = [plant.get_body(BodyIndex(i)).name() for i in range(1, plant.num_bodies())]
+    for key in ("mass_scale", "inertia_scale", "com_shift_m"):
+        value = getattr(u, key)
+        for link in value if isinstance(value, dict) else ():
+            if link not in names:
+                raise ScenarioError(
+                    f"uncertainty.{key}: the model has no link {link!r}"
+                    f"{did_you_mean(link, names)}; links: {', '.join(names)}"
+                )
+
+    def of(value, link, neutral):
+        return value.get(link, neutral) if isinstance(value, dict) else value
+
+    return [
+        LinkError(
+            link=name,
+            mass_scale=float(of(u.mass_scale, name, 1.0)),
+            inertia_scale=float(of(u.inertia_scale, name, 1.0)),
+            com_shift_m=tuple(float(x) for x in of(u.com_shift_m, name, [0.0, 0.0, 0.0])),
+        )
+        for name in names
+    ]
+
+
+def q_bias(scenario: Scenario, plant) -> np.ndarray:
+    """uncertainty.q_bias_deg per joint, rad (a number, a list or a map)."""
+    value = scenario.uncertainty.q_bias_deg
+    nv = plant.num_velocities()
+    if isinstance(value, (list, dict)):
+        return np.radians(_vector(value, nv, "uncertainty.q_bias_deg", plant, 0.0))
+    return np.full(nv, np.radians(value))

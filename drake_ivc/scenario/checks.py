@@ -128,6 +128,50 @@ def _check_required(scenario: Scenario) -> None:
         )
 
 
+# A measurement or actuation delay longer than this many periods is refused
+# (its buffer is state in every context).
+MAX_DELAY_PERIODS = 1000
+# The steepest ground_tilt_deg accepted (each angle), deg.
+MAX_GROUND_TILT_DEG = 45.0
+
+
+def check_uncertainty(scenario: Scenario) -> None:
+    """The uncertainty block's shapes and what spans keys (the ranges are
+    the schema's); link names are bound to the model later (binding)."""
+    u = scenario.uncertainty
+    shifts = u.com_shift_m.items() if isinstance(u.com_shift_m, dict) else [("", u.com_shift_m)]
+    for link, shift in shifts:
+        if len(shift) != 3:
+            where = f"uncertainty.com_shift_m.{link}" if link else "uncertainty.com_shift_m"
+            raise ScenarioError(f"{where} must be a 3-vector [x, y, z] in m, got {shift}")
+    for name, size in (("sole_offset_m", 2), ("ground_tilt_deg", 2)):
+        value = getattr(u, name)
+        if len(value) != size:
+            raise ScenarioError(f"uncertainty.{name} must have {size} entries, got {value}")
+    if any(abs(a) >= MAX_GROUND_TILT_DEG for a in u.ground_tilt_deg):
+        raise ScenarioError(
+            f"uncertainty.ground_tilt_deg must be within ±{MAX_GROUND_TILT_DEG:g} deg, "
+            f"got {u.ground_tilt_deg}"
+        )
+    for name in ("delay_periods", "actuation_delay_periods"):
+        if getattr(u, name) > MAX_DELAY_PERIODS:
+            raise ScenarioError(
+                f"uncertainty.{name} must be <= {MAX_DELAY_PERIODS}, got {getattr(u, name)}"
+            )
+    if any(u.sole_offset_m) and scenario.robot.contact == "ground":
+        # The ground's contact geometry is the model's own (or spheres at
+        # the sole's vertices): not moved yet.
+        raise ScenarioError(
+            "uncertainty.sole_offset_m applies to the welded foot (robot.contact: welded) "
+            "for now; on the ground the contact geometry is the model's"
+        )
+    if u.friction > 0 and scenario.robot.contact != "ground":
+        raise ScenarioError(
+            "uncertainty.friction applies on the ground (robot.contact: ground); a welded "
+            "foot has no friction"
+        )
+
+
 def check(scenario: Scenario) -> None:
     """The schema's checks, each naming its key (ScenarioError). Finite
     values first and the ranges before what divides by them."""
@@ -141,3 +185,4 @@ def check(scenario: Scenario) -> None:
     _check_pushes(scenario.pushes)
     _check_sole_normal(scenario.robot.sole_normal_F)
     _check_simulator_config(scenario.simulator_config)
+    check_uncertainty(scenario)

@@ -8,7 +8,7 @@ import typing
 from pydrake.common.yaml import yaml_dump_typed
 from pydrake.systems.analysis import SimulatorConfig
 
-from drake_ivc.scenario.schema import Gains, PerJoint, Scenario
+from drake_ivc.scenario.schema import Gains, PerJoint, PerLink, PerLinkVector, Scenario
 
 
 def dump_scenario(scenario: Scenario) -> str:
@@ -38,6 +38,12 @@ def _from_data(kind, data):
         return data if isinstance(data, float) else _from_data(PerJoint, data)
     if kind is PerJoint:
         return dict(data) if isinstance(data, dict) else list(data)
+    if kind is PerLink:
+        return dict(data) if isinstance(data, dict) else data
+    if kind is PerLinkVector:
+        if isinstance(data, dict):
+            return {name: list(v) for name, v in data.items()}
+        return list(data)
     if dataclasses.is_dataclass(kind):
         fields = {f.name: f.type for f in dataclasses.fields(kind)}
         return kind(**{name: _from_data(fields[name], value) for name, value in data.items()})

@@ -15,7 +15,16 @@ from pydrake.systems.analysis import SimulatorConfig
 
 from drake_ivc.errors import ScenarioError
 from drake_ivc.scenario.checks import check
-from drake_ivc.scenario.schema import GAIN_PATHS, PER_JOINT_DEFAULTS, Gains, PerJoint, Scenario
+from drake_ivc.scenario.schema import (
+    LINK_PATHS,
+    NUMBER_OR_JOINT_PATHS,
+    PER_JOINT_DEFAULTS,
+    Gains,
+    PerJoint,
+    PerLink,
+    PerLinkVector,
+    Scenario,
+)
 
 
 def builtin_scenarios() -> dict[str, Path]:
@@ -67,6 +76,19 @@ def _check_value(value, kind, where: str) -> None:
             )
         if isinstance(value, (list, dict)):
             _check_value(value, PerJoint, where)
+    elif kind in (PerLink, PerLinkVector):
+        each = float if kind is PerLink else list[float]
+        if isinstance(value, dict):
+            for name, x in value.items():
+                if not isinstance(name, str):
+                    raise ScenarioError(f"{where}: link names must be strings, got {name!r}")
+                _check_value(x, each, f"{where}.{name}")
+        elif kind is PerLink and not _is_number(value):
+            raise ScenarioError(
+                f"{where}: expected a number (every link) or a map by link name, got {value!r}"
+            )
+        else:
+            _check_value(value, each, where)
     elif kind is PerJoint:
         if isinstance(value, dict):
             for name, x in value.items():
@@ -113,13 +135,16 @@ def _named_pre_pass(data: dict) -> dict:
     read an untagged map as the Union's first member, a list): returns them
     by key path, to set after the typed load."""
     maps = {}
-    for path in (*PER_JOINT_DEFAULTS, *GAIN_PATHS):
+    for path in (*PER_JOINT_DEFAULTS, *NUMBER_OR_JOINT_PATHS, *LINK_PATHS):
         node = data
         for part in path[:-1]:
             node = node.get(part) if isinstance(node, dict) else None
-        if isinstance(node, dict) and isinstance(node.get(path[-1]), dict):
+        value = node.get(path[-1]) if isinstance(node, dict) else None
+        if isinstance(value, dict) and LINK_PATHS.get(path) is PerLinkVector:
+            maps[path] = {k: [float(x) for x in v] for k, v in node.pop(path[-1]).items()}
+        elif isinstance(value, dict):
             maps[path] = {k: float(v) for k, v in node.pop(path[-1]).items()}
-        elif path in GAIN_PATHS and isinstance(node, dict) and isinstance(node.get(path[-1]), list):
+        elif path in NUMBER_OR_JOINT_PATHS and isinstance(value, list):
             # A gain's list: the Union's first member is the number.
             maps[path] = [float(v) for v in node.pop(path[-1])]
     return maps
@@ -217,6 +242,11 @@ def _typed(value, kind, where: str):
         if isinstance(value, dict):
             return {str(k): _typed(v, float, f"{where}.{k}") for k, v in value.items()}
         return _typed(value, list[float], where)
+    if kind in (PerLink, PerLinkVector):
+        each = float if kind is PerLink else list[float]
+        if isinstance(value, dict):
+            return {str(k): _typed(v, each, f"{where}.{k}") for k, v in value.items()}
+        return _typed(value, each, where)
     if dataclasses.is_dataclass(kind) or kind is SimulatorConfig:
         if not isinstance(value, kind):
             raise ScenarioError(f"{where}: expected a {kind.__name__}, got {value!r}")

@@ -52,6 +52,17 @@ PerJoint = typing.Union[list[float], dict[str, float]]  # noqa: UP007 - Drake's 
 # name; lists and maps go through loading._named_pre_pass as PerJoint's do.
 Gains = typing.Union[float, list[float], dict[str, float]]  # noqa: UP007 - as PerJoint
 GAIN_PATHS = (("controller", "kp"), ("controller", "kd"))
+# Keys that take a number for every joint, a list or a map by joint name (as
+# the gains do), and keys by link name (robots' bodies): a number, or a
+# 3-vector, for every link, or a map by link name.
+NUMBER_OR_JOINT_PATHS = (*GAIN_PATHS, ("uncertainty", "q_bias_deg"))
+PerLink = typing.Union[float, dict[str, float]]  # noqa: UP007 - as PerJoint
+PerLinkVector = typing.Union[list[float], dict[str, list[float]]]  # noqa: UP007 - as PerJoint
+LINK_PATHS = {
+    ("uncertainty", "mass_scale"): PerLink,
+    ("uncertainty", "inertia_scale"): PerLink,
+    ("uncertainty", "com_shift_m"): PerLinkVector,
+}
 # Where a joint not named in a map takes its value from.
 PER_JOINT_DEFAULTS = {
     ("robot", "torque_limits_Nm"): math.inf,
@@ -261,6 +272,83 @@ class LimitConfig:
 
 
 @dataclass
+class UncertaintyConfig:
+    """What the controller is not told (docs/method.md §14): errors of the
+    simulated plant against the controller's model, and the sensing and
+    actuation between them. Every entry at its neutral value (the default)
+    is today's exact path, bit for bit; any other value, or
+    ``estimated_state: true``, switches to the estimated-state path, where
+    every controller block reads the state sampled once per control period
+    and τ is held over the period (checks.check_uncertainty holds what
+    spans entries)."""
+
+    # true: the estimated-state path with no error (level L0: the sample and
+    # hold alone); any error below implies it.
+    estimated_state: bool = False
+    # Model error, in the simulated plant only (the controller keeps its
+    # nominal model). Each link's mass times this (its rotational inertia
+    # with it: the same shape, denser): a number for every link, or a map by
+    # link name (unnamed: 1).
+    mass_scale: PerLink = positive(1.0)
+    # Each link's rotational inertia about its CoM, times this (further).
+    inertia_scale: PerLink = positive(1.0)
+    # Each link's CoM moved by this, in the link's frame, m: a 3-vector for
+    # every link, or a map by link name (unnamed: not moved).
+    com_shift_m: PerLinkVector = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # The real sole moved by (x, y), m, in the foot's frame, against the
+    # sole the controller holds the ZMP on (welded: the true ZMP is judged
+    # against it).
+    sole_offset_m: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    # State estimation: zero-mean Gaussian noise on every joint's q and q̇
+    # (standard deviations, deg and deg/s), drawn per control period, and a
+    # constant bias on q, deg (a number for every joint, a list, or a map by
+    # joint name).
+    q_noise_deg: float = non_negative(0.0)
+    qdot_noise_deg_s: float = non_negative(0.0)
+    q_bias_deg: Gains = 0.0
+    # The noise's seed: the same seed gives the same run.
+    seed: int = non_negative(0)
+    # Measurement delay: the controller at t_k reads the state of t_{k−d},
+    # in control periods.
+    delay_periods: int = non_negative(0)
+    # Actuation delay: τ computed at t_k acts over [t_{k+a}, t_{k+a+1}).
+    actuation_delay_periods: int = non_negative(0)
+    # The actuators: a first-order lag on τ (its time constant, s; 0 =
+    # none) and Gaussian noise on τ, drawn per control period (N·m).
+    torque_lag_s: float = non_negative(0.0)
+    torque_noise_Nm: float = non_negative(0.0)
+    # On the ground: the sole's real Coulomb friction (0 = robot.friction,
+    # which the controller's QP rows keep assuming).
+    friction: float = non_negative(0.0)
+    # The ground under the foot tilted by (about x, about y), deg: gravity
+    # in the simulated plant turned against the controller's.
+    ground_tilt_deg: list[float] = field(default_factory=lambda: [0.0, 0.0])
+
+    def errors_given(self) -> list[str]:
+        """The keys off their neutral value (1 for the scales, 0 else), in
+        field order; the seed and estimated_state are not errors."""
+
+        def values(x):
+            if isinstance(x, dict):
+                return [v for item in x.values() for v in values(item)]
+            return [v for item in x for v in values(item)] if isinstance(x, list) else [x]
+
+        given = []
+        for f in dataclasses.fields(self):
+            if f.name in ("estimated_state", "seed"):
+                continue
+            neutral = 1.0 if f.name.endswith("_scale") else 0.0
+            if any(v != neutral for v in values(getattr(self, f.name))):
+                given.append(f.name)
+        return given
+
+    @property
+    def active(self) -> bool:
+        """The estimated-state path: asked for, or implied by an error."""
+        return self.estimated_state or bool(self.errors_given())
+
+
+@dataclass
 class Scenario:
     # Reported as "scenario" in the summary.
     name: str = "custom"
@@ -279,6 +367,8 @@ class Scenario:
     pushes: list[PushConfig] = field(default_factory=list)
     # The limit of balance (drake-ivc limit).
     limit: LimitConfig = field(default_factory=LimitConfig)
+    # Model error, sensing and actuation the controller is not told of.
+    uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)
     # Simulated time, s.
     duration_s: float = positive(5.0)
     # Stop early (outcome balanced) once |q − q_des| and |q̇| are below this,
