@@ -205,3 +205,22 @@ def test_an_unknown_link_gets_a_did_you_mean():
     scenario = load_scenario("two_dof_sine", ["uncertainty.mass_scale={pendlum: 1.1}"])
     with pytest.raises(ScenarioError, match=r"no link 'pendlum' \(did you mean 'pendulum'"):
         build_diagram(scenario)
+
+
+def test_a_resolved_scenario_with_maps_by_name_loads_again(tmp_path):
+    """The typed dump tags a Union's map (!dict): scenario.yaml of a run
+    with scales, shifts and gains by name reads back the same."""
+    from drake_ivc.scenario import dump_scenario, scenario_to_data
+
+    scenario = load_scenario(
+        "two_dof_sine",
+        [
+            "controller.kp={q2: 50}",
+            "uncertainty.mass_scale={pendulum: 1.1}",
+            "uncertainty.com_shift_m={foot: [0, 0.01, 0]}",
+            "uncertainty.q_bias_deg={q1: 0.2}",
+        ],
+    )
+    path = tmp_path / "scenario.yaml"
+    path.write_text(dump_scenario(scenario))
+    assert scenario_to_data(load_scenario(str(path))) == scenario_to_data(scenario)

@@ -159,12 +159,24 @@ def _set_maps(scenario: Scenario, maps: dict) -> Scenario:
     return scenario
 
 
+def _untagged(data):
+    """The data without the ``!dict`` tags Drake's typed dump writes on a
+    Union's map member (a gain or a scale by name), which its loader reads
+    back as a ``_tag`` key: a resolved scenario.yaml loads again."""
+    if isinstance(data, dict):
+        return {k: _untagged(v) for k, v in data.items() if not (k == "_tag" and v == "!dict")}
+    if isinstance(data, list):
+        return [_untagged(x) for x in data]
+    return data
+
+
 def _load_file(path) -> Scenario:
     try:
         data = yaml_load_file(str(path))
     except Exception as e:  # noqa: BLE001 - any YAML parse error
         message = " ".join(str(e).split())
         raise ScenarioError(f"scenario file {path} is not valid YAML ({message})") from None
+    data = _untagged(data)
     try:
         _check_tree(data, Scenario, "")
     except ScenarioError as e:
