@@ -135,7 +135,34 @@ def _add_sweep(sub) -> tuple:
     push.add_argument("--robot", default=robots[0], choices=robots)
     push.add_argument("--directions", type=int, default=16)
     push.add_argument("--tolerance", type=float, default=0.05, help="bisection tolerance, N·s")
-    return basin, push
+    return basin, push, _add_robustness(sweep_sub)
+
+
+def _add_robustness(sweep_sub):
+    from drake_ivc.experiments.robustness import LEVELS
+
+    robustness = sweep_sub.add_parser(
+        "robustness",
+        help="Monte-Carlo on the ground: balanced fraction per uncertainty level and margin",
+    )
+    _add_scenario_args(robustness)
+    robustness.add_argument("--seeds", type=int, default=20, help="runs per (level, margin)")
+    robustness.add_argument(
+        "--levels", default=",".join(LEVELS), metavar="NAME,...",
+        help=f"comma-separated levels of {', '.join(LEVELS)}",
+    )  # fmt: skip
+    robustness.add_argument(
+        "--margins-mm", default="0,10,20", metavar="MM,...",
+        help="comma-separated sole margins (controller.margin_m), mm",
+    )  # fmt: skip
+    robustness.add_argument(
+        "--one-at-a-time-margin-mm", type=float, default=None,
+        help="the margin of the one-at-a-time runs, mm (default: the smallest)",
+    )  # fmt: skip
+    robustness.add_argument(
+        "--no-one-at-a-time", action="store_true", help="the combined levels only"
+    )
+    return robustness
 
 
 def _add_limit(sub) -> tuple:
@@ -226,6 +253,8 @@ def _cmd_sweep(args) -> int:
     from drake_ivc.experiments.sweeps import basin_map, push_envelope
     from drake_ivc.report.figures import basin_figure, push_envelope_figure
 
+    if args.sweep == "robustness":
+        return _cmd_robustness(args)
     common = dict(
         robot=args.robot,
         store=args.output / "runs",
@@ -258,6 +287,40 @@ def _cmd_sweep(args) -> int:
         "basin",
         lambda b, path: basin_figure(b["q1_deg"], b["q2_deg"], b["class"], path),
         f"basin {args.grid}x{args.grid}: {basin['counts']}",
+    )
+
+
+def _cmd_robustness(args) -> int:
+    from drake_ivc.experiments.robustness import robustness_figure, robustness_sweep, study_of
+    from drake_ivc.scenario import load_scenario
+
+    try:
+        margins = [float(m) / 1000 for m in args.margins_mm.split(",") if m.strip()]
+    except ValueError:
+        raise DrakeIvcError(f"--margins-mm: not numbers: {args.margins_mm!r}") from None
+    oat = args.one_at_a_time_margin_mm
+    study = robustness_sweep(
+        load_scenario(args.scenario, args.overrides),
+        seeds=args.seeds,
+        levels=[name.strip() for name in args.levels.split(",") if name.strip()],
+        margins_m=margins,
+        one_at_a_time=not args.no_one_at_a_time,
+        one_at_a_time_margin_m=None if oat is None else oat / 1000,
+        store=args.output / "runs",
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=not args.json,
+    )
+    typed = study_of(study)
+    line = "; ".join(
+        f"{c.level} @ {1000 * c.margin_m:g} mm: {c.balanced}/{c.seeds} balanced "
+        f"[{c.balanced_interval[0]:.2f}, {c.balanced_interval[1]:.2f}], {c.flat} flat"
+        for c in typed.cells
+    )
+    if typed.breaks_first is not None:
+        line += f"; breaks first alone: {typed.breaks_first.error}"
+    return _write_sweep(
+        args, study, "robustness", lambda s, path: robustness_figure(study_of(s), path), line
     )
 
 
