@@ -86,6 +86,10 @@ class BalanceDiagram:
     state_port: object = None  # the joints' true (q, v) in the diagram
     # The estimated-state path (scenario.uncertainty active), else None.
     sensing: Sensing | None = None
+    # The names of the mode's own logged signals (CommandWiring.logged), and
+    # its facts for details.json (ControllerMode.details).
+    mode_signals: tuple = ()
+    mode_details: object = None
 
     @property
     def decides_at_instant(self) -> bool:
@@ -507,20 +511,23 @@ def _add_controller(
             zmp_estimator.GetOutputPort("torque_map"), switch.GetInputPort("torque_map")
         )
     command = nominal.GetOutputPort("u_nom")
+    logged = {}
     if mode.add_command is not None:
         # The mode's own command upstream; the filter keeps the ZMP on the
         # sole underneath it, as close to that command as W allows.
-        command = mode.add_command(
-            modes.CommandWiring(
-                builder=builder, robot=robot, scenario=scenario, joints=joints,
-                state_port=state_port, u_nom_port=command, zmp_estimator=zmp_estimator,
-            )
+        wiring = modes.CommandWiring(
+            builder=builder, robot=robot, scenario=scenario, joints=joints,
+            state_port=state_port, u_nom_port=command, zmp_estimator=zmp_estimator,
+            desired_state_port=split.get_output_port(0),
+            desired_acceleration_port=split.get_output_port(1), tau_max=tau_max,
         )  # fmt: skip
+        command = mode.add_command(wiring)
+        logged = wiring.logged
     builder.Connect(command, switch.GetInputPort("u_nom"))
     builder.Connect(
         zmp_estimator.GetOutputPort("zmp_affine_map"), switch.GetInputPort("zmp_affine_map")
     )
-    return nominal, switch
+    return nominal, switch, logged
 
 
 def build_diagram(scenario: Scenario) -> BalanceDiagram:
@@ -551,7 +558,7 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
         controller_state_port = state_hold.GetOutputPort("y")
     reference, split = _add_reference(builder, joints)
     tau_max = torque_limits(scenario, plant, robot.effort_limits)
-    nominal, switch = _add_controller(
+    nominal, switch, mode_signals = _add_controller(
         builder, robot, controller_state_port, joints, scenario, split, tau_max=tau_max
     )
     sensing = None
@@ -599,6 +606,8 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
         groups["state_side"]["x_sim"] = sim.get_state_output_port()
     if sensing is not None:
         _log_sensing(builder, robot, sensing, groups)
+    # A mode's own signals (CommandWiring.logged), read at t_k like u_nom.
+    groups["state_side"].update(mode_signals)
     loggers = _add_loggers(builder, groups, scenario.controller.period_s)
     diagram = builder.Build()
     diagram.set_name("invariance_controlled_balance")
@@ -615,6 +624,8 @@ def build_diagram(scenario: Scenario) -> BalanceDiagram:
         foot_sensor=foot_sensor,
         state_port=state_port,
         sensing=sensing,
+        mode_signals=tuple(mode_signals),
+        mode_details=modes.get(scenario.controller.mode).details,
     )
 
 

@@ -87,6 +87,8 @@ def _aligned_logs(balance: BalanceDiagram, context) -> dict[str, np.ndarray]:
         logs["tau_plant"] = raw["tau_plant"]
     if "p_WCop_true" in raw:
         logs["zmp_true"] = raw["p_WCop_true"][:, :2]
+    for name in balance.mode_signals:
+        logs[name] = raw[name]
     return logs
 
 
@@ -271,6 +273,8 @@ def simulate(scenario: Scenario, *, balance: BalanceDiagram | None = None) -> Si
     }
     if balance.sensing is not None:
         details["uncertainty"] = uncertainty_details(balance, scenario, context, logs)
+    if balance.mode_details is not None:
+        details.update(balance.mode_details(logs))
     return SimulationResult(
         logs=logs,
         summary=summary,

@@ -33,6 +33,7 @@ BUILTIN = (
     "drake_ivc.modes.invariance",
     "drake_ivc.modes.qp",
     "drake_ivc.modes.capture",
+    "drake_ivc.modes.recover",
 )
 # More modes by import path, for every process (spawned workers inherit it).
 ENVIRONMENT_VARIABLE = "DRAKE_IVC_MODES"
@@ -52,7 +53,10 @@ class CommandWiring:
     filter keeps close to: the builder, the robot (robots.builder.Robot),
     the scenario, its joint vectors, the controller's state input (the
     joints' estimated state), the nominal command's port and the ZMP
-    estimator (its outputs: the affine map, torque map, CoM state, ...)."""
+    estimator (its outputs: the affine map, torque map, CoM state, ...);
+    the reference (q_des, q̇_des and q̈_des), the torque limits applied (or
+    None). ``logged``: the hook may add named output ports there, which the
+    run logs beside the state (logs[name], one column per element)."""
 
     builder: object
     robot: object
@@ -61,6 +65,10 @@ class CommandWiring:
     state_port: object
     u_nom_port: object
     zmp_estimator: object
+    desired_state_port: object = None
+    desired_acceleration_port: object = None
+    tau_max: object = None
+    logged: dict = dataclasses.field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -81,6 +89,9 @@ class ControllerMode:
     compared_with_kernel: bool = False
     warm_start_rank: int | None = None
     style: ModeStyle = ModeStyle()
+    # Facts of a run for details.json, from its logs (the mode's own logged
+    # signals among them), or None.
+    details: Callable[[dict], dict] | None = None
     module: str = ""  # set by register(): the import path it came from
 
 

@@ -1,0 +1,149 @@
+"""The recover mode (drake_ivc/modes/recover.py, docs/method.md §15): a
+receding-horizon plan above the QP filter. It leaves a dance that nothing
+threatens alone, applies each plan at its own time, falls back to the
+filter when a solve fails, and brings back to rest a 2-DOF start that
+Algorithm 2 does not."""
+
+import math
+
+import numpy as np
+import pytest
+
+from drake_ivc import modes
+from drake_ivc.limit.jobs import _controller_run
+from drake_ivc.modes.recover import (
+    STATUS,
+    Plan,
+    RecoverOptions,
+    integrator_maps,
+    select_knot,
+    sine_extrapolation,
+)
+from drake_ivc.scenario import load_scenario, vary
+from drake_ivc.simulation import ZMP_EXIT_TOLERANCE_M, simulate
+
+P = RecoverOptions().period_s
+# A 2-DOF start inside what the physics allows that Algorithm 2 does not
+# bring to rest (it falls, foot_unloaded): the lower joint turning at 30°/s.
+START = np.radians([0.0, 0.0, 30.0, 0.0])
+
+
+def _status(logs, name):
+    return logs["recover_status"][:, STATUS[name]]
+
+
+def _two_dof(**changes):
+    base = {"controller.mode": "recover", "initial_q_deg": [0.0, 0.0],
+            "initial_qdot_deg_s": [30.0, 0.0], "duration_s": 1.5}  # fmt: skip
+    return vary(load_scenario("two_dof_upright"), {**base, **changes})
+
+
+@pytest.fixture(scope="module")
+def two_dof_run():
+    return simulate(_two_dof())
+
+
+def test_the_mode_is_registered_with_its_options():
+    mode = modes.get("recover")
+    assert mode.filter == "qp" and mode.options is RecoverOptions
+    assert "recover" in modes.names()
+
+
+def test_the_dance_is_left_alone_and_its_zmp_stays_inside():
+    scenario = load_scenario("seven_dof_dance", ["controller.mode=recover", "duration_s=2.5"])
+    result = simulate(scenario)
+    logs = result.logs
+    changed = np.any(logs["u"] != logs["u_nom"], axis=1)
+    assert changed.mean() <= 0.01, changed.mean()
+    assert np.all(logs["max_h_applied"] <= ZMP_EXIT_TOLERANCE_M)
+    assert result.summary["outcome"] == "balanced"
+    # Negative control: told to plan whenever the ZMP comes within 10 cm of
+    # an edge (always, here), the mode does change u.
+    eager = simulate(
+        vary(scenario, {"duration_s": 0.3, "controller.options": {"engage_margin_m": 0.1,
+                                                                  "release_margin_m": 0.1}})
+    ).logs  # fmt: skip
+    assert np.any(eager["u"] != eager["u_nom"], axis=1).mean() > 0.5
+
+
+def test_select_knot_at_the_period_boundaries():
+    nv, N = 2, 3
+    U = np.arange(N * nv, dtype=float).reshape(N, nv)
+    X = np.zeros((N + 1, 2 * nv))
+    active = Plan(True, 0.10, 0.08, False, U, X)
+    pending = Plan(True, 0.12, 0.10, False, U + 100, X)
+    # Before the pending plan's start: the active one, its first knot.
+    assert select_knot(0.10, active, pending, 0.02) == (active, 0)
+    assert select_knot(0.119, active, pending, 0.02) == (active, 0)
+    # At the tick itself (read before the update promotes it): the pending one.
+    assert select_knot(0.12, active, pending, 0.02) == (pending, 0)
+    # A plan covers one period only: none beyond, and none before the first.
+    assert select_knot(0.14, pending, Plan(False, math.nan, math.nan, False, U, X), 0.02) == (
+        None, -1,
+    )  # fmt: skip
+    assert select_knot(0.09, active, pending, 0.02) == (None, -1)
+
+
+def test_the_double_integrator_and_the_reference_extrapolation_are_exact():
+    # Lq, Lv against a fine integration of held accelerations.
+    N, step = 4, 0.02
+    Lq, Lv = integrator_maps(N, step)
+    u = np.array([1.0, -2.0, 0.5, 3.0])
+    q, v = 0.0, 0.0
+    for j in range(N):
+        q, v = q + step * v + 0.5 * step * step * u[j], v + step * u[j]
+        assert Lq[j + 1] @ u == pytest.approx(q) and Lv[j + 1] @ u == pytest.approx(v)
+    # A sine reference A sin(ωt) + c extrapolated from its values at t.
+    A, w, c, t = np.array([0.3, 0.0]), np.array([2 * np.pi, 0.0]), np.array([0.1, -0.2]), 0.37
+    tau = np.array([0.0, 0.05, 0.4])
+    q_t, v_t, a_t = sine_extrapolation(
+        A * np.sin(w * t) + c, A * w * np.cos(w * t), -A * w * w * np.sin(w * t), w, tau
+    )
+    T = t + tau[:, None]
+    np.testing.assert_allclose(q_t, A * np.sin(w * T) + c, atol=1e-12)
+    np.testing.assert_allclose(v_t, A * w * np.cos(w * T), atol=1e-12)
+    np.testing.assert_allclose(a_t, -A * w * w * np.sin(w * T), atol=1e-12)
+
+
+def test_each_plan_applies_one_period_after_its_tick(two_dof_run):
+    logs = two_dof_run.logs
+    t = logs["t"]
+    planned = _status(logs, "planned") == 1
+    assert planned.sum() >= 10 * round(P / 0.001)
+    tick = _status(logs, "plan_tick_s")[planned]
+    knot = _status(logs, "knot_start_s")[planned]
+    # The step at t applies the plan solved at the tick one period before
+    # the period holding t, from its own first knot: no off-by-one period.
+    period_start = P * np.floor(t[planned] / P + 1e-9)
+    np.testing.assert_allclose(knot, period_start, atol=1e-9)
+    np.testing.assert_allclose(tick, period_start - P, atol=1e-9)
+    # Planned steps come in whole periods, from a period's first step.
+    first = np.flatnonzero(np.diff(planned.astype(int), prepend=0) == 1)
+    np.testing.assert_allclose(t[first] / P, np.round(t[first] / P), atol=1e-6)
+
+
+def test_a_failed_solve_falls_back_to_the_filter_and_is_counted(two_dof_run):
+    scenario = _two_dof(**{"controller.options": {"max_iterations": 1}})
+    result = simulate(scenario)
+    logs = result.logs
+    fallback = _status(logs, "fallback") == 1
+    assert _status(logs, "planned").sum() == 0
+    # Every step a plan would have covered ran on the filter alone.
+    assert fallback.sum() >= 10 * round(P / 0.001)
+    assert result.details["mpc_fallback_steps"] == fallback.sum()
+    assert np.all(logs["max_h_applied"] <= ZMP_EXIT_TOLERANCE_M)
+    # With every solve failed the mode is the QP filter on u_nom, exactly.
+    qp = simulate(vary(scenario, {"controller.mode": "qp", "controller.options": {}})).logs
+    np.testing.assert_array_equal(logs["u"], qp["u"])
+    # Negative control: the solves that succeed are counted as none.
+    assert two_dof_run.details["mpc_fallback_steps"] == 0
+    assert two_dof_run.details["mpc_planned_steps"] > 0
+
+
+def test_the_two_dof_comes_to_rest_where_algorithm_2_does_not():
+    scenario = load_scenario("two_dof_upright")
+    invariance, _ = _controller_run(scenario, START, "invariance")
+    recover, logs = _controller_run(scenario, START, "recover")
+    assert not invariance
+    assert recover
+    assert np.all(logs["max_h_applied"] <= ZMP_EXIT_TOLERANCE_M)
