@@ -15,6 +15,7 @@ from drake_ivc.experiments import (
     how_close,
     humanoid,
     on_real_ground,
+    real_robot,
     seven_dof_runs,
     two_dof_runs,
     upright_limit,
@@ -35,6 +36,7 @@ EXPERIMENTS: tuple[Experiment, ...] = (
     # which), and robots.py was the newest suspect.
     on_real_ground.EXPERIMENT,
     how_close.EXPERIMENT,
+    real_robot.EXPERIMENT,
 )
 
 

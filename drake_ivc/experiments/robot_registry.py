@@ -31,15 +31,29 @@ class EnvelopeBase:
 
 
 @dataclass(frozen=True)
+class RobustnessPreset:
+    """The report's robustness study of a robot ("On a real robot",
+    experiments/robustness.py): seeds per (level, margin), each run's
+    duration (s), the levels (robustness.LEVELS names) and the margins (m)."""
+
+    seeds: int
+    duration_s: float
+    levels: tuple[str, ...] = ("L0", "L1", "L2", "L3")
+    margins_m: tuple[float, ...] = (0.0, 0.01, 0.02)
+
+
+@dataclass(frozen=True)
 class RobotPreset:
     """A robot's settings in one report preset: its push envelope's
-    directions and bisection tolerance (N·s), and the limit of balance's
-    push table: its directions (deg; none: no table) and tolerance (N·s)."""
+    directions and bisection tolerance (N·s), the limit of balance's
+    push table: its directions (deg; none: no table) and tolerance (N·s),
+    and its robustness study (None: not in this preset)."""
 
     push_directions: int = 0
     push_tolerance_Ns: float = 0.0
     limit_angles_deg: tuple[float, ...] = ()
     limit_tolerance_Ns: float = 0.0
+    robustness: RobustnessPreset | None = None
 
 
 @dataclass(frozen=True)
@@ -60,6 +74,7 @@ class Robot:
     limit_push: tuple[Variant, int] | None = None  # its push table: (run, which push)
     figures: str | None = None  # the report experiment ``drake-ivc figures NAME`` draws
     one_leg: Variant | None = None  # its one-leg scenario (the report's "Robots")
+    robustness: Variant | None = None  # "On a real robot": the study's base run
     presets: Mapping[str, RobotPreset] = field(default_factory=dict)  # by preset name
 
     def preset(self, preset) -> RobotPreset:
@@ -144,10 +159,14 @@ ROBOTS = (
         envelope=EnvelopeBase(SEVEN_DOF["seven_dof_strong_push"], 4.0, hi_Ns=6.0),
         limit_push=(SEVEN_DOF["seven_dof_two_pushes"], 1),
         figures="seven_dof_runs",
+        robustness=Variant("seven_dof_dance", {"robot.contact": "ground"}),
         presets={
-            "full": RobotPreset(16, 0.05, limit_angles_deg=_EIGHT, limit_tolerance_Ns=0.05),
-            "default": RobotPreset(8, 0.05, limit_tolerance_Ns=0.1),
-            "quick": RobotPreset(2, 0.5, limit_tolerance_Ns=0.5),
+            "full": RobotPreset(16, 0.05, limit_angles_deg=_EIGHT, limit_tolerance_Ns=0.05,
+                                robustness=RobustnessPreset(20, 5.0)),
+            "default": RobotPreset(8, 0.05, limit_tolerance_Ns=0.1,
+                                   robustness=RobustnessPreset(10, 2.0)),
+            "quick": RobotPreset(2, 0.5, limit_tolerance_Ns=0.5,
+                                 robustness=RobustnessPreset(2, 0.2, ("L0", "L2"), (0.0,))),
         },
     ),
     # Unitree G1 as published: 29 DOF, real inertias (wrench ZMP), torque
@@ -162,9 +181,12 @@ ROBOTS = (
         envelope=EnvelopeBase(_G1_STANDING_PUSH, 4.3, hi_lip_multiple=2.0),
         limit_push=(Variant("g1_push_lateral"), 0),
         one_leg=Variant("g1_one_leg"),
+        # On the ground a G1 run costs about 7 s of wall time per simulated
+        # second (2 s runs: 15 s each): its study is in the full preset only.
+        robustness=Variant("g1_one_leg_dance", {"robot.contact": "ground"}),
         presets={
             "full": RobotPreset(16, 0.1, limit_angles_deg=(0, 90, 180, 270),
-                                limit_tolerance_Ns=0.25),
+                                limit_tolerance_Ns=0.25, robustness=RobustnessPreset(10, 2.0)),
             "default": RobotPreset(8, 0.5, limit_tolerance_Ns=0.5),
             "quick": RobotPreset(2, 2.0, limit_tolerance_Ns=1.0),
         },
@@ -231,3 +253,4 @@ BENCH = having("bench")
 BENCH_GROUND = having("bench_ground")
 LIMIT_PUSHES = having("limit_push")
 ONE_LEG = having("one_leg")
+ROBUSTNESS = having("robustness")

@@ -475,13 +475,16 @@ def study_of(data: dict) -> RobustnessStudy:
 
 
 def robustness_figure(study: RobustnessStudy, path, *, title: str | None = None) -> None:
-    """Balanced fraction (and flat fraction, dashed) against the level, one
-    curve per margin, with the Clopper–Pearson intervals as error bars."""
+    """Left: the balanced fraction (solid, Clopper–Pearson 95 % error bars)
+    and the flat fraction (dashed) against the level, one curve per margin.
+    Right, when run: each error alone, its flat fraction against the level."""
     from drake_ivc.report.figures import plt, save
 
     levels = list(study.levels)
     x = np.arange(len(levels))
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    panels = 2 if study.one_at_a_time else 1
+    fig, axes = plt.subplots(1, panels, figsize=(6.4 * panels, 4.0), squeeze=False)
+    ax = axes[0, 0]
     for k, margin in enumerate(study.margins_m):
         cells = [study.cell(level, margin) for level in levels]
         offset = (k - (len(study.margins_m) - 1) / 2) * 0.06
@@ -502,4 +505,20 @@ def robustness_figure(study: RobustnessStudy, path, *, title: str | None = None)
     ax.set_ylabel(f"fraction of {study.seeds} seeds")
     ax.set_title(title or f"{study.scenario} on the ground, {study.duration_s:g} s", fontsize=9)
     ax.legend(fontsize=7, loc="lower left")
+    if study.one_at_a_time:
+        ax = axes[0, 1]
+        by_name = {c.level: c for c in study.one_at_a_time}
+        for error in ERRORS:
+            points = [(k, by_name[f"{lv}:{error}"]) for k, lv in enumerate(levels)
+                      if f"{lv}:{error}" in by_name]  # fmt: skip
+            if points:
+                ax.plot([k for k, _ in points], [c.flat_fraction for _, c in points],
+                        marker="o", label=f"{error} alone")  # fmt: skip
+        margin = study.breaks_first.margin_m if study.breaks_first else study.margins_m[0]
+        ax.set_xticks(x, levels)
+        ax.set_ylim(-0.05, 1.05)
+        ax.set_xlabel("the error's size at this level")
+        ax.set_ylabel("foot flat (fraction of seeds)")
+        ax.set_title(f"each error alone, margin {1000 * margin:g} mm", fontsize=9)
+        ax.legend(fontsize=7, loc="lower left")
     save(fig, path)
