@@ -242,6 +242,8 @@ def run_benchmark(
         out.update(sweep_benchmark(log=log))
     if limit:
         out.update(limit_benchmark(log=log))
+    if not smoke:
+        out.update(recover_benchmark(log=log))
     out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return out
 
@@ -330,4 +332,26 @@ def limit_benchmark(*, grid: int = 21, log=print) -> dict:
         f"limit_slice_{grid}x{grid}_wall_s": wall,
         f"limit_slice_{grid}x{grid}_unknown_share": entry["unknown"] / grid**2,
         "limit_workers": os.cpu_count(),
+    }
+
+
+# The recover mode's bench run: the 7-DOF's first push (2.6 N·s forward at
+# 1 s), welded, to 2 s, before the lateral one (docs/method.md §15).
+RECOVER_BENCH = Variant("seven_dof_two_pushes", {"controller.mode": "recover", "duration_s": 2.0})
+
+
+def recover_benchmark(*, log=print) -> dict:
+    """The recover mode's solve times per tick (ms, measured in the loop,
+    build and solve) and the real-time factor of its push run."""
+    result = simulate(RECOVER_BENCH.build())
+    details, summary = result.details, result.summary
+    log(
+        f"recover: solves p50 {details['mpc_solve_ms_p50']:.1f} ms, p99 "
+        f"{details['mpc_solve_ms_p99']:.1f} ms over {details['mpc_solves']} ticks"
+    )
+    return {
+        "recover_solve_ms_p50": details["mpc_solve_ms_p50"],
+        "recover_solve_ms_p99": details["mpc_solve_ms_p99"],
+        "recover_solves": details["mpc_solves"],
+        "recover_push_realtime_factor": summary["simulated_s"] / summary["wall_s"],
     }
