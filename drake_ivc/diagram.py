@@ -216,6 +216,7 @@ def structure_key(scenario: Scenario) -> str:
     controller's mode, solution and period, the ZMP method, and each push's
     body and pulse times (events). Everything else is set per run."""
     r, c = scenario.robot, scenario.controller
+    mode = modes.get(c.mode)
     return json.dumps(
         [
             r.model_file,
@@ -237,6 +238,7 @@ def structure_key(scenario: Scenario) -> str:
             [(p.body, p.time_s, p.duration_s) for p in scenario.pushes],
             # Only when active, so that every other key stays as it was.
             *([_uncertainty_structure(scenario)] if scenario.uncertainty.active else []),
+            *([mode.structure(scenario)] if mode.structure is not None else []),
         ]
     )
 

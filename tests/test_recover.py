@@ -147,3 +147,15 @@ def test_the_two_dof_comes_to_rest_where_algorithm_2_does_not():
     assert not invariance
     assert recover
     assert np.all(logs["max_h_applied"] <= ZMP_EXIT_TOLERANCE_M)
+
+
+def test_a_reused_diagram_never_keeps_the_planners_gains_or_reference():
+    from drake_ivc.diagram import structure_key
+
+    base = load_scenario("seven_dof_dance")
+    recover = vary(base, {"controller.mode": "recover"})
+    for change in ({"controller.kp": 50.0}, {"reference.frequency_hz": [0.25] * 7}):
+        # Under recover the planner predicts with them: another diagram.
+        assert structure_key(vary(recover, change)) != structure_key(recover), change
+        # Other modes set them per run: the same diagram.
+        assert structure_key(vary(base, change)) == structure_key(base), change

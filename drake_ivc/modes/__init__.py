@@ -92,6 +92,9 @@ class ControllerMode:
     # Facts of a run for details.json, from its logs (the mode's own logged
     # signals among them), or None.
     details: Callable[[dict], dict] | None = None
+    # What the mode's own systems fix when built, beyond diagram.structure_key
+    # (a reused diagram must not keep values a run changes): JSON-able.
+    structure: Callable[[object], object] | None = None
     module: str = ""  # set by register(): the import path it came from
 
 

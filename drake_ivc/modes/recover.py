@@ -29,6 +29,7 @@ filter) for that plan's period and is counted (``fallback``).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -480,6 +481,12 @@ class RecoveryPlanner(LeafSystem):
         return solution
 
 
+def _structure(scenario) -> list:
+    """The planner predicts with the nominal's gains and the reference's
+    sines, fixed when built: a diagram is reused only while they are."""
+    return [dataclasses.asdict(scenario.controller), dataclasses.asdict(scenario.reference)]
+
+
 def _add_planner(wiring):
     """The planner upstream of the switch: fed with the controller's state,
     the reference and u_nom; its status logged."""
@@ -549,4 +556,5 @@ MODE = ControllerMode(
     options=RecoverOptions,
     style=ModeStyle(colour="tab:red", label="recover"),
     details=run_details,
+    structure=_structure,
 )
