@@ -135,7 +135,21 @@ def _add_sweep(sub) -> tuple:
     push.add_argument("--robot", default=robots[0], choices=robots)
     push.add_argument("--directions", type=int, default=16)
     push.add_argument("--tolerance", type=float, default=0.05, help="bisection tolerance, N·s")
-    return basin, push, _add_robustness(sweep_sub)
+    return basin, push, _add_robustness(sweep_sub), _add_gains(sweep_sub)
+
+
+def _add_gains(sweep_sub):
+    gains = sweep_sub.add_parser(
+        "gains", help="tracking error and corrective share over a grid of kp, kd (and W)"
+    )
+    _add_scenario_args(gains)
+    gains.add_argument("--kp", default="5,25,100,400", help="comma-separated kp, 1/s²")
+    gains.add_argument("--kd", default="2.5,10,20,40", help="comma-separated kd, 1/s")
+    gains.add_argument(
+        "--weights", default=None, metavar="W1,W2,...;...",
+        help="W diagonals separated by ';' (default: the scenario's own W)",
+    )  # fmt: skip
+    return gains
 
 
 def _add_robustness(sweep_sub):
@@ -255,6 +269,8 @@ def _cmd_sweep(args) -> int:
 
     if args.sweep == "robustness":
         return _cmd_robustness(args)
+    if args.sweep == "gains":
+        return _cmd_gains(args)
     common = dict(
         robot=args.robot,
         store=args.output / "runs",
@@ -322,6 +338,37 @@ def _cmd_robustness(args) -> int:
     return _write_sweep(
         args, study, "robustness", lambda s, path: robustness_figure(study_of(s), path), line
     )
+
+
+def _numbers(text: str, option: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise DrakeIvcError(f"{option}: not numbers: {text!r}") from None
+
+
+def _cmd_gains(args) -> int:
+    from drake_ivc.experiments.gains import gains_figure, gains_map
+    from drake_ivc.scenario import load_scenario
+
+    weights = None
+    if args.weights:
+        weights = [_numbers(w, "--weights") for w in args.weights.split(";")]
+    result = gains_map(
+        load_scenario(args.scenario, args.overrides),
+        kp=_numbers(args.kp, "--kp"),
+        kd=_numbers(args.kd, "--kd"),
+        weights=weights,
+        store=args.output / "runs",
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=not args.json,
+    )
+    balanced = sum(c["outcome"] == "balanced" for c in result["cells"])
+    return _write_sweep(
+        args, result, "gains", gains_figure,
+        f"gains: {balanced} of {len(result['cells'])} cells balanced",
+    )  # fmt: skip
 
 
 def _cmd_limit(args) -> int:
