@@ -35,6 +35,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.multibody.tree import MultibodyForces
 from pydrake.solvers import (
     ClarabelSolver,
     LinearConstraint,
@@ -46,8 +47,6 @@ from pydrake.solvers import (
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_ivc.modes import ControllerMode, ModeStyle, options_of
-from drake_ivc.systems.qp import torque_constraints, zmp_constraints
-from drake_ivc.systems.zmp import ZmpAffineMap
 
 # The ``status`` output, by index.
 STATUS_FIELDS = (
@@ -67,8 +66,9 @@ _TIME_EPS = 1e-9
 class RecoverOptions:
     """The recover mode's options (``controller.options``)."""
 
-    period_s: float = 0.02  # the MPC period P: one tick, one knot, and the latency, s
-    horizon_s: float = 1.0  # the plan's horizon (whole periods), s
+    period_s: float = 0.02  # the MPC period P: one tick, the first knot, and the latency, s
+    horizon_s: float = 1.0  # the plan's horizon, s
+    knots: float = 20  # knots over the horizon: the first P long, then growing (≥ horizon/P: all P)
     margin_m: float = 0.0005  # the planned ZMP kept this far inside every edge, m
     engage_margin_m: float = 0.005  # plan when the nominal's ZMP comes this close, m
     release_margin_m: float = 0.008  # stop once it keeps this far inside again, m
@@ -76,6 +76,12 @@ class RecoverOptions:
     terminal_q_weight: float = 1e4  # (rad/s²)² per rad² of q_N − q_ref at the horizon
     terminal_v_weight: float = 1e3  # (rad/s²)² per (rad/s)² of v_N − v_ref
     smoothness_weight: float = 1e-3  # on (u_j − u_{j−1}), against u_nom's tracking's 1
+    state_aware: float = 1  # 1: the rows linearised in the knots' states too (SQP); 0: in u only
+    trust_region_rad_s2: float = math.inf  # |u_j − ū_j| bound around the linearisation, rad/s²
+    slack_weight: float = 1e5  # per metre a knot's rows exceed their bounds (L1, and squared)
+    row_window_m: float = 0.03  # write the edges the linearised ZMP is within this of, m
+    condensed: float = 0  # 1: the QP in the u alone (dense); 0: u and states (sparse)
+    sqp_iterations: float = 1  # QPs per tick, each re-linearised at the last one's answer
     solver: float = 0  # 0: Clarabel (interior point), 1: OSQP (ADMM, warm-started)
     max_iterations: float = 200  # the solver's iterations per solve (1: every solve fails)
 
@@ -128,14 +134,36 @@ def select_knot(t: float, active: Plan, pending: Plan, period_s: float):
     return None, -1
 
 
-def integrator_maps(N: int, P: float):
+def knot_spacing(period_s: float, horizon_s: float, knots: int) -> np.ndarray:
+    """The knots' lengths h_0..h_{N−1}, s: all P where ``knots`` P cover the
+    horizon (then N = horizon / P), else h_0 = P and h_j = P r^j with the
+    growth r that makes them sum to the horizon (later knots coarser: only
+    the first is ever applied, the rest are the plan's look-ahead)."""
+    uniform = max(1, int(round(horizon_s / period_s)))
+    knots = int(knots)
+    if knots >= uniform or knots < 2:
+        return np.full(uniform, float(period_s))
+    ratio = horizon_s / period_s
+    lo, hi = 1.0, 2.0
+    while (hi**knots - 1.0) / (hi - 1.0) < ratio:
+        hi *= 2.0
+    for _ in range(100):  # Σ r^j = horizon / P, by bisection
+        r = 0.5 * (lo + hi)
+        lo, hi = (r, hi) if (r**knots - 1.0) / (r - 1.0) < ratio else (lo, r)
+    return period_s * (0.5 * (lo + hi)) ** np.arange(knots)
+
+
+def integrator_maps(N: int, P: float, spacing=None):
     """The exact double integrator with u held over each knot: q_j = q_0 +
-    jP v_0 + Σ_i Lq[j, i] u_i, v_j = v_0 + Σ_i Lv[j, i] u_i (per joint),
-    j = 0..N."""
-    j = np.arange(N + 1)[:, None]
-    i = np.arange(N)[None, :]
-    Lq = np.where(i < j, P * P * (j - i - 0.5), 0.0)
-    Lv = np.where(i < j, P, 0.0)
+    t_j v_0 + Σ_i Lq[j, i] u_i, v_j = v_0 + Σ_i Lv[j, i] u_i (per joint),
+    j = 0..N, t_j the knot's start; knots all P long, or ``spacing`` (N,):
+    Lq[j, i] = h_i (t_j − t_i − h_i/2), Lv[j, i] = h_i for i < j."""
+    h = np.full(N, float(P)) if spacing is None else np.asarray(spacing, dtype=float)
+    t = np.concatenate([[0.0], np.cumsum(h)])
+    j = np.arange(len(h) + 1)[:, None]
+    i = np.arange(len(h))[None, :]
+    Lq = np.where(i < j, h[None, :] * (t[:, None] - t[None, :-1] - 0.5 * h[None, :]), 0.0)
+    Lv = np.where(i < j, h[None, :] + 0.0 * j, 0.0)
     return Lq, Lv
 
 
@@ -152,6 +180,132 @@ def sine_extrapolation(q, v, a, omega, tau):
     v_t = -dq * omega * s + v * co
     a_t = -dq * omega * omega * co - v * omega * s
     return q_t, v_t, a_t
+
+
+class _RowModel:
+    """The plan's rows at a state and command, and their derivatives in
+    both: y(x, u) = (N_x, N_y, D, τ) by one inverse dynamics of the ZMP
+    model's floating copy (its foot held, the base rows are the ground's
+    wrench, §2; the joint rows the torques), the rows g = C y + c ≤ 0 (the
+    edges' n_i·N − (d_i − margin) D, the load's D_min − D, the torques'
+    ±τ − τ_max), per unit of the robot's weight (m) or of the limits.
+
+    ∂y/∂u is the copy's mass matrix (y is affine in u); ∂y/∂x by forward
+    differences, one inverse dynamics per state entry (about 10 µs each: a
+    tenth of one ``calc_vector``, which rebuilds the whole map)."""
+
+    _STEP = 1e-6  # the differences' step, rad and rad/s
+
+    def __init__(self, zmp_model, sole, *, margin_m, min_normal_force_N, tau_max):
+        # The model's own copy (foot held, point masses or inertias as the
+        # ZMP method says) in a context of its own: ZmpModel's cache untouched.
+        self._copy = copy = zmp_model._copy
+        self._context = copy.CreateDefaultContext()
+        self._context.SetTimeStateAndParametersFrom(zmp_model._context)
+        self._forces = MultibodyForces(copy)
+        self._qv_full = zmp_model._qv_full.copy()
+        self._qv_index = zmp_model._qv_index
+        self._columns = zmp_model._joint_columns
+        self._base = zmp_model._base
+        self._wrench_to_zmp = zmp_model._wrench_to_zmp
+        self._nv = nv = len(zmp_model._qv_index) // 2
+        self._vd = np.zeros(copy.num_velocities())
+        weight = float(zmp_model._mass * np.linalg.norm(zmp_model.gravity))
+        k = sole.num_edges
+        d = sole.offsets - margin_m
+        # g = C y + c: edges, load, then torques (limited joints, + and −).
+        C = np.zeros((k + 1, 3 + nv))
+        C[:k, :2], C[:k, 2] = sole.normals, -d
+        C[k, 2] = -1.0
+        c = np.zeros(k + 1)
+        c[k] = min_normal_force_N
+        C, c = C / weight, c / weight
+        self._num_zmp_rows = k + 1
+        if tau_max is not None and np.any(np.isfinite(tau_max)):
+            limited = np.flatnonzero(np.isfinite(tau_max))
+            T = np.zeros((2 * len(limited), 3 + nv))
+            T[np.arange(len(limited)), 3 + limited] = 1.0 / tau_max[limited]
+            T[len(limited) + np.arange(len(limited)), 3 + limited] = -1.0 / tau_max[limited]
+            C, c = np.vstack([C, T]), np.concatenate([c, -np.ones(2 * len(limited))])
+        self._C, self._c = C, c
+        self._num_edges = k
+        self._weight = weight
+        self._margin_m = float(margin_m)
+
+    @property
+    def num_rows(self) -> int:
+        return len(self._c)
+
+    def _set(self, x) -> np.ndarray:
+        qv = self._qv_full
+        qv[self._qv_index] = x
+        self._copy.SetPositionsAndVelocities(self._context, qv)
+
+    def _y(self, u, gravity=True) -> np.ndarray:
+        """y at the context's state and the joints' accelerations u (the
+        gravity forces recomputed unless only the velocities changed)."""
+        copy, context, forces = self._copy, self._context, self._forces
+        if gravity:
+            copy.CalcForceElementsContribution(context, forces)
+        vd = self._vd
+        vd[self._columns] = u
+        tau = copy.CalcInverseDynamics(context, vd, forces)
+        return np.concatenate([self._wrench_to_zmp @ tau[self._base], tau[self._columns]])
+
+    def value(self, x, u) -> np.ndarray:
+        """y(x, u)."""
+        self._set(x)
+        return self._y(u)
+
+    def rows(self, x, u, window_m=math.inf):
+        """(g, G_x, G_u, keep): the rows' values at (x, u), their
+        derivatives, and which rows are near enough to write (``_near``).
+        Where only the load row is (no edge, no torque near), its
+        derivative in x is left zero (the load is far from its bound)."""
+        x = np.array(x, dtype=float)
+        self._set(x)
+        y = self._y(u)
+        keep = self._near(y, window_m)
+        M = self._copy.CalcMassMatrix(self._context)
+        columns = self._columns
+        Y_u = np.vstack([self._wrench_to_zmp @ M[self._base, columns], M[columns][:, columns]])
+        C = self._C
+        k, nv = self._num_edges, self._nv
+        Y_x = np.zeros((len(y), len(x)))
+        if np.any(keep[:k]) or np.any(keep[k + 1 :]):
+            step = self._STEP
+            for i in range(len(x)):
+                saved = x[i]
+                x[i] = saved + step
+                self._set(x)
+                Y_x[:, i] = (self._y(u, gravity=i <= nv) - y) / step
+                x[i] = saved
+            self._set(x)
+        return C @ y + self._c, C @ Y_x, C @ Y_u, keep
+
+    def _near(self, y, window_m) -> np.ndarray:
+        """The rows worth writing at y: the edges the ZMP is within
+        ``window_m`` of (h_i > −window), the load, and the torques above
+        half their limits; the others are far from binding within one SQP
+        step (and the filter underneath holds every edge at every step)."""
+        g = self._C @ y + self._c
+        k = self._num_edges
+        keep = np.ones(len(g), dtype=bool)
+        if y[2] > 0.0:
+            keep[:k] = g[:k] * self._weight / y[2] - self._margin_m > -window_m
+        keep[k + 1 :] = g[k + 1 :] > -0.5
+        return keep
+
+    def worst(self, x, u) -> float:
+        """The worst row at (x, u) in metres of ZMP (h_i = n_i·z − d_i, the
+        ZMP's own distance, as the filter measures it); +inf where the foot
+        would unload or a torque exceed its limit."""
+        y = self.value(x, u)
+        g = self._C @ y + self._c
+        k = self._num_edges
+        if g[k] >= 0.0 or np.any(g[k + 1 :] > 0.0):
+            return math.inf
+        return float(np.max(g[:k]) * self._weight / y[2]) - self._margin_m
 
 
 class RecoveryPlanner(LeafSystem):
@@ -199,7 +353,9 @@ class RecoveryPlanner(LeafSystem):
         self._options = options
         P = float(options.period_s)
         self._P = P
-        self._N = N = max(1, int(round(options.horizon_s / P)))
+        self._h = knot_spacing(P, options.horizon_s, options.knots)
+        self._N = N = len(self._h)
+        self._t = np.concatenate([[0.0], np.cumsum(self._h)])  # knot starts after the plan's
         self._min_normal_force_N = float(min_normal_force_N)
         self._tau_max = None if tau_max is None else np.asarray(tau_max, float)
         lower = np.full(nv, -np.inf) if q_lower is None else np.asarray(q_lower, float)
@@ -207,7 +363,17 @@ class RecoveryPlanner(LeafSystem):
         self._q_lower, self._q_upper = lower, upper
         w = options.feedback_bandwidth_rad_s
         self._feedback_kp, self._feedback_kd = w * w, 2.0 * w
-        self._Lq, self._Lv = integrator_maps(N, P)
+        self._Lq, self._Lv = integrator_maps(N, P, self._h)
+        # A plan a period later reads the last one's u at its knots' times.
+        self._shift = np.minimum(
+            np.searchsorted(self._t, P + self._t[:N] + _TIME_EPS, side="right") - 1, N - 1
+        )
+        self._row_model = _RowModel(
+            zmp_model, sole, margin_m=options.margin_m,
+            min_normal_force_N=min_normal_force_N, tau_max=self._tau_max,
+        )  # fmt: skip
+        self._cost = self._cost_matrices()
+        self._sparse = self._sparse_program()
         self._solver_options = SolverOptions()
         if options.solver == 0:
             self._solver = ClarabelSolver()
@@ -311,7 +477,7 @@ class RecoveryPlanner(LeafSystem):
         # x(T + P) under the command applied over [T, T + P) (held).
         x0 = np.concatenate([x[:nv] + P * x[nv:] + 0.5 * P * P * u_now, x[nv:] + P * u_now])
         desired = self._desired_state_port.Eval(context)
-        offsets = P + P * np.arange(N + 1)  # the knots' times after T
+        offsets = P + self._t  # the knots' times after T
         q_ref, v_ref, a_ref = sine_extrapolation(
             desired[:nv], desired[nv:], self._desired_acceleration_port.Eval(context),
             self._omega, offsets,
@@ -325,17 +491,17 @@ class RecoveryPlanner(LeafSystem):
             discrete_state.set_value(self._pending_state, self._layout.empty())
             discrete_state.set_value(self._tick_state, [np.nan, 0.0])
             return
-        # The rows' states: the last plan's prediction, shifted one knot,
-        # where it is fresh; else the nominal's.
-        if pending.valid:
-            X_lin = np.vstack([pending.X[1:], pending.X[-1:]])
-            U_guess = np.vstack([pending.U[1:], pending.U[-1:]])
-        else:
-            X_lin, U_guess = X_nom, U_nom
-        X_lin = X_lin.copy()
-        X_lin[0] = x0
+        # The linearisation: the last plan's u at the new knots' times where
+        # it is fresh (else the nominal's), and the states it leads to from
+        # x0 on the integrator (so x_j − x̄_j is linear in u − ū).
+        U_guess = pending.U[self._shift] if pending.valid else U_nom
         start = time.perf_counter()
-        U = self._solve(x0, X_lin, U_guess, q_ref, v_ref, a_ref)
+        U = U_guess
+        for _ in range(max(1, int(self._options.sqp_iterations))):
+            solve = self._solve if self._options.condensed else self._solve_sparse
+            U = solve(x0, U, q_ref, v_ref, a_ref)
+            if U is None:
+                break
         solve_ms = 1e3 * (time.perf_counter() - start)
         if U is None:
             new = Plan(False, t + P, t, True, np.zeros((N, nv)), np.zeros((N + 1, 2 * nv)))
@@ -347,138 +513,275 @@ class RecoveryPlanner(LeafSystem):
 
     def _predict(self, x0, U) -> np.ndarray:
         """The knot states (N + 1, 2nv) of the double integrator under U."""
-        nv, P = self._nv, self._P
-        j = np.arange(self._N + 1)[:, None]
-        q = x0[:nv] + j * P * x0[nv:] + self._Lq @ U
+        nv = self._nv
+        q = x0[:nv] + self._t[:, None] * x0[nv:] + self._Lq @ U
         v = x0[nv:] + self._Lv @ U
         return np.hstack([q, v])
 
     def _nominal_prediction(self, x0, q_ref, v_ref, a_ref):
         """u_nom's PD closed loop on the double integrator, held per knot."""
-        nv, P, N = self._nv, self._P, self._N
+        nv, N = self._nv, self._N
         X = np.empty((N + 1, 2 * nv))
         U = np.empty((N, nv))
         X[0] = x0
         for j in range(N):
-            q, v = X[j, :nv], X[j, nv:]
+            q, v, h = X[j, :nv], X[j, nv:], self._h[j]
             u = a_ref[j] + self._kp * (q_ref[j] - q) + self._kd * (v_ref[j] - v)
             U[j] = u
-            X[j + 1, :nv] = q + P * v + 0.5 * P * P * u
-            X[j + 1, nv:] = v + P * u
+            X[j + 1, :nv] = q + h * v + 0.5 * h * h * u
+            X[j + 1, nv:] = v + h * u
         return X, U
-
-    def _rows(self, x, margin_m):
-        """(A, b) of A u ≤ b at state x: the ZMP's edges with the margin and
-        the load, per unit of the foot's load (m, not N·m); the torque rows
-        per unit of their limits."""
-        zmp_map = ZmpAffineMap.from_vector(self._zmp_model.calc_vector(x), self._nv)
-        A, b = zmp_constraints(
-            zmp_map, self._sole, margin_m=margin_m, min_normal_force_N=self._min_normal_force_N
-        )
-        scale = max(abs(zmp_map.D_0), 1e-9)
-        A, b = A / scale, b / scale
-        if self._tau_max is not None:
-            M, n = self._zmp_model.calc_dynamics(x)
-            A_t, b_t = torque_constraints(M, n, self._tau_max)
-            limit = np.tile(self._tau_max[np.isfinite(self._tau_max)], 2)
-            A, b = np.vstack([A, A_t / limit[:, None]]), np.concatenate([b, b_t / limit])
-        return A, b
 
     def _worst_row(self, X, U) -> float:
         """The nominal's worst row over the horizon, in metres of ZMP (its
         edges and load; a torque row beyond its limit counts as +inf)."""
         worst = -np.inf
-        k = self._sole.num_edges
         for j in range(len(U)):
-            zmp_map = ZmpAffineMap.from_vector(self._zmp_model.calc_vector(X[j]), self._nv)
-            ND = zmp_map.ND_u @ U[j] + zmp_map.ND_0
-            if not ND[2] > self._min_normal_force_N:
-                return np.inf
-            h = (ND[:2] / ND[2]) @ self._sole.normals.T - self._sole.offsets
-            worst = max(worst, float(h[:k].max()))
-            if self._tau_max is not None:
-                M, n = self._zmp_model.calc_dynamics(X[j])
-                if np.any(np.abs(M @ U[j] + n) > self._tau_max):
-                    return np.inf
+            worst = max(worst, self._row_model.worst(X[j], U[j]))
+            if worst == math.inf:
+                break
         return worst
 
-    def _solve(self, x0, X_lin, U_guess, q_ref, v_ref, a_ref):
-        """One QP of the plan, sparse: the knots' u and states as variables,
-        the double integrator as equalities; its U (N, nv), or None where
-        the solver fails."""
-        N, nv, P = self._N, self._nv, self._P
-        o = self._options
-        kp, kd, eye = self._kp, self._kd, np.eye(nv)
+    def _cost_matrices(self):
+        """The condensed QP, built once: its variables z = (u of joint 0 at
+        knots 0..N−1, ..., of joint nv−1, then one slack per knot); the
+        Hessian (fixed: the gains, the knots and the weights), the maps
+        that make the gradient from the start and the reference, and the
+        MathematicalProgram whose coefficients each solve updates."""
+        N, nv, o = self._N, self._nv, self._options
+        Bq, Bv = self._Lq[:N], self._Lv[:N]  # knot j's state from u_0..u_{j−1}
+        lq, lv = self._Lq[N], self._Lv[N]
+        w = self._h / self._P  # tracking weighted by the knot's length
+        D = np.diff(np.eye(N), axis=0)
+        n_u = N * nv
+        H = np.zeros((n_u + N, n_u + N))
+        B = []
+        for i in range(nv):
+            B_i = np.eye(N) + self._kp[i] * Bq + self._kd[i] * Bv
+            block = (
+                B_i.T @ (w[:, None] * B_i)
+                + o.terminal_q_weight * np.outer(lq, lq)
+                + o.terminal_v_weight * np.outer(lv, lv)
+                + o.smoothness_weight * D.T @ D
+            )
+            H[i * N : (i + 1) * N, i * N : (i + 1) * N] = 2.0 * block
+            B.append(B_i)
+        H[n_u:, n_u:] = 2.0 * o.slack_weight * np.eye(N)
         prog = MathematicalProgram()
-        U = prog.NewContinuousVariables(N, nv, "u")
-        Q = prog.NewContinuousVariables(N, nv, "q")  # knots 1..N
-        V = prog.NewContinuousVariables(N, nv, "v")
-        # u_nom's tracking at knot j: r = u_j + K_P q_j + K_D v_j − c_j.
-        c = a_ref[:N] + kp * q_ref[:N] + kd * v_ref[:N]
-        S = np.hstack([eye, np.diag(kp), np.diag(kd)])
-        H_track = 2.0 * S.T @ S
-        q0, v0 = x0[:nv], x0[nv:]
-        # Knot 0: q_0, v_0 known.
-        prog.AddQuadraticCost(2.0 * eye, -2.0 * (c[0] - kp * q0 - kd * v0), U[0], is_convex=True)
-        for j in range(1, N):
-            variables = np.concatenate([U[j], Q[j - 1], V[j - 1]])
-            prog.AddQuadraticCost(H_track, -2.0 * S.T @ c[j], variables, is_convex=True)
-        # The terminal state, and the knots' differences.
-        prog.AddQuadraticCost(
-            2.0 * o.terminal_q_weight * eye, -2.0 * o.terminal_q_weight * q_ref[N], Q[N - 1],
-            is_convex=True,
-        )  # fmt: skip
-        prog.AddQuadraticCost(
-            2.0 * o.terminal_v_weight * eye, -2.0 * o.terminal_v_weight * v_ref[N], V[N - 1],
-            is_convex=True,
-        )  # fmt: skip
-        w = o.smoothness_weight
-        D = np.hstack([eye, -eye])
-        for j in range(1, N):
-            prog.AddQuadraticCost(
-                2.0 * w * D.T @ D, np.zeros(2 * nv), np.concatenate([U[j], U[j - 1]]),
-                is_convex=True,
-            )  # fmt: skip
-        # The double integrator, u held over each knot.
-        A_q = np.hstack([-eye, eye, P * eye, 0.5 * P * P * eye])
-        A_v = np.hstack([-eye, eye, P * eye])
-        dynamics_q = LinearEqualityConstraint(A_q, np.zeros(nv))
-        dynamics_v = LinearEqualityConstraint(A_v, np.zeros(nv))
-        # (Constraint objects: prog.AddLinear*Constraint(A, ...) looks for
-        # scipy at every call.)
-        prog.AddConstraint(
-            LinearEqualityConstraint(np.hstack([eye, -0.5 * P * P * eye]), q0 + P * v0),
-            np.concatenate([Q[0], U[0]]),
+        z = prog.NewContinuousVariables(n_u + N, "z")
+        cost = prog.AddQuadraticCost(H, np.zeros(n_u + N), z, is_convex=True)
+        limited = np.flatnonzero(np.isfinite(self._q_lower) | np.isfinite(self._q_upper))
+        num_rows = N * self._row_model.num_rows + N * len(limited)
+        rows = LinearConstraint(
+            np.zeros((num_rows, n_u + N)), np.full(num_rows, -np.inf), np.zeros(num_rows)
         )
-        prog.AddConstraint(
-            LinearEqualityConstraint(np.hstack([eye, -P * eye]), v0), np.concatenate([V[0], U[0]])
+        prog.AddConstraint(rows, z)
+        bounds = prog.AddBoundingBoxConstraint(
+            np.full(n_u + N, -np.inf), np.full(n_u + N, np.inf), z
         )
+        return {
+            "H": H, "B": B, "w": w, "lq": lq, "lv": lv, "n_u": n_u, "prog": prog, "z": z,
+            "cost": cost, "rows": rows, "bounds": bounds, "limited": limited,
+        }  # fmt: skip
+
+    def _sparse_program(self):
+        """The sparse QP, built once: variables z = (u_0..u_{N−1}, x_1..x_N,
+        one slack per knot), the integrator as equalities; the Hessian and
+        the integrator are fixed, each solve updates the gradient, the
+        start's row of the integrator, the rows and the bounds."""
+        N, nv, o = self._N, self._nv, self._options
+        nx = 2 * nv
+        n_u, n_x = N * nv, N * nx
+        nz = n_u + n_x + N
+        iu = lambda j: slice(j * nv, (j + 1) * nv)  # noqa: E731
+        ix = lambda j: slice(n_u + (j - 1) * nx, n_u + j * nx)  # noqa: E731 (j ≥ 1)
+        w = self._h / self._P
+        eye = np.eye(nv)
+        S = np.hstack([eye, np.diag(self._kp), np.diag(self._kd)])
+        H = np.zeros((nz, nz))
+        H[iu(0), iu(0)] += 2.0 * w[0] * eye
         for j in range(1, N):
-            # −q_{j+1} + q_j + P v_j + ½P² u_j = 0, −v_{j+1} + v_j + P u_j = 0
-            prog.AddConstraint(dynamics_q, np.concatenate([Q[j], Q[j - 1], V[j - 1], U[j]]))
-            prog.AddConstraint(dynamics_v, np.concatenate([V[j], V[j - 1], U[j]]))
+            index = np.r_[np.arange(j * nv, (j + 1) * nv), np.arange(ix(j).start, ix(j).stop)]
+            H[np.ix_(index, index)] += 2.0 * w[j] * S.T @ S
+        xN = ix(N)
+        H[xN.start : xN.start + nv, xN.start : xN.start + nv] += 2.0 * o.terminal_q_weight * eye
+        H[xN.start + nv : xN.stop, xN.start + nv : xN.stop] += 2.0 * o.terminal_v_weight * eye
+        for j in range(1, N):
+            H[iu(j), iu(j)] += 2.0 * o.smoothness_weight * eye
+            H[iu(j - 1), iu(j - 1)] += 2.0 * o.smoothness_weight * eye
+            H[iu(j), iu(j - 1)] -= 2.0 * o.smoothness_weight * eye
+            H[iu(j - 1), iu(j)] -= 2.0 * o.smoothness_weight * eye
+        H[n_u + n_x :, n_u + n_x :] = 2.0 * o.slack_weight * np.eye(N)
+        # x_{j+1} − F_j x_j − G_j u_j = 0 (x_0 known: F_0 x_0 on the right).
+        E = np.zeros((n_x, nz))
         for j in range(N):
-            A, b = self._rows(X_lin[j], o.margin_m)
-            prog.AddConstraint(LinearConstraint(A, np.full(len(b), -np.inf), b), U[j])
+            h = self._h[j]
+            F = np.block([[eye, h * eye], [np.zeros((nv, nv)), eye]])
+            G = np.vstack([0.5 * h * h * eye, h * eye])
+            rows = slice(j * nx, (j + 1) * nx)
+            E[rows, ix(j + 1)] = np.eye(nx)
+            E[rows, iu(j)] = -G
+            if j:
+                E[rows, ix(j)] = -F
+        prog = MathematicalProgram()
+        z = prog.NewContinuousVariables(nz, "z")
+        cost = prog.AddQuadraticCost(H, np.zeros(nz), z, is_convex=True)
+        dynamics = LinearEqualityConstraint(E, np.zeros(n_x))
+        prog.AddConstraint(dynamics, z)
+        rows = LinearConstraint(np.zeros((1, nz)), [-np.inf], [0.0])
+        prog.AddConstraint(rows, z)
+        bounds = prog.AddBoundingBoxConstraint(np.full(nz, -np.inf), np.full(nz, np.inf), z)
+        h0 = self._h[0]
+        F0 = np.block([[eye, h0 * eye], [np.zeros((nv, nv)), eye]])
+        return {
+            "E": E, "F0": F0, "S": S, "w": w, "n_u": n_u, "n_x": n_x, "nz": nz, "iu": iu,
+            "ix": ix, "prog": prog, "z": z, "cost": cost, "dynamics": dynamics, "rows": rows,
+            "bounds": bounds, "H": H,
+        }  # fmt: skip
+
+    def _solve_sparse(self, x0, U_bar, q_ref, v_ref, a_ref):
+        """The plan's QP, sparse (``_sparse_program``): the rows at knot j in
+        u_j and (state-aware) x_j − x̄_j, x̄ the states ū leads to from x0;
+        its U (N, nv), or None where the solver fails."""
+        N, nv, o, sp = self._N, self._nv, self._options, self._sparse
+        nx, n_u, n_x, nz = 2 * nv, sp["n_u"], sp["n_x"], sp["nz"]
+        iu, ix = sp["iu"], sp["ix"]
+        q0, v0 = x0[:nv], x0[nv:]
+        kp, kd, w = self._kp, self._kd, sp["w"]
+        c = a_ref[:N] + kp * q_ref[:N] + kd * v_ref[:N]
+        g = np.zeros(nz)
+        g[iu(0)] = -2.0 * w[0] * (c[0] - kp * q0 - kd * v0)
+        for j in range(1, N):
+            grad = -2.0 * w[j] * sp["S"].T @ c[j]
+            g[iu(j)] += grad[:nv]
+            g[ix(j)] += grad[nv:]
+        xN = ix(N)
+        g[xN.start : xN.start + nv] += -2.0 * o.terminal_q_weight * q_ref[N]
+        g[xN.start + nv : xN.stop] += -2.0 * o.terminal_v_weight * v_ref[N]
+        g[n_u + n_x :] = o.slack_weight
+        sp["cost"].evaluator().UpdateCoefficients(sp["H"], g, 0.0, is_convex=True)
+        rhs = np.zeros(n_x)
+        rhs[:nx] = sp["F0"] @ x0
+        sp["dynamics"].UpdateCoefficients(sp["E"], rhs)
+        X_bar = self._predict(x0, U_bar)
+        model = self._row_model
+        A = np.zeros((N * model.num_rows, nz))
+        ub = np.empty(len(A))
+        row = 0
+        for j in range(N):
+            g_j, G_x, G_u, keep = model.rows(X_bar[j], U_bar[j], o.row_window_m)
+            if not (np.all(np.isfinite(g_j)) and np.all(np.isfinite(G_x))):
+                return None
+            g_j, G_x, G_u = g_j[keep], G_x[keep], G_u[keep]
+            block = slice(row, row + len(g_j))
+            A[block, iu(j)] = G_u
+            b = G_u @ U_bar[j] - g_j
+            if j and o.state_aware:
+                A[block, ix(j)] = G_x
+                b += G_x @ X_bar[j]
+            A[block, n_u + n_x + j] = -1.0
+            ub[block] = b
+            row += len(g_j)
+        sp["rows"].UpdateCoefficients(A[:row], np.full(row, -np.inf), ub[:row])
+        radius = o.trust_region_rad_s2
+        U_vec = U_bar.ravel()
+        lower = np.concatenate([U_vec - radius, np.full(n_x, -np.inf), np.zeros(N)])
+        upper = np.concatenate([U_vec + radius, np.full(n_x, np.inf), np.full(N, np.inf)])
         limited = np.isfinite(self._q_lower) | np.isfinite(self._q_upper)
         if np.any(limited):
-            # The joint limits (a side the start is already beyond left free).
+            # The joint limits on knots 1..N (a side the start is already
+            # beyond left free).
             lo = np.where(self._q_lower <= q0, self._q_lower, -np.inf)
             hi = np.where(self._q_upper >= q0, self._q_upper, np.inf)
-            for j in range(N):
-                prog.AddBoundingBoxConstraint(lo[limited], hi[limited], Q[j][limited])
-        X_guess = self._predict(x0, U_guess)
-        guess = np.zeros(prog.num_vars())
-        prog.SetDecisionVariableValueInVector(U, U_guess, guess)
-        prog.SetDecisionVariableValueInVector(Q, X_guess[1:, :nv], guess)
-        prog.SetDecisionVariableValueInVector(V, X_guess[1:, nv:], guess)
-        result = self._solver.Solve(prog, guess, self._solver_options)
+            for j in range(1, N + 1):
+                lower[ix(j).start : ix(j).start + nv] = lo
+                upper[ix(j).start : ix(j).start + nv] = hi
+        sp["bounds"].evaluator().set_bounds(lower, upper)
+        guess = np.concatenate([U_vec, X_bar[1:].ravel(), np.zeros(N)])
+        result = self._solver.Solve(sp["prog"], guess, self._solver_options)
         if not result.is_success():
             return None
-        solution = result.GetSolution(U)
+        solution = result.GetSolution(sp["z"])
         if not np.all(np.isfinite(solution)):
             return None
-        return solution
+        return solution[:n_u].reshape(N, nv)
+
+    def _solve(self, x0, U_bar, q_ref, v_ref, a_ref):
+        """One QP of the plan, condensed (the states are the integrator's,
+        affine in the u): the rows linearised at (x̄_j, ū_j), x̄ the states
+        ū leads to from x0, in u_j and (state-aware) in x_j − x̄_j, which is
+        linear in u − ū; each knot's rows relaxed by a slack with a heavy
+        cost. Its U (N, nv), or None where the solver fails."""
+        N, nv, o, cost = self._N, self._nv, self._options, self._cost
+        n_u, t = cost["n_u"], self._t
+        q0, v0 = x0[:nv], x0[nv:]
+        kp, kd = self._kp, self._kd
+        # The gradient: u_nom's tracking, the terminal state, the slacks.
+        c = a_ref[:N] + kp * q_ref[:N] + kd * v_ref[:N]
+        g = np.empty(n_u + N)
+        for i in range(nv):
+            r0 = kp[i] * (q0[i] + t[:N] * v0[i]) + kd[i] * v0[i] - c[:, i]
+            e_q = q0[i] + t[N] * v0[i] - q_ref[N, i]
+            e_v = v0[i] - v_ref[N, i]
+            g[i * N : (i + 1) * N] = 2.0 * (
+                cost["B"][i].T @ (cost["w"] * r0)
+                + o.terminal_q_weight * cost["lq"] * e_q
+                + o.terminal_v_weight * cost["lv"] * e_v
+            )
+        g[n_u:] = o.slack_weight
+        cost["cost"].evaluator().UpdateCoefficients(cost["H"], g, 0.0, is_convex=True)
+        # The rows, knot by knot.
+        X_bar = self._predict(x0, U_bar)
+        U_vec = U_bar.T.ravel()  # joint-major
+        model = self._row_model
+        m = model.num_rows
+        limited = cost["limited"]
+        A = np.zeros((N * m + N * len(limited), n_u + N))
+        lb = np.full(len(A), -np.inf)
+        ub = np.empty(len(A))
+        Lq, Lv = self._Lq, self._Lv
+        row = 0
+        for j in range(N):
+            g_j, G_x, G_u, keep = model.rows(X_bar[j], U_bar[j], o.row_window_m)
+            if not (np.all(np.isfinite(g_j)) and np.all(np.isfinite(G_x))):
+                return None
+            g_j, G_x, G_u = g_j[keep], G_x[keep], G_u[keep]
+            m_j = len(g_j)
+            A_j = np.zeros((m_j, nv, N))
+            A_j[:, :, j] = G_u
+            if o.state_aware:
+                A_j += G_x[:, :nv, None] * Lq[j][None, None, :]
+                A_j += G_x[:, nv:, None] * Lv[j][None, None, :]
+            A_j = A_j.reshape(m_j, n_u)
+            block = slice(row, row + m_j)
+            A[block, :n_u] = A_j
+            A[block, n_u + j] = -1.0
+            ub[block] = A_j @ U_vec - g_j
+            row += m_j
+        if len(limited):
+            # The joint limits on knots 1..N (a side the start is already
+            # beyond left free).
+            lo = np.where(self._q_lower <= q0, self._q_lower, -np.inf)[limited]
+            hi = np.where(self._q_upper >= q0, self._q_upper, np.inf)[limited]
+            for j in range(1, N + 1):
+                for k, i in enumerate(limited):
+                    A[row, i * N : (i + 1) * N] = Lq[j]
+                    free = q0[i] + t[j] * v0[i]
+                    lb[row], ub[row] = lo[k] - free, hi[k] - free
+                    row += 1
+        cost["rows"].UpdateCoefficients(A[:row], lb[:row], ub[:row])
+        radius = o.trust_region_rad_s2
+        lower = np.concatenate([U_vec - radius, np.zeros(N)])
+        upper = np.concatenate([U_vec + radius, np.full(N, np.inf)])
+        cost["bounds"].evaluator().set_bounds(lower, upper)
+        guess = np.concatenate([U_vec, np.zeros(N)])
+        result = self._solver.Solve(cost["prog"], guess, self._solver_options)
+        if not result.is_success():
+            return None
+        solution = result.GetSolution(cost["z"])
+        if not np.all(np.isfinite(solution)):
+            return None
+        return solution[:n_u].reshape(nv, N).T
 
 
 def _structure(scenario) -> list:
