@@ -16,6 +16,7 @@ from drake_ivc.modes.recover import (
     Plan,
     RecoverOptions,
     integrator_maps,
+    knot_spacing,
     select_knot,
     sine_extrapolation,
 )
@@ -103,6 +104,50 @@ def test_the_double_integrator_and_the_reference_extrapolation_are_exact():
     np.testing.assert_allclose(q_t, A * np.sin(w * T) + c, atol=1e-12)
     np.testing.assert_allclose(v_t, A * w * np.cos(w * T), atol=1e-12)
     np.testing.assert_allclose(a_t, -A * w * w * np.sin(w * T), atol=1e-12)
+
+
+def test_growing_knots_cover_the_horizon_and_their_integrator_is_exact():
+    h = knot_spacing(0.02, 1.0, 20)
+    assert len(h) == 20 and h[0] == pytest.approx(0.02) and h.sum() == pytest.approx(1.0)
+    assert np.all(np.diff(h) > 0)
+    # As many knots as periods (or more): all one period long.
+    np.testing.assert_allclose(knot_spacing(0.02, 1.0, 50), np.full(50, 0.02))
+    Lq, Lv = integrator_maps(len(h), 0.02, h)
+    u = np.sin(np.arange(len(h)))
+    q, v = 0.3, -0.2
+    t = np.concatenate([[0.0], np.cumsum(h)])
+    for j in range(len(h)):
+        q, v = q + h[j] * v + 0.5 * h[j] ** 2 * u[j], v + h[j] * u[j]
+        assert 0.3 - 0.2 * t[j + 1] + Lq[j + 1] @ u == pytest.approx(q)
+        assert -0.2 + Lv[j + 1] @ u == pytest.approx(v)
+
+
+def test_the_rows_and_their_state_derivatives_match_the_zmp_model():
+    from drake_ivc.diagram import build_diagram
+    from drake_ivc.systems.zmp import ZmpAffineMap
+
+    scenario = load_scenario("seven_dof_dance", ["controller.mode=recover"])
+    planner = build_diagram(scenario).diagram.GetSubsystemByName("recovery_planner")
+    model, zmp_model = planner._row_model, planner._zmp_model
+    x = np.radians([5, 20, -20, 0, 20, -90, -90, 50, -100, 80, 30, 20, 200, -100])
+    u = np.linspace(-3.0, 3.0, 7)
+    zmp_map = ZmpAffineMap.from_vector(zmp_model.calc_vector(x), 7)
+    y = model.value(x, u)
+    np.testing.assert_allclose(y[:3], zmp_map.ND_u @ u + zmp_map.ND_0, atol=1e-9)
+    M, n = zmp_model.calc_dynamics(x)
+    np.testing.assert_allclose(y[3:], M @ u + n, atol=1e-9)
+    g, G_x, G_u, keep = model.rows(x, u)
+    assert keep.all()
+    # The state derivative against central differences (forward ones inside).
+    e = 1e-5
+    numeric = np.column_stack([
+        (model.rows(x + e * d, u)[0] - model.rows(x - e * d, u)[0]) / (2 * e) for d in np.eye(14)
+    ])  # fmt: skip
+    np.testing.assert_allclose(G_x, numeric, atol=1e-5 * np.abs(G_x).max())
+    # Affine in u: the u derivative is exact.
+    np.testing.assert_allclose(model.rows(x, u + 1.0)[0], g + G_u.sum(axis=1), atol=1e-9)
+    # Negative control: the state's effect is not small at these speeds.
+    assert np.abs(G_x).max() > 0.1
 
 
 def test_each_plan_applies_one_period_after_its_tick(two_dof_run):

@@ -3,13 +3,17 @@ filter (docs/method.md §15).
 
 Computed torque makes u the joint acceleration (q̈ = u), so the robot the
 plan predicts is a double integrator, exactly: with u held over each knot
-of the MPC period P, the knot states are linear in the knots' u. The only
+(the first one MPC period P long, later ones growing to cover the horizon
+with few knots), the knot states are affine in the knots' u. The only
 nonlinear rows are the ZMP's (an affine ratio in u whose coefficients
-depend on the state) and the torque's (M(q) u + n(q, q̇)); both are linear
-in u at a given state, and the plan writes them at the states the previous
-plan predicted (one QP per tick, SQP-like; a fresh plan: at the nominal's
-predicted states). One QP per tick, solved by OSQP through Drake's
-MathematicalProgram, warm-started from the previous plan.
+depend on the state) and the torque's (M(q) u + n(q, q̇)). Each tick
+linearises them, in u *and* in the knot's state, at the trajectory the last
+plan's u (shifted by one period) leads to from the predicted start (a fresh
+plan: the nominal's): x_j − x̄_j is linear in u − ū, so the rows are linear
+in all the u, one SQP step per tick (real-time iteration). Each knot's rows
+are relaxed by a slack with a heavy cost, so the QP stays feasible. One
+sparse QP per tick (u and states, the integrator as equalities), built
+once and updated, solved by Clarabel through Drake's MathematicalProgram.
 
 Timing (nothing is free): the plan solved at tick T from the measured x(T)
 starts at T + P, from the state x(T + P) predicted under the command
@@ -853,7 +857,7 @@ def _per_tick(solve_ms) -> np.ndarray:
 
 MODE = ControllerMode(
     name="recover",
-    description="a receding-horizon plan back to the reference (OSQP) above the QP filter",
+    description="a receding-horizon plan back to the reference (SQP, Clarabel) above the QP filter",
     filter="qp",
     add_command=_add_planner,
     options=RecoverOptions,
