@@ -15,12 +15,32 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 PACKAGE_DIR = Path(__file__).resolve().parent
+# The package this process runs (PACKAGE_DIR may be pointed elsewhere).
+_RUNNING_DIR = PACKAGE_DIR
+# Its source files' bytes as this process first read them: path -> bytes.
+_SOURCES: dict[Path, bytes] = {}
 # The modules a single run imports (their closure): what decides its numbers.
 SIMULATION_MODULE = "drake_ivc.simulation"
 
 
 def _sha(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
+
+
+def source_bytes(path: Path) -> bytes:
+    """A source file's bytes. For a module of the package this process runs,
+    as the process first read them, which is the code it runs: a module is
+    imported once, so an edit to its file later (another checkout's work, an
+    editor) changes nothing this process computes, and must not change the
+    keys it computes either (a stored result would be recomputed with the
+    old code, or stored under the new code's key). A new process reads the
+    edit. Other files (a copy of the package) are read as they are now."""
+    path = Path(path).resolve()
+    if not path.is_relative_to(_RUNNING_DIR):
+        return path.read_bytes()
+    if path not in _SOURCES:
+        _SOURCES[path] = path.read_bytes()
+    return _SOURCES[path]
 
 
 def _module_file(name: str, root: Path) -> Path | None:
@@ -35,7 +55,7 @@ def _module_file(name: str, root: Path) -> Path | None:
 def _imported_modules(path: Path, package: str) -> set[str]:
     """drake_ivc modules that a file imports anywhere (functions included)."""
     names = set()
-    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+    for node in ast.walk(ast.parse(source_bytes(path), filename=str(path))):
         if isinstance(node, ast.Import):
             names.update(a.name for a in node.names if a.name.split(".")[0] == package)
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
@@ -71,7 +91,7 @@ def source_digest(module: str = SIMULATION_MODULE, *, root: Path | None = None) 
     closure = import_closure(module, root=root)
     return _sha(
         json.dumps(
-            {name: _sha(path.read_bytes()) for name, path in sorted(closure.items())}
+            {name: _sha(source_bytes(path)) for name, path in sorted(closure.items())}
         ).encode()
     )
 
@@ -89,7 +109,7 @@ def module_digest(module: str) -> str:
         raise ValueError(f"module_digest: cannot find module {module!r}")
     path = Path(spec.origin)
     inner = sorted(_imported_modules(path, PACKAGE_DIR.name))
-    return _sha(json.dumps([_sha(path.read_bytes()), [source_digest(m) for m in inner]]).encode())
+    return _sha(json.dumps([_sha(source_bytes(path)), [source_digest(m) for m in inner]]).encode())
 
 
 @functools.lru_cache(maxsize=1)

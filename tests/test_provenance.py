@@ -1,7 +1,10 @@
 """Caches keyed by what determines a result: an edit to the controller
 changes every key that depends on it, an edit to the report changes none."""
 
+import os
 import shutil
+import subprocess
+import sys
 
 import pytest
 
@@ -129,3 +132,48 @@ def test_experiment_keys_follow_settings_and_scenarios(monkeypatch):
 
     monkeypatch.setattr(scenario_module, "load_scenario", edited)
     assert reproduce.experiment_key(basin, settings) != key
+
+
+# In a process running a copy of the package: the "robots" experiment's key,
+# then (with "edit") its robot registry edited on disk and the key again.
+_KEY_SCRIPT = """
+import pathlib, sys
+from drake_ivc.experiments import registry, reproduce
+from drake_ivc.experiments.declarations import PRESETS
+experiment = registry.get("robots")
+settings = experiment.settings(PRESETS["quick"], {})
+print(reproduce.experiment_key(experiment, settings))
+if sys.argv[1:] == ["edit"]:
+    path = pathlib.Path(reproduce.__file__).parent / "robot_registry.py"
+    path.write_text(path.read_text() + "\\n# an edit by someone else, mid-run\\n")
+    print(reproduce.experiment_key(experiment, settings))
+"""
+
+
+def test_an_edit_mid_run_keeps_that_process_keys_and_a_new_process_sees_it(tmp_path):
+    """A report rerun in the same process (tests/test_report.py) recomputed a
+    stored experiment when a source file of its closure was edited on disk
+    between the two runs (other work in the same checkout): the key followed
+    the disk, not the code the process runs. The key is the code's: the same
+    within the process, the edit's in a new one."""
+    from drake_ivc.robots.loading import SDF_DIR
+
+    shutil.copytree(provenance.PACKAGE_DIR, tmp_path / "drake_ivc",
+                    ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
+    shutil.copytree(SDF_DIR, tmp_path / "sdf")
+
+    def keys(*args):
+        done = subprocess.run(
+            [sys.executable, "-c", _KEY_SCRIPT, *args],
+            cwd=tmp_path,
+            env={**os.environ, "PYTHONPATH": str(tmp_path)},
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        return done.stdout.split()
+
+    before, after_edit = keys("edit")
+    assert after_edit == before  # this process still runs the code it imported
+    (fresh,) = keys()
+    assert fresh != before  # a new process runs the edit

@@ -16,6 +16,7 @@ from drake_ivc.experiments import (
     humanoid,
     on_real_ground,
     real_robot,
+    robots,
     seven_dof_runs,
     two_dof_runs,
     upright_limit,
@@ -31,9 +32,7 @@ EXPERIMENTS: tuple[Experiment, ...] = (
     envelope.EXPERIMENT,
     controllers.EXPERIMENT,
     humanoid.EXPERIMENT,
-    # experiments/robots.py ("Robots") is not listed yet: in one test run a
-    # rerun of the quick report recomputed a stored experiment (not found
-    # which), and robots.py was the newest suspect.
+    robots.EXPERIMENT,
     on_real_ground.EXPERIMENT,
     how_close.EXPERIMENT,
     real_robot.EXPERIMENT,

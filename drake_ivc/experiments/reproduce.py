@@ -31,12 +31,13 @@ SHOWN_ONLY = "drake_ivc.report"
 def source_digest(experiment: Experiment) -> str:
     """A digest of the source of the import closure of the module that
     defines the experiment's ``compute`` (its result, figures and claims
-    with it), leaving out what only shows (the report's shared modules)."""
+    with it), leaving out what only shows (the report's shared modules); the
+    source as this process runs it (provenance.source_bytes)."""
     from drake_ivc import provenance
 
     closure = provenance.import_closure(experiment.compute.__module__)
     files = {
-        name: hashlib.sha256(path.read_bytes()).hexdigest()
+        name: hashlib.sha256(provenance.source_bytes(path)).hexdigest()
         for name, path in sorted(closure.items())
         if not (name == SHOWN_ONLY or name.startswith(SHOWN_ONLY + "."))
     }
