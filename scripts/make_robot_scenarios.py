@@ -4,7 +4,9 @@ that search in the file's header:
 
 1. the posture: the statically balanced one nearest the lifted-leg guess
    (robots/pose.balanced_posture: the CoM over the sole's centroid, the
-   swing leg's hip and knee held), as ``drake-ivc pose`` finds it;
+   swing leg's hip and knee held), as ``drake-ivc pose`` finds it; where no
+   motion of step 2 works from it, the spec's next posture (more joints
+   held, e.g. the trunk leaned), with every motion again;
 2. the motion: the moving joints swing in phase at a frequency about that
    posture; the amplitude is the smallest whole degree (from 2°, up to the
    joints' limits) at which nominal control's ZMP leaves the sole by at
@@ -13,6 +15,10 @@ that search in the file's header:
    first), then its next motion;
 3. the check: under invariance control the welded ZMP stays on the sole,
    and on the ground the foot stays flat (tilt below FLAT_DEG).
+
+An exit beyond MODERATE_MM is the nominal run coming apart, not a tip: the
+file names the first joint whose effort limit (torque_limits: model) cut
+the command there, when one did.
 
 Every number of a file comes from this script's run, printed as it goes.
 Run: ``.venv/bin/python scripts/make_robot_scenarios.py [ROBOT ...]``.
@@ -71,6 +77,9 @@ class Spec:
     frequencies_hz: tuple[float, ...] = (0.5, 1.0)  # tried in turn, Hz
     notes: tuple[str, ...] = ()
     extra: dict = field(default_factory=dict)
+    # Further joints held by the posture search, tried in turn (after none)
+    # where no motion works from the posture before.
+    postures: tuple[dict, ...] = ()
 
 
 SPECS = {
@@ -121,14 +130,25 @@ SPECS = {
         {"WAIST_R": 1},
         alternatives=({"RLEG_HIP_R": 1}, {"WAIST_P": 1}),
     ),
-    "human": Spec(
-        "human",
+    "human_description": Spec(
+        "human_description",
         "human_description (y-up)",
         f"{ERD}/human_description/robots/human.urdf",
         "left_foot",
         {"right_knee_Z": 60, "right_hip_Z": 40},
         {"middle_lumbar_X": 1},
         alternatives=({"right_hip_X": 1}, {"middle_lumbar_Z": 1}),
+        # The trunk leaned forward: a sway about it moves the ZMP further
+        # towards the heel than towards the toe, which the stance ankle's
+        # pitch effort limit (126 N·m) cannot reach.
+        postures=({"middle_lumbar_Z": 30},),
+        notes=(
+            "the stance ankle's effort limits in the URDF (left_ankle_X, roll: 20 N·m; "
+            "left_ankle_Z, pitch: 126 N·m) bound the ZMP the applied torque can reach: "
+            "each motion's runs above that did not exit moderately cut one of them and came "
+            "apart (the foot unloaded)",
+            "the sole is from the foot's visual mesh: the model has no collision geometry",
+        ),
     ),
     "alexander": Spec(
         "alexander",
@@ -211,12 +231,20 @@ def _limit_room_deg(spec: Spec, posture: dict, scenario) -> float:
     return float(room)
 
 
-def nominal_exit_mm(spec: Spec, posture: dict, amplitude: float) -> float:
-    """How far nominal control's ZMP leaves the sole, welded, mm (≤ 0: inside)."""
+def nominal_exit_mm(spec: Spec, posture: dict, amplitude: float) -> tuple[float, str | None]:
+    """How far nominal control's ZMP leaves the sole, welded, mm (≤ 0:
+    inside), and the first joint whose effort limit cut the command (None)."""
     scenario = vary(_load(_base_yaml(spec, posture, amplitude)), {"controller.mode": "nominal"})
-    summary = simulate(scenario).summary
-    violation = summary["max_zmp_violation_m"]
-    return 1000.0 * violation if violation is not None else math.inf
+    run = simulate(scenario)
+    violation = run.summary["max_zmp_violation_m"]
+    cut = np.abs(np.asarray(run.logs["tau"]) - np.asarray(run.logs["tau_applied"])) > 1e-9
+    steps = np.nonzero(cut.any(axis=1))[0]
+    first = None
+    if steps.size:
+        k = steps[0]
+        joint = int(np.argmax(np.abs(run.logs["tau"][k] - run.logs["tau_applied"][k])))
+        first = f"{run.details['joint_names'][joint]} at {run.logs['t'][k]:.3f} s"
+    return (1000.0 * violation if violation is not None else math.inf), first
 
 
 def find_amplitude(spec: Spec, posture: dict, log) -> tuple[float | None, list]:
@@ -225,9 +253,10 @@ def find_amplitude(spec: Spec, posture: dict, log) -> tuple[float | None, list]:
     tried = []
 
     def exits(a):
-        mm = nominal_exit_mm(spec, posture, a)
-        tried.append((a, mm))
-        log(f"  {spec.robot}: amplitude {a:g} deg -> nominal ZMP {mm:+.1f} mm off the sole")
+        mm, cut = nominal_exit_mm(spec, posture, a)
+        tried.append((a, mm, cut))
+        log(f"  {spec.robot}: amplitude {a:g} deg -> nominal ZMP {mm:+.1f} mm off the sole"
+            + (f" (effort limit of {cut})" if cut else ""))  # fmt: skip
         return mm >= EXIT_MM
 
     lo, hi = 0.0, 2.0
@@ -264,9 +293,16 @@ def find_motion(spec: Spec, posture: dict, log):
                 best = max(tried, key=lambda t: t[1], default=(0.0, -math.inf))
                 failed.append(f"{what} reached {best[1]:+.1f} mm (at {best[0]:g}°, the limits)")
                 continue
-            exit_mm = dict(tried)[amplitude]
+            exit_mm, cut = next((mm, c) for a, mm, c in tried if a == amplitude)
             if exit_mm > MODERATE_MM:
-                failed.append(f"{what}: {exit_mm:+.0f} mm at {amplitude:g}° (not moderate)")
+                inside = [(a, mm) for a, mm, _ in tried if mm < EXIT_MM]
+                widest = max(inside, key=lambda t: t[1], default=None)
+                failed.append(
+                    f"{what}: {exit_mm:+.0f} mm at {amplitude:g}° (not moderate"
+                    + (f": the effort limit of {cut} cut the command" if cut else "")
+                    + (f"; at {widest[0]:g}° {widest[1]:+.1f} mm" if widest else "")
+                    + ")"
+                )
                 continue
             checked = check(candidate, posture, amplitude)
             if checked["holds"]:
@@ -299,7 +335,7 @@ def check(spec: Spec, posture: dict, amplitude: float) -> dict:
 def write(spec: Spec, posture_result, posture, amplitude, tried, checked, failed) -> Path:
     w, g = checked["welded"], checked["ground"]
     fixes = " ".join(f"--fix {k}={v:g}" for k, v in spec.lift_deg.items())
-    tried_text = ", ".join(f"{a:g}° -> {mm:+.1f} mm" for a, mm in tried)
+    tried_text = ", ".join(f"{a:g}° -> {mm:+.1f} mm" for a, mm, _ in tried)
     paragraphs = [
         f"{spec.title} as published, on one foot ({spec.stance_foot_body}), the other leg "
         "lifted, a slow motion; written by scripts/make_robot_scenarios.py.",
@@ -333,6 +369,23 @@ def write(spec: Spec, posture_result, posture, amplitude, tried, checked, failed
     return path
 
 
+def find_posture_and_motion(spec: Spec, log):
+    """find_motion from each posture in turn (the spec's lift, then with each
+    of its ``postures`` held too) until one works; every failure recorded,
+    named by its posture where there are several."""
+    failed_all = []
+    for extra in ({}, *spec.postures):
+        candidate = dataclasses.replace(spec, lift_deg={**spec.lift_deg, **extra})
+        log(f"{spec.robot}: posture {_flow(candidate.lift_deg)} ...")
+        posture, found = find_posture(candidate)
+        candidate, amplitude, tried, checked, failed = find_motion(candidate, posture, log)
+        where = f"posture {_flow(candidate.lift_deg)}, " if spec.postures else ""
+        failed_all += [where + f for f in failed]
+        if amplitude is not None:
+            return candidate, found, posture, amplitude, tried, checked, failed_all
+    return spec, None, None, None, [], None, failed_all
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("robots", nargs="*", help=f"default: all of {', '.join(SPECS)}")
@@ -342,11 +395,10 @@ def main(argv=None) -> int:
         parser.error(f"unknown robots {unknown}; robots: {', '.join(SPECS)}")
     status = 0
     for name in args.robots or list(SPECS):
-        spec = SPECS[name]
-        print(f"{name}: posture ...", flush=True)
         try:
-            posture, found = find_posture(spec)
-            spec, amplitude, tried, checked, failed = find_motion(spec, posture, print)
+            spec, found, posture, amplitude, tried, checked, failed = find_posture_and_motion(
+                SPECS[name], print
+            )
         except Exception as e:  # noqa: BLE001 - report every robot, then fail
             print(f"{name}: FAILED: {e}", file=sys.stderr)
             status = 1

@@ -14,7 +14,7 @@ SECONDS = 1.5
 
 
 def test_the_registry_has_every_published_humanoid():
-    assert {"g1", "talos", "romeo", "icub", "alexander"} <= set(ROBOTS)
+    assert {"g1", "talos", "romeo", "icub", "human_description", "alexander"} <= set(ROBOTS)
 
 
 @pytest.mark.parametrize("name", sorted(ROBOTS))

@@ -195,7 +195,7 @@ ROBOTS = (
     # (scripts/make_robot_scenarios.py wrote their scenarios).
     *(
         Robot(name, model=name, scenarios=(f"{name}_one_leg",), one_leg=Variant(f"{name}_one_leg"))
-        for name in ("talos", "romeo", "icub", "alexander")
+        for name in ("talos", "romeo", "icub", "human_description", "alexander")
     ),
 )  # fmt: skip
 
