@@ -2,7 +2,8 @@
 "Robots" section): under nominal control its welded ZMP leaves the sole;
 under invariance control the welded ZMP stays on the sole and, on real
 ground, the foot stays flat (tilt < 0.5°). Each runs 1.5 s here (its first
-swing's peak is at 0.5 s), the whole scenario in the report."""
+swing's peak is at 0.5 s; human_description's nominal ZMP first leaves the
+sole at 1.385 s, towards the heel), the whole scenario in the report."""
 
 import pytest
 

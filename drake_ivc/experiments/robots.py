@@ -205,10 +205,15 @@ def _scenarios() -> tuple[str, ...]:
     return tuple(v.scenario for v in robot_registry.having("one_leg").values())
 
 
+# The quick preset's runs, s: long enough for every robot's nominal welded
+# ZMP to leave the sole (human_description's first exit, towards the heel on
+# its first backward swing, is at 1.385 s; the others' before 0.5 s).
+QUICK_S = 1.5
+
 EXPERIMENT = Experiment(
     name="robots",
     scenarios=_scenarios(),
-    settings=lambda preset, needed: {"duration_s": 1.0 if preset.name == "quick" else None},
+    settings=lambda preset, needed: {"duration_s": QUICK_S if preset.name == "quick" else None},
     compute=compute,
     result=RobotsResult,
     claims=claims,
