@@ -508,12 +508,14 @@ def robustness_figure(study: RobustnessStudy, path, *, title: str | None = None)
     if study.one_at_a_time:
         ax = axes[0, 1]
         by_name = {c.level: c for c in study.one_at_a_time}
+        styles = dict(zip(ERRORS, (("o", 9), ("s", 7), ("^", 6), ("x", 6)), strict=True))
         for error in ERRORS:
             points = [(k, by_name[f"{lv}:{error}"]) for k, lv in enumerate(levels)
                       if f"{lv}:{error}" in by_name]  # fmt: skip
             if points:
+                marker, size = styles[error]
                 ax.plot([k for k, _ in points], [c.flat_fraction for _, c in points],
-                        marker="o", label=f"{error} alone")  # fmt: skip
+                        marker=marker, markersize=size, label=f"{error} alone")  # fmt: skip
         margin = study.breaks_first.margin_m if study.breaks_first else study.margins_m[0]
         ax.set_xticks(x, levels)
         ax.set_ylim(-0.05, 1.05)
