@@ -322,9 +322,7 @@ def limit_benchmark(*, grid: int = 21, log=print) -> dict:
     scenario = robot_registry.get("two_dof").limit_basin.build()
     start = time.perf_counter()
     with tempfile.TemporaryDirectory() as folder:
-        basin = limit_basin(
-            scenario, grid=grid, slices=("q2_q2dot",), store=folder, progress=False
-        )
+        basin = limit_basin(scenario, grid=grid, slices=("q2_q2dot",), store=folder, progress=False)
     wall = time.perf_counter() - start
     entry = basin["slices"]["q2_q2dot"]
     log(f"limit slice {grid}x{grid}: {wall:.1f} s, {entry['unknown']} unknown")

@@ -307,7 +307,8 @@ def _slices_claim(basin: LimitBasin) -> Claim:
         f"{basin.rest_tolerance_deg_s}°/s of the mean posture within {basin.horizon_s} s, "
         "every step admissible (ZMP on the sole, D ≥ D_min, joint rule)",
         "outer bound": "none: " + (basin.outer_missing or "")
-        if basin.outer is None else "the point mass on a sphere (limit/outer.py)",
+        if basin.outer is None
+        else "the point mass on a sphere (limit/outer.py)",
     }
     met = True
     for name, entry in basin.slices.items():
@@ -429,7 +430,8 @@ def _thesis_push_claim(t: ThesisPush) -> Claim:
             "post-push state": "in" if kernel["recoverable"] else "unknown",
             "in: who found the history": kernel.get("finder") or "n/a",
             **(
-                {} if kernel["recoverable"]
+                {}
+                if kernel["recoverable"]
                 else {"unknown: why": kernel.get("reason") or kernel.get("status") or "n/a"}
             ),
             **{f"{m}, the scenario as it is": outcome(r) for m, r in t.controllers.items()},
@@ -534,11 +536,11 @@ def _push_series(rows: list[PushRow]) -> list[tuple]:
     ]
     for mode in rows[0].to_rest_Ns:
         colour, name = _style(mode, "0.3")
-        series.append((f"{name}, to rest, welded", [r.to_rest_Ns.get(mode) for r in rows],
-                       colour, None))  # fmt: skip
+        welded = [r.to_rest_Ns.get(mode) for r in rows]
+        series.append((f"{name}, to rest, welded", welded, colour, None))
         if any(r.to_rest_ground_Ns for r in rows):
-            series.append((f"{name}, to rest, ground",
-                           [r.to_rest_ground_Ns.get(mode) for r in rows], colour, "//"))  # fmt: skip
+            ground = [r.to_rest_ground_Ns.get(mode) for r in rows]
+            series.append((f"{name}, to rest, ground", ground, colour, "//"))
     return series
 
 
