@@ -63,6 +63,11 @@ def test_levels_turn_into_the_uncertainty_block():
     assert R.uncertainty_changes(R.LEVELS["L2"], 3, facts=facts, period_s=0.001) == changes
     other = R.uncertainty_changes(R.LEVELS["L2"], 4, facts=facts, period_s=0.001)
     assert other["uncertainty.com_shift_m"] != changes["uncertainty.com_shift_m"]
+    # An error alone gets the draw it has in the combined level.
+    alone = R.uncertainty_changes(R.one_error(R.LEVELS["L2"], "com"), 3, facts=facts,
+                                  period_s=0.001)  # fmt: skip
+    assert alone["uncertainty.com_shift_m"] == changes["uncertainty.com_shift_m"]
+    assert "uncertainty.mass_scale" not in alone and "uncertainty.delay_periods" not in alone
     # L0 and a delay alone are deterministic: every seed the same scenario.
     assert R.uncertainty_changes(R.LEVELS["L0"], 5, facts=facts, period_s=0.001) == {
         "uncertainty.estimated_state": True,

@@ -26,7 +26,9 @@ A level is data (``UncertaintyLevel``), turned into a scenario's
   (q̇ is not noised: differentiated at 1 ms, 0.05° of angle noise would be
   50 °/s).
 
-The draws come from numpy's ``default_rng([seed, 23])``; the noise's own
+The draws come from numpy's ``default_rng([seed, 23])`` (the signs, then the
+directions, whatever the level holds: an error alone gets the draw it has
+in a combined level of the same seed); the noise's own
 seed is ``uncertainty.seed = seed``. A level with no random entry (L0, a
 delay alone) gives every seed the same scenario (seed 0): the batch layer
 runs it once, and each seed counts it.
@@ -171,18 +173,20 @@ def uncertainty_changes(
     """The ``uncertainty.*`` changes of ``level`` for ``seed`` (vary's dotted
     keys); the module docstring says how each is drawn."""
     rng = np.random.default_rng([seed, 23])
+    # Drawn in this order whatever the level holds, so that an error alone
+    # gets the same draw as in a combined level of the same seed.
+    signs = rng.choice([-1.0, 1.0], size=len(facts.links))
+    directions = rng.normal(size=(len(facts.links), 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
     changes: dict = {"uncertainty.estimated_state": True, "uncertainty.seed": 0}
     if level.random:
         changes["uncertainty.seed"] = seed
     if level.mass_error:
-        signs = rng.choice([-1.0, 1.0], size=len(facts.links))
         changes["uncertainty.mass_scale"] = {
             link: float(1.0 + s * level.mass_error)
             for link, s in zip(facts.links, signs, strict=True)
         }
     if level.com_shift_fraction:
-        directions = rng.normal(size=(len(facts.links), 3))
-        directions /= np.linalg.norm(directions, axis=1, keepdims=True)
         length = level.com_shift_fraction * facts.sole_length_m
         changes["uncertainty.com_shift_m"] = {
             link: [float(v) for v in np.round(length * d, 12)]
