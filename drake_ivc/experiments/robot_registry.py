@@ -182,12 +182,15 @@ ROBOTS = (
         limit_push=(Variant("g1_push_lateral"), 0),
         one_leg=Variant("g1_one_leg"),
         # On the ground a G1 run costs about 7 s of wall time per simulated
-        # second (2 s runs: 15 s each): its study is in the full preset only.
+        # second: the default study is 5 seeds of 1 s at L0-L2 and two
+        # margins (54 runs, 3 min 5 s on 2 shared workers, measured), none
+        # in quick.
         robustness=Variant("g1_one_leg_dance", {"robot.contact": "ground"}),
         presets={
             "full": RobotPreset(16, 0.1, limit_angles_deg=(0, 90, 180, 270),
                                 limit_tolerance_Ns=0.25, robustness=RobustnessPreset(10, 2.0)),
-            "default": RobotPreset(8, 0.5, limit_tolerance_Ns=0.5),
+            "default": RobotPreset(8, 0.5, limit_tolerance_Ns=0.5, robustness=RobustnessPreset(
+                5, 1.0, ("L0", "L1", "L2"), (0.0, 0.01))),
             "quick": RobotPreset(2, 2.0, limit_tolerance_Ns=1.0),
         },
     ),
