@@ -16,12 +16,18 @@ that search in the file's header:
 3. the check: under invariance control the welded ZMP stays on the sole,
    and on the ground the foot stays flat (tilt below FLAT_DEG).
 
+Every run uses a real servo's gains (controller.bandwidth_rad_s, kp = ω²,
+kd = 2ζω; BANDWIDTH_RAD_S unless --bandwidth-rad-s, 0 for the thesis's kp 5,
+kd 2.5): the amplitude found depends on them, a soft servo lagging the
+reference. GAINS_MEASURED records, per robot, the measurement that chose
+the bandwidth; the file's header repeats it.
+
 An exit beyond MODERATE_MM is the nominal run coming apart, not a tip: the
 file names the first joint whose effort limit (torque_limits: model) cut
 the command there, when one did.
 
 Every number of a file comes from this script's run, printed as it goes.
-Run: ``.venv/bin/python scripts/make_robot_scenarios.py [ROBOT ...]``.
+Run: ``.venv/bin/python scripts/make_robot_scenarios.py [--bandwidth-rad-s W] [ROBOT ...]``.
 """
 
 from __future__ import annotations
@@ -57,6 +63,10 @@ DURATION_S = 4.0
 # An exit beyond this, mm, is the foot unloading (D -> 0), not a tip.
 MODERATE_MM = 50.0
 ERD = "package://example-robot-data/robots"
+# A joint servo's bandwidth, rad/s, and damping ratio (controller.
+# bandwidth_rad_s, damping_ratio): humanoids' servos run at 10-30 rad/s.
+BANDWIDTH_RAD_S = 20.0
+DAMPING_RATIO = 1.0
 
 
 @dataclass(frozen=True)
@@ -80,6 +90,9 @@ class Spec:
     # Further joints held by the posture search, tried in turn (after none)
     # where no motion works from the posture before.
     postures: tuple[dict, ...] = ()
+    # The servo gains (0: the thesis's kp 5, kd 2.5).
+    bandwidth_rad_s: float = BANDWIDTH_RAD_S
+    damping_ratio: float = DAMPING_RATIO
 
 
 SPECS = {
@@ -162,6 +175,36 @@ SPECS = {
 }
 
 
+# Per robot: what chose BANDWIDTH_RAD_S, measured on the scenario as it was
+# (the thesis's gains' amplitude) with `drake-ivc run <robot>_one_leg --set
+# controller.bandwidth_rad_s=W --set controller.damping_ratio=1 --json`,
+# welded and on the ground.
+GAINS_MEASURED: dict[str, str] = {
+    "g1": "at 42°, W 10/20/30 rad/s: nominal's ZMP 5.1 mm off at each (the computed "
+    "torque's feedforward tracks at any gains); invariance welded fell (link_below_ground "
+    "at 3.31/2.63/2.53 s, 90% corrective steps), on the ground fell (foot_tipped 3.86 s, "
+    "foot_tipped 2.48 s, foot_unloaded 1.41 s).",
+    "talos": "at 19°, W 10/20/30 rad/s: nominal's ZMP 7.1/7.0/7.0 mm off; invariance "
+    "welded balanced at each (corrective steps 21/24/26%), on the ground balanced, tilt "
+    "0.036/0.037/0.038°, final tracking error 0.09/0.05/0.03°.",
+    "romeo": "at 22°, W 10/20/30 rad/s: nominal's ZMP 5.1 mm off at each; invariance welded "
+    "balanced/balanced/would_tip (1.70 s), on the ground fell (foot_tipped 3.81 s, "
+    "foot_unloaded 2.46 s, 0.56 s).",
+    "icub": "at 35°, W 10/20/30 rad/s: nominal's ZMP 5.5 mm off at each; invariance welded "
+    "fell (link_below_ground at 2.56/2.34/2.35 s), on the ground fell (foot_tipped 1.87 s, "
+    "foot_unloaded 1.28 s, 1.29 s).",
+    "alexander": "at 15°, W 10/20/30 rad/s: nominal's ZMP 6.9 mm off at each; invariance "
+    "welded balanced (final tracking error 31°)/fell 3.52 s/fell 3.41 s (link_below_ground), "
+    "on the ground fell (3.97 s, 1.06 s, 1.57 s).",
+    "human_description": "at 27°, W 10/20/30 rad/s: nominal's ZMP 9.0 mm off at each; "
+    "invariance welded balanced at each (corrective steps 21/24/25%), on the ground "
+    "balanced, balanced, fell (foot_unloaded 1.92 s); tilt 0.037/0.037/0.82°, final "
+    "tracking error 0.10/0.04/0.94°.",
+}
+# 20 rad/s: every robot that holds at 10 holds at 20 with half the tracking
+# error; at 30 human_description's foot unloads on the ground.
+
+
 def _base_yaml(spec: Spec, posture: dict | None, amplitude_deg: float, margin_m=0.0) -> str:
     """The scenario as YAML text (posture None: zero, for the pose search)."""
     lines = [
@@ -178,6 +221,13 @@ def _base_yaml(spec: Spec, posture: dict | None, amplitude_deg: float, margin_m=
         "controller:",
         f"  margin_m: {margin_m:g}                  # kept inside every edge, m",
     ]
+    if spec.bandwidth_rad_s > 0:
+        w, zeta = spec.bandwidth_rad_s, spec.damping_ratio
+        lines += [
+            f"  bandwidth_rad_s: {w:g}".ljust(35)
+            + f"# a servo's: kp = ω² = {w * w:g}, kd = 2ζω = {2 * zeta * w:g}",
+            f"  damping_ratio: {zeta:g}",
+        ]
     if posture is not None:
         amplitude = {j: round(s * amplitude_deg, 3) for j, s in spec.motion.items()}
         frequency = dict.fromkeys(spec.motion, spec.frequency_hz)
@@ -336,9 +386,21 @@ def write(spec: Spec, posture_result, posture, amplitude, tried, checked, failed
     w, g = checked["welded"], checked["ground"]
     fixes = " ".join(f"--fix {k}={v:g}" for k, v in spec.lift_deg.items())
     tried_text = ", ".join(f"{a:g}° -> {mm:+.1f} mm" for a, mm, _ in tried)
+    if spec.bandwidth_rad_s > 0:
+        w = spec.bandwidth_rad_s
+        gains = (
+            f"Gains: a real servo's, bandwidth {w:g} rad/s, damping ratio "
+            f"{spec.damping_ratio:g} (kp {w * w:g}, kd {2 * spec.damping_ratio * w:g}); every "
+            "number below is at these gains."
+        )
+        if GAINS_MEASURED.get(spec.robot):
+            gains += " Chosen by measurement: " + GAINS_MEASURED[spec.robot]
+    else:
+        gains = "Gains: the thesis's, kp 5, kd 2.5 (a bandwidth of 2.2 rad/s)."
     paragraphs = [
         f"{spec.title} as published, on one foot ({spec.stance_foot_body}), the other leg "
         "lifted, a slow motion; written by scripts/make_robot_scenarios.py.",
+        gains,
         f"Posture: `drake-ivc pose` with {fixes} (CoM {1000 * posture_result.com_offset_m:.1f} "
         f"mm from the sole's centroid, lowest moving link "
         f"{1000 * posture_result.lowest_link_z_m:.0f} mm up).",
@@ -356,7 +418,8 @@ def write(spec: Spec, posture_result, posture, amplitude, tried, checked, failed
         f"{w['outcome']}, "
         f"ZMP left the sole: {w['zmp_left_sole']}; on the ground: {g['outcome']}, max tilt "
         f"{g['max_foot_tilt_deg']:.3f}° (asked < {FLAT_DEG:g}°), CoP within "
-        f"{1000 * g['max_cop_error_m']:.1f} mm of the ZMP.",
+        f"{1000 * g['max_cop_error_m']:.1f} mm of the ZMP, final tracking error "
+        f"{g['final_tracking_error_deg']:.2f}°.",
         *(f"Note: {n}." for n in spec.notes),
     ]
     header = []
@@ -389,6 +452,10 @@ def find_posture_and_motion(spec: Spec, log):
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("robots", nargs="*", help=f"default: all of {', '.join(SPECS)}")
+    parser.add_argument("--bandwidth-rad-s", type=float, default=BANDWIDTH_RAD_S,
+                        help=f"the servos' bandwidth, rad/s (default {BANDWIDTH_RAD_S:g}; "
+                        "0: the thesis's kp 5, kd 2.5)")  # fmt: skip
+    parser.add_argument("--damping-ratio", type=float, default=DAMPING_RATIO)
     args = parser.parse_args(argv)
     unknown = [r for r in args.robots if r not in SPECS]
     if unknown:
@@ -397,7 +464,12 @@ def main(argv=None) -> int:
     for name in args.robots or list(SPECS):
         try:
             spec, found, posture, amplitude, tried, checked, failed = find_posture_and_motion(
-                SPECS[name], print
+                dataclasses.replace(
+                    SPECS[name],
+                    bandwidth_rad_s=args.bandwidth_rad_s,
+                    damping_ratio=args.damping_ratio,
+                ),
+                print,
             )
         except Exception as e:  # noqa: BLE001 - report every robot, then fail
             print(f"{name}: FAILED: {e}", file=sys.stderr)

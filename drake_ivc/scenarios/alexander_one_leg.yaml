@@ -1,6 +1,15 @@
 # Alexander v1 (lower body) as published, on one foot (LEFT_FOOT), the other leg lifted,
 # a slow motion; written by scripts/make_robot_scenarios.py.
 #
+# Gains: the thesis's (kp 5, kd 2.5: a bandwidth of 2.2 rad/s), not a real servo's, by
+# measurement (`drake-ivc run alexander_one_leg --set controller.bandwidth_rad_s=W --set
+# controller.damping_ratio=1 --json`, welded and with robot.contact=ground): at 15°, W
+# 10/20/30 rad/s: nominal's ZMP 6.9 mm off at each; invariance welded balanced (final
+# tracking error 31°)/fell 3.52 s/fell 3.41 s (link_below_ground), on the ground fell
+# (3.97 s, 1.06 s, 1.57 s). At these gains invariance control holds (below). A search
+# for another motion at 20 rad/s (make_robot_scenarios.py --bandwidth-rad-s 20) has not
+# been run yet.
+#
 # Posture: `drake-ivc pose` with --fix RIGHT_KNEE_Y=60 --fix RIGHT_HIP_Y=-40 (CoM 1.0 mm
 # from the sole's centroid, lowest moving link 79 mm up).
 #

@@ -1,6 +1,16 @@
 # Unitree G1 (29 DOF) as published, on one foot (left_ankle_roll_link), the other leg
 # lifted, a slow motion; written by scripts/make_robot_scenarios.py.
 #
+# Gains: the thesis's (kp 5, kd 2.5: a bandwidth of 2.2 rad/s), not a real servo's, by
+# measurement (`drake-ivc run g1_one_leg --set controller.bandwidth_rad_s=W --set
+# controller.damping_ratio=1 --json`, welded and with robot.contact=ground): at 42°, W
+# 10/20/30 rad/s: nominal's ZMP 5.1 mm off at each (the computed torque's feedforward
+# tracks at any gains); invariance welded fell (link_below_ground at 3.31/2.63/2.53 s,
+# 90% corrective steps), on the ground fell (foot_tipped 3.86 s, foot_tipped 2.48 s,
+# foot_unloaded 1.41 s). At these gains invariance control holds (below). A search for
+# another motion at 20 rad/s (make_robot_scenarios.py --bandwidth-rad-s 20) has not been
+# run yet.
+#
 # Posture: `drake-ivc pose` with --fix right_knee_joint=60 --fix
 # right_hip_pitch_joint=-40 (CoM 1.0 mm from the sole's centroid, lowest moving link 52
 # mm up).

@@ -12,6 +12,17 @@
 #   -> nominal control's ZMP leaves the sole by 10.9 mm (asked: >= 5 mm),
 #      invariance control keeps it on (734 corrective steps), no torque cut.
 #   Waist roll 4° made it 30 mm; arms alone at 15° kept it 6.7 mm inside.
+#
+# Gains: the thesis's (kp 5, kd 2.5: a bandwidth of 2.2 rad/s), not a real servo's, by
+# measurement (`drake-ivc run g1_one_leg_dance --set controller.bandwidth_rad_s=W --set
+# controller.damping_ratio=1 --json`, welded and with robot.contact=ground): at W
+# 10/20/30 rad/s nominal control's welded ZMP leaves the sole by 10.9/10.8/10.8 mm, as
+# here (its computed torque's feedforward tracks at any gains), and invariance control
+# holds welded (balanced, corrective steps 21/33/40%, final tracking error
+# 0.24/0.22/0.22°, no torque cut) but on the ground tips the foot at each: foot_tipped
+# at 1.12/1.17/0.85 s (tilt 5.0°, the ZMP held on the sole to 0.5 mm, corrective steps
+# 66/83/97%). At the thesis's gains the foot stays flat on the ground
+# (tests/test_ground.py).
 name: g1_one_leg_dance
 robot:
   name: g1
@@ -42,7 +53,7 @@ reference:                         # q_des,i = A_i sin(2π f_i t) + c_i, by join
 controller:
   mode: invariance
   solution: weighted               # weights 1: the plain pseudo-inverse
-  kp: 5.0                          # the thesis's gains (its 7-DOF dance)
+  kp: 5.0                          # the thesis's gains: see the header
   kd: 2.5
   period_s: 0.001
 start_on_reference: true

@@ -8,6 +8,15 @@
 # their position limits on 995 steps, counted: the plant ignores them); qp,
 # which sees the torque limits, is never cut. At 8 N·s both fall, with the
 # limits or without (the report's "A real humanoid" has the table).
+#
+# Gains: the thesis's (kp 5, kd 2.5: a bandwidth of 2.2 rad/s), not a real servo's, by
+# measurement (`drake-ivc run g1_push_forward --set controller.bandwidth_rad_s=W --set
+# controller.damping_ratio=1 --json`, welded and with robot.contact=ground): at W
+# 10/20/30 rad/s invariance control welded would_tip at the push (1.01/1.01/1.00 s, the
+# ZMP 0.3 mm off the sole, the model's torque limits cutting the command on 295/367/488
+# steps); on the ground it fell (foot_unloaded 1.08 s, foot_unloaded 1.01 s, foot_tipped
+# 0.85 s, before the push); nominal control fell welded at each (foot_unloaded 1.01-1.02
+# s).
 name: g1_push_forward
 robot:
   name: g1
@@ -38,7 +47,7 @@ reference:                         # q_des,i = A_i sin(2π f_i t) + c_i, by join
 controller:
   mode: invariance
   solution: weighted               # weights 1: the plain pseudo-inverse
-  kp: 5.0                          # the thesis's gains (its 7-DOF dance)
+  kp: 5.0                          # the thesis's gains: see the header
   kd: 2.5
   period_s: 0.001
 start_on_reference: true

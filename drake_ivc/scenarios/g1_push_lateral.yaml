@@ -6,6 +6,14 @@
 # start). Measured: invariance and qp balanced, nothing torque- or
 # joint-limited; at 3 N·s the knee and hip pass their position limits (808
 # steps), at 4 N·s invariance control falls (foot unloaded).
+#
+# Gains: the thesis's (kp 5, kd 2.5: a bandwidth of 2.2 rad/s), not a real servo's, by
+# measurement (`drake-ivc run g1_push_lateral --set controller.bandwidth_rad_s=W --set
+# controller.damping_ratio=1 --json`, welded and with robot.contact=ground): at W 10/20
+# rad/s invariance control stays balanced welded (corrective steps 26/34%, final
+# tracking error 0.24/0.22°, no torque cut) but on the ground tips the foot (foot_tipped
+# at 1.11/1.18 s, tilt 5.0°); at 30 rad/s the dance alone tips it at 0.85 s
+# (g1_one_leg_dance); nominal control's welded ZMP leaves the sole by 85/99/115 mm.
 name: g1_push_lateral
 robot:
   name: g1
@@ -36,7 +44,7 @@ reference:                         # q_des,i = A_i sin(2π f_i t) + c_i, by join
 controller:
   mode: invariance
   solution: weighted               # weights 1: the plain pseudo-inverse
-  kp: 5.0                          # the thesis's gains (its 7-DOF dance)
+  kp: 5.0                          # the thesis's gains: see the header
   kd: 2.5
   period_s: 0.001
 start_on_reference: true

@@ -1,6 +1,16 @@
 # human_description (y-up) as published, on one foot (left_foot), the other leg lifted,
 # a slow motion; written by scripts/make_robot_scenarios.py.
 #
+# Gains: a real servo's, bandwidth 20 rad/s, damping ratio 1 (kp 400, kd 40). Chosen by
+# measurement: at 27°, W 10/20/30 rad/s: nominal's ZMP 9.0 mm off at each; invariance
+# welded balanced at each (corrective steps 21/24/25%), on the ground balanced,
+# balanced, fell (foot_unloaded 1.92 s); tilt 0.037/0.037/0.82°, final tracking error
+# 0.10/0.04/0.94°. The amplitude search and the check below ran at the thesis's gains
+# (kp 5, kd 2.5); nominal control's ZMP does not depend on the gains (its computed
+# torque's feedforward tracks the reference exactly: 9.0 mm off at 27° at 20 rad/s), and
+# at 20 rad/s invariance control holds: welded balanced, on the ground balanced, tilt
+# 0.037°, final tracking error 0.04°.
+#
 # Posture: `drake-ivc pose` with --fix right_knee_Z=60 --fix right_hip_Z=40 --fix
 # middle_lumbar_Z=30 (CoM 1.0 mm from the sole's centroid, lowest moving link 175 mm
 # up).
@@ -71,6 +81,8 @@ zmp:
   method: wrench                   # the links' real inertias
 controller:
   margin_m: 0.003                  # kept inside every edge, m
+  bandwidth_rad_s: 20              # a servo's: kp = ω² = 400, kd = 2ζω = 40
+  damping_ratio: 1
 reference:                         # q_des,i = A_i sin(2π f_i t) + c_i
   amplitude_deg: {middle_lumbar_Z: 27}
   frequency_hz: {middle_lumbar_Z: 0.5}

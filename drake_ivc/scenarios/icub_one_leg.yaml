@@ -1,6 +1,15 @@
 # iCub (reduced) as published, on one foot (l_sole), the other leg lifted, a slow
 # motion; written by scripts/make_robot_scenarios.py.
 #
+# Gains: the thesis's (kp 5, kd 2.5: a bandwidth of 2.2 rad/s), not a real servo's, by
+# measurement (`drake-ivc run icub_one_leg --set controller.bandwidth_rad_s=W --set
+# controller.damping_ratio=1 --json`, welded and with robot.contact=ground): at 35°, W
+# 10/20/30 rad/s: nominal's ZMP 5.5 mm off at each; invariance welded fell
+# (link_below_ground at 2.56/2.34/2.35 s), on the ground fell (foot_tipped 1.87 s,
+# foot_unloaded 1.28 s, 1.29 s). At these gains invariance control holds (below). A
+# search for another motion at 20 rad/s (make_robot_scenarios.py --bandwidth-rad-s 20)
+# has not been run yet.
+#
 # Posture: `drake-ivc pose` with --fix r_knee=-60 --fix r_hip_pitch=40 (CoM 1.0 mm from
 # the sole's centroid, lowest moving link 36 mm up).
 #

@@ -1,6 +1,15 @@
 # Aldebaran Romeo (small) as published, on one foot (l_sole), the other leg lifted, a
 # slow motion; written by scripts/make_robot_scenarios.py.
 #
+# Gains: the thesis's (kp 5, kd 2.5: a bandwidth of 2.2 rad/s), not a real servo's, by
+# measurement (`drake-ivc run romeo_one_leg --set controller.bandwidth_rad_s=W --set
+# controller.damping_ratio=1 --json`, welded and with robot.contact=ground): at 22°, W
+# 10/20/30 rad/s: nominal's ZMP 5.1 mm off at each; invariance welded
+# balanced/balanced/would_tip (1.70 s), on the ground fell (foot_tipped 3.81 s,
+# foot_unloaded 2.46 s, 0.56 s). At these gains invariance control holds (below). A
+# search for another motion at 20 rad/s (make_robot_scenarios.py --bandwidth-rad-s 20)
+# has not been run yet.
+#
 # Posture: `drake-ivc pose` with --fix RKneePitch=60 --fix RHipPitch=-40 (CoM 1.0 mm
 # from the sole's centroid, lowest moving link 68 mm up).
 #

@@ -1,6 +1,15 @@
 # PAL Talos (full v2) as published, on one foot (left_sole_link), the other leg lifted,
 # a slow motion; written by scripts/make_robot_scenarios.py.
 #
+# Gains: a real servo's, bandwidth 20 rad/s, damping ratio 1 (kp 400, kd 40). Chosen by
+# measurement: at 19°, W 10/20/30 rad/s: nominal's ZMP 7.1/7.0/7.0 mm off; invariance
+# welded balanced at each (corrective steps 21/24/26%), on the ground balanced, tilt
+# 0.036/0.037/0.038°, final tracking error 0.09/0.05/0.03°. The amplitude search and the
+# check below ran at the thesis's gains (kp 5, kd 2.5); nominal control's ZMP does not
+# depend on the gains (its computed torque's feedforward tracks the reference exactly:
+# 7.0 mm off at 19° at 20 rad/s), and at 20 rad/s invariance control holds: welded
+# balanced, on the ground balanced, tilt 0.037°, final tracking error 0.05°.
+#
 # Posture: `drake-ivc pose` with --fix leg_right_4_joint=60 --fix leg_right_3_joint=-40
 # (CoM 1.0 mm from the sole's centroid, lowest moving link 141 mm up).
 #
@@ -30,6 +39,8 @@ zmp:
   method: wrench                   # the links' real inertias
 controller:
   margin_m: 0.003                  # kept inside every edge, m
+  bandwidth_rad_s: 20              # a servo's: kp = ω² = 400, kd = 2ζω = 40
+  damping_ratio: 1
 reference:                         # q_des,i = A_i sin(2π f_i t) + c_i
   amplitude_deg: {leg_right_2_joint: 19}
   frequency_hz: {leg_right_2_joint: 1.5}
