@@ -126,3 +126,19 @@ def test_rebuilding_per_run_does_grow_memory():
         pytest.skip(f"building a diagram no longer leaks ({growth:.3f} MB per build)")
     reused = [run_task_measured(Task.of(base)) for _ in range(45)]
     assert rss_growth_mb_per_run(reused)[0] < 0.1 * growth
+
+
+def test_recycled_workers_finish_a_queue_longer_than_their_limit(tmp_path):
+    # CPython gh-115634: an executor with max_tasks_per_child and a queue
+    # longer than its workers' limits hangs once a worker exits at its
+    # limit. Recycled in whole pools, the queue finishes, each run once.
+    base = UPRIGHT.build({"duration_s": 0.01})
+    tasks = [Task.of(vary(base, {"initial_q_deg": [float(a), 0.0]})) for a in range(7)]
+    stats = {}
+    done = run_tasks(
+        tasks, store=tmp_path, workers=2, progress=False, max_tasks_per_child=2, stats=stats
+    )
+    assert len(done) == 7 and len(stats["runs"]) == 7
+    # At most 2 runs per worker process: it was recycled.
+    pids = [r["pid"] for r in stats["runs"]]
+    assert max(pids.count(p) for p in set(pids)) <= 2 and len(set(pids)) >= 4

@@ -178,13 +178,23 @@ def _one_thread_env():
 
 
 def _run_pool(todo, workers, finish, max_tasks_per_child, reuse):
+    # Recycling is a new pool every workers x max_tasks_per_child tasks, not
+    # the executor's own max_tasks_per_child: with tasks still queued, a
+    # worker that exits at its limit may never be replaced, and the pool
+    # hangs (CPython gh-115634, Python 3.11 to 3.13; seen here on a 21x21
+    # limit slice after 800 runs).
+    todo = list(todo)
+    batch = len(todo) if not max_tasks_per_child else workers * max_tasks_per_child
+    for start in range(0, len(todo), max(batch, 1)):
+        _run_one_pool(todo[start : start + batch], workers, finish, reuse)
+
+
+def _run_one_pool(todo, workers, finish, reuse):
     # Spawned workers (recycling needs them; the parent's state is not copied).
     context = multiprocessing.get_context("spawn")
     with (
         _one_thread_env(),
-        ProcessPoolExecutor(
-            max_workers=workers, mp_context=context, max_tasks_per_child=max_tasks_per_child
-        ) as pool,
+        ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool,
     ):
         run = functools.partial(run_task_measured, reuse=reuse)
         futures = {pool.submit(run, task): task for task in todo}
