@@ -6,7 +6,6 @@ report's shared modules."""
 
 import dataclasses
 import json
-import shutil
 from dataclasses import dataclass
 
 import pytest
@@ -23,6 +22,8 @@ from drake_ivc.experiments.experiment import (
 )
 from drake_ivc.experiments.humanoid import HumanoidRun
 from drake_ivc.experiments.sweeps import PushEnvelope
+
+from .conftest import edit_source
 
 
 @dataclass
@@ -147,19 +148,6 @@ def test_every_result_field_is_typed():
         assert fields and all(f.name in hints for f in fields), experiment.name
 
 
-@pytest.fixture
-def package_copy(tmp_path):
-    root = tmp_path / "drake_ivc"
-    shutil.copytree(provenance.PACKAGE_DIR, root, ignore=shutil.ignore_patterns("__pycache__"))
-    return root
-
-
-def _edit(path, old, new):
-    text = path.read_text()
-    assert old in text, f"{old!r} not in {path}"
-    path.write_text(text.replace(old, new, 1))
-
-
 def test_the_key_follows_the_experiment_module_and_not_the_shared_report(package_copy, monkeypatch):
     experiment = registry.get("two_dof_runs")  # draws with report/figures.py
     settings = {"falling_start_deg": 9.2}
@@ -170,13 +158,17 @@ def test_the_key_follows_the_experiment_module_and_not_the_shared_report(package
     before = key()
     monkeypatch.setattr(provenance, "PACKAGE_DIR", package_copy)
     assert key() == before
-    _edit(package_copy / "report" / "figures.py", "def draw_sole(", "# an edit\ndef draw_sole(")
-    _edit(package_copy / "report" / "page.py", "def page(", "# an edit\ndef page(")
+    edit_source(
+        package_copy / "report" / "figures.py", "def draw_sole(", "# an edit\ndef draw_sole("
+    )
+    edit_source(package_copy / "report" / "page.py", "def page(", "# an edit\ndef page(")
     assert key() == before
-    _edit(package_copy / "experiments" / "two_dof_runs.py", "def compute(", "# edit\ndef compute(")
+    edit_source(
+        package_copy / "experiments" / "two_dof_runs.py", "def compute(", "# edit\ndef compute("
+    )
     edited_experiment = key()
     assert edited_experiment != before
-    _edit(
+    edit_source(
         package_copy / "systems" / "fall_monitor.py",
         "SETTLED_ZMP_MARGIN_M = 0.01",
         "SETTLED_ZMP_MARGIN_M = 0.02",

@@ -6,25 +6,12 @@ import shutil
 import subprocess
 import sys
 
-import pytest
-
 from drake_ivc import provenance
 from drake_ivc.experiments import reproduce
 from drake_ivc.experiments.declarations import PRESETS
 from drake_ivc.experiments.registry import EXPERIMENTS
 
-
-@pytest.fixture
-def package_copy(tmp_path):
-    root = tmp_path / "drake_ivc"
-    shutil.copytree(provenance.PACKAGE_DIR, root, ignore=shutil.ignore_patterns("__pycache__"))
-    return root
-
-
-def _edit(path, old, new):
-    text = path.read_text()
-    assert old in text, f"{old!r} not in {path}"
-    path.write_text(text.replace(old, new, 1))
+from .conftest import edit_source
 
 
 def test_simulation_closure_has_the_systems_and_not_the_report():
@@ -43,11 +30,13 @@ def test_a_controller_constant_changes_the_keys_a_report_edit_does_not(package_c
         for m in ("drake_ivc.simulation", experiments)
     }
     assert before["drake_ivc.simulation"] == provenance.source_digest("drake_ivc.simulation")
-    _edit(package_copy / "report" / "page.py", "def page(", "# an edit\ndef page(")
-    _edit(package_copy / "report" / "figures.py", "def draw_sole(", "# an edit\ndef draw_sole(")
+    edit_source(package_copy / "report" / "page.py", "def page(", "# an edit\ndef page(")
+    edit_source(
+        package_copy / "report" / "figures.py", "def draw_sole(", "# an edit\ndef draw_sole("
+    )
     after_report = {m: provenance.source_digest(m, root=package_copy) for m in before}
     assert after_report == before
-    _edit(
+    edit_source(
         package_copy / "systems" / "fall_monitor.py",
         "SETTLED_ZMP_MARGIN_M = 0.01",
         "SETTLED_ZMP_MARGIN_M = 0.02",
