@@ -164,11 +164,7 @@ class BalanceDiagram:
         hold = sensing.state_hold
         hold.set_noise(hold.GetMyMutableContextFromRoot(root_context), bias=bias, sigma=sigma,
                        seed=u.seed)  # fmt: skip
-        x0 = np.concatenate([joints.q0, joints.v0])
-        if sensing.measurement_delay is not None:
-            delay_context = sensing.measurement_delay.GetMyMutableContextFromRoot(root_context)
-            size = delay_context.get_discrete_state_vector().size()
-            delay_context.SetDiscreteState(np.tile(x0, size // len(x0)))
+        _fill_delay(sensing.measurement_delay, root_context, np.concatenate([joints.q0, joints.v0]))
         sensing.torque_hold.set_noise(
             sensing.torque_hold.GetMyMutableContextFromRoot(root_context),
             bias=0.0, sigma=u.torque_noise_Nm, seed=u.seed,
@@ -181,10 +177,7 @@ class BalanceDiagram:
         tau_0 = sensing.tau_commanded_port.Eval(
             sensing.tau_commanded_port.get_system().GetMyContextFromRoot(root_context)
         ).copy()
-        if sensing.actuation_delay is not None:
-            delay_context = sensing.actuation_delay.GetMyMutableContextFromRoot(root_context)
-            size = delay_context.get_discrete_state_vector().size()
-            delay_context.SetDiscreteState(np.tile(tau_0, size // len(tau_0)))
+        _fill_delay(sensing.actuation_delay, root_context, tau_0)
         hold = sensing.torque_hold
         hold.set_held(hold.GetMyMutableContextFromRoot(root_context), tau_0)
         if sensing.torque_lag is not None:
@@ -346,24 +339,48 @@ def _add_computed_torque(builder, robot: Robot, state_port, u_port, tau_max, sen
     return commanded, tau_port, actuators
 
 
+def _add_delayed_hold(
+    builder, source, *, name, delay_name, size, period_s, delay_periods, stream, transparent
+):  # fmt: skip
+    """``source`` delayed by ``delay_periods`` control periods as a reader
+    updating at t_k sees it (a DiscreteTimeDelay of d − 1 updates: its
+    output after the update at t_{k−1} is the input of t_{k−d}; none for
+    d = 0), then a SampleHold (noise from ``stream``; ``transparent``: its
+    output at t_k is the sample of t_k). Returns (hold, delay or None)."""
+    delay = None
+    if delay_periods > 0:
+        delay = builder.AddNamedSystem(
+            delay_name, DiscreteTimeDelay(period_s, delay_periods - 1, size)
+        )
+        builder.Connect(source, delay.get_input_port())
+        source = delay.get_output_port()
+    hold = builder.AddNamedSystem(
+        name,
+        SampleHold(size=size, period_s=period_s, stream=stream, transparent=transparent),
+    )
+    builder.Connect(source, hold.GetInputPort("u"))
+    return hold, delay
+
+
+def _fill_delay(delay, root_context, value) -> None:
+    """A DiscreteTimeDelay's buffer (if any) full of ``value``, as if its
+    input had held it before t = 0."""
+    if delay is None:
+        return
+    delay_context = delay.GetMyMutableContextFromRoot(root_context)
+    size = delay_context.get_discrete_state_vector().size()
+    delay_context.SetDiscreteState(np.tile(value, size // len(value)))
+
+
 def _add_sensing(builder, state_port, *, size, period_s, delay_periods):
     """x̂_k = x(t_{k−d}) + b + noise, sampled at t_k and held: a
     DiscreteTimeDelay (of d − 1 updates: its output after the update at
     t_{k−1}, which a reader updating at t_k sees, is x(t_{k−d})) and a
     transparent SampleHold (noise and bias per run)."""
-    source, delay = state_port, None
-    if delay_periods > 0:
-        delay = builder.AddNamedSystem(
-            "measurement_delay", DiscreteTimeDelay(period_s, delay_periods - 1, size)
-        )
-        builder.Connect(state_port, delay.get_input_port())
-        source = delay.get_output_port()
-    hold = builder.AddNamedSystem(
-        "state_estimate",
-        SampleHold(size=size, period_s=period_s, stream=_STATE_STREAM, transparent=True),
-    )
-    builder.Connect(source, hold.GetInputPort("u"))
-    return hold, delay
+    return _add_delayed_hold(
+        builder, state_port, name="state_estimate", delay_name="measurement_delay", size=size,
+        period_s=period_s, delay_periods=delay_periods, stream=_STATE_STREAM, transparent=True,
+    )  # fmt: skip
 
 
 def _add_actuation(
@@ -379,21 +396,12 @@ def _add_actuation(
     update at t_k, so it is the stored sample alone."""
     nv = robot.plant.num_velocities()
     sim = robot.sim_plant
-    source, delay, lag = tau_port, None, None
-    if actuation_delay_periods > 0:
-        delay = builder.AddNamedSystem(
-            "actuation_delay", DiscreteTimeDelay(period_s, actuation_delay_periods - 1, nv)
-        )
-        builder.Connect(tau_port, delay.get_input_port())
-        source = delay.get_output_port()
-    hold = builder.AddNamedSystem(
-        "torque_hold",
-        SampleHold(
-            size=nv, period_s=period_s, stream=_TORQUE_STREAM,
-            transparent=sim.time_step() > 0 and not torque_lag_s > 0,
-        ),
+    lag = None
+    hold, delay = _add_delayed_hold(
+        builder, tau_port, name="torque_hold", delay_name="actuation_delay", size=nv,
+        period_s=period_s, delay_periods=actuation_delay_periods, stream=_TORQUE_STREAM,
+        transparent=sim.time_step() > 0 and not torque_lag_s > 0,
     )  # fmt: skip
-    builder.Connect(source, hold.GetInputPort("u"))
     applied = hold.GetOutputPort("y")
     if torque_lag_s > 0:
         lag = builder.AddNamedSystem("torque_lag", FirstOrderLowPassFilter(torque_lag_s, nv))

@@ -84,7 +84,6 @@ class RecoverOptions:
     trust_region_rad_s2: float = math.inf  # |u_j − ū_j| bound around the linearisation, rad/s²
     slack_weight: float = 1e5  # per metre a knot's rows exceed their bounds (L1, and squared)
     row_window_m: float = 0.03  # write the edges the linearised ZMP is within this of, m
-    condensed: float = 0  # 1: the QP in the u alone (dense); 0: u and states (sparse)
     sqp_iterations: float = 1  # QPs per tick, each re-linearised at the last one's answer
     solver: float = 0  # 0: Clarabel (interior point), 1: OSQP (ADMM, warm-started)
     max_iterations: float = 200  # the solver's iterations per solve (1: every solve fails)
@@ -203,18 +202,18 @@ class _RowModel:
     def __init__(self, zmp_model, sole, *, margin_m, min_normal_force_N, tau_max):
         # The model's own copy (foot held, point masses or inertias as the
         # ZMP method says) in a context of its own: ZmpModel's cache untouched.
-        self._copy = copy = zmp_model._copy
-        self._context = copy.CreateDefaultContext()
-        self._context.SetTimeStateAndParametersFrom(zmp_model._context)
+        floating = zmp_model.floating_copy()
+        self._copy = copy = floating.plant
+        self._context = floating.context
         self._forces = MultibodyForces(copy)
-        self._qv_full = zmp_model._qv_full.copy()
-        self._qv_index = zmp_model._qv_index
-        self._columns = zmp_model._joint_columns
-        self._base = zmp_model._base
-        self._wrench_to_zmp = zmp_model._wrench_to_zmp
-        self._nv = nv = len(zmp_model._qv_index) // 2
+        self._qv_full = floating.qv_full
+        self._qv_index = floating.qv_index
+        self._columns = floating.joint_columns
+        self._base = floating.base
+        self._wrench_to_zmp = floating.wrench_to_zmp
+        self._nv = nv = floating.nv
         self._vd = np.zeros(copy.num_velocities())
-        weight = float(zmp_model._mass * np.linalg.norm(zmp_model.gravity))
+        weight = float(floating.mass * np.linalg.norm(floating.gravity))
         k = sole.num_edges
         d = sole.offsets - margin_m
         # g = C y + c: edges, load, then torques (limited joints, + and −).
@@ -376,8 +375,7 @@ class RecoveryPlanner(LeafSystem):
             zmp_model, sole, margin_m=options.margin_m,
             min_normal_force_N=min_normal_force_N, tau_max=self._tau_max,
         )  # fmt: skip
-        self._cost = self._cost_matrices()
-        self._sparse = self._sparse_program()
+        self._qp = self._program()
         self._solver_options = SolverOptions()
         if options.solver == 0:
             self._solver = ClarabelSolver()
@@ -502,8 +500,7 @@ class RecoveryPlanner(LeafSystem):
         start = time.perf_counter()
         U = U_guess
         for _ in range(max(1, int(self._options.sqp_iterations))):
-            solve = self._solve if self._options.condensed else self._solve_sparse
-            U = solve(x0, U, q_ref, v_ref, a_ref)
+            U = self._solve(x0, U, q_ref, v_ref, a_ref)
             if U is None:
                 break
         solve_ms = 1e3 * (time.perf_counter() - start)
@@ -546,49 +543,7 @@ class RecoveryPlanner(LeafSystem):
                 break
         return worst
 
-    def _cost_matrices(self):
-        """The condensed QP, built once: its variables z = (u of joint 0 at
-        knots 0..N−1, ..., of joint nv−1, then one slack per knot); the
-        Hessian (fixed: the gains, the knots and the weights), the maps
-        that make the gradient from the start and the reference, and the
-        MathematicalProgram whose coefficients each solve updates."""
-        N, nv, o = self._N, self._nv, self._options
-        Bq, Bv = self._Lq[:N], self._Lv[:N]  # knot j's state from u_0..u_{j−1}
-        lq, lv = self._Lq[N], self._Lv[N]
-        w = self._h / self._P  # tracking weighted by the knot's length
-        D = np.diff(np.eye(N), axis=0)
-        n_u = N * nv
-        H = np.zeros((n_u + N, n_u + N))
-        B = []
-        for i in range(nv):
-            B_i = np.eye(N) + self._kp[i] * Bq + self._kd[i] * Bv
-            block = (
-                B_i.T @ (w[:, None] * B_i)
-                + o.terminal_q_weight * np.outer(lq, lq)
-                + o.terminal_v_weight * np.outer(lv, lv)
-                + o.smoothness_weight * D.T @ D
-            )
-            H[i * N : (i + 1) * N, i * N : (i + 1) * N] = 2.0 * block
-            B.append(B_i)
-        H[n_u:, n_u:] = 2.0 * o.slack_weight * np.eye(N)
-        prog = MathematicalProgram()
-        z = prog.NewContinuousVariables(n_u + N, "z")
-        cost = prog.AddQuadraticCost(H, np.zeros(n_u + N), z, is_convex=True)
-        limited = np.flatnonzero(np.isfinite(self._q_lower) | np.isfinite(self._q_upper))
-        num_rows = N * self._row_model.num_rows + N * len(limited)
-        rows = LinearConstraint(
-            np.zeros((num_rows, n_u + N)), np.full(num_rows, -np.inf), np.zeros(num_rows)
-        )
-        prog.AddConstraint(rows, z)
-        bounds = prog.AddBoundingBoxConstraint(
-            np.full(n_u + N, -np.inf), np.full(n_u + N, np.inf), z
-        )
-        return {
-            "H": H, "B": B, "w": w, "lq": lq, "lv": lv, "n_u": n_u, "prog": prog, "z": z,
-            "cost": cost, "rows": rows, "bounds": bounds, "limited": limited,
-        }  # fmt: skip
-
-    def _sparse_program(self):
+    def _program(self):
         """The sparse QP, built once: variables z = (u_0..u_{N−1}, x_1..x_N,
         one slack per knot), the integrator as equalities; the Hessian and
         the integrator are fixed, each solve updates the gradient, the
@@ -643,11 +598,11 @@ class RecoveryPlanner(LeafSystem):
             "bounds": bounds, "H": H,
         }  # fmt: skip
 
-    def _solve_sparse(self, x0, U_bar, q_ref, v_ref, a_ref):
-        """The plan's QP, sparse (``_sparse_program``): the rows at knot j in
+    def _solve(self, x0, U_bar, q_ref, v_ref, a_ref):
+        """The plan's QP, sparse (``_program``): the rows at knot j in
         u_j and (state-aware) x_j − x̄_j, x̄ the states ū leads to from x0;
         its U (N, nv), or None where the solver fails."""
-        N, nv, o, sp = self._N, self._nv, self._options, self._sparse
+        N, nv, o, sp = self._N, self._nv, self._options, self._qp
         nx, n_u, n_x, nz = 2 * nv, sp["n_u"], sp["n_x"], sp["nz"]
         iu, ix = sp["iu"], sp["ix"]
         q0, v0 = x0[:nv], x0[nv:]
@@ -709,83 +664,6 @@ class RecoveryPlanner(LeafSystem):
         if not np.all(np.isfinite(solution)):
             return None
         return solution[:n_u].reshape(N, nv)
-
-    def _solve(self, x0, U_bar, q_ref, v_ref, a_ref):
-        """One QP of the plan, condensed (the states are the integrator's,
-        affine in the u): the rows linearised at (x̄_j, ū_j), x̄ the states
-        ū leads to from x0, in u_j and (state-aware) in x_j − x̄_j, which is
-        linear in u − ū; each knot's rows relaxed by a slack with a heavy
-        cost. Its U (N, nv), or None where the solver fails."""
-        N, nv, o, cost = self._N, self._nv, self._options, self._cost
-        n_u, t = cost["n_u"], self._t
-        q0, v0 = x0[:nv], x0[nv:]
-        kp, kd = self._kp, self._kd
-        # The gradient: u_nom's tracking, the terminal state, the slacks.
-        c = a_ref[:N] + kp * q_ref[:N] + kd * v_ref[:N]
-        g = np.empty(n_u + N)
-        for i in range(nv):
-            r0 = kp[i] * (q0[i] + t[:N] * v0[i]) + kd[i] * v0[i] - c[:, i]
-            e_q = q0[i] + t[N] * v0[i] - q_ref[N, i]
-            e_v = v0[i] - v_ref[N, i]
-            g[i * N : (i + 1) * N] = 2.0 * (
-                cost["B"][i].T @ (cost["w"] * r0)
-                + o.terminal_q_weight * cost["lq"] * e_q
-                + o.terminal_v_weight * cost["lv"] * e_v
-            )
-        g[n_u:] = o.slack_weight
-        cost["cost"].evaluator().UpdateCoefficients(cost["H"], g, 0.0, is_convex=True)
-        # The rows, knot by knot.
-        X_bar = self._predict(x0, U_bar)
-        U_vec = U_bar.T.ravel()  # joint-major
-        model = self._row_model
-        m = model.num_rows
-        limited = cost["limited"]
-        A = np.zeros((N * m + N * len(limited), n_u + N))
-        lb = np.full(len(A), -np.inf)
-        ub = np.empty(len(A))
-        Lq, Lv = self._Lq, self._Lv
-        row = 0
-        for j in range(N):
-            g_j, G_x, G_u, keep = model.rows(X_bar[j], U_bar[j], o.row_window_m)
-            if not (np.all(np.isfinite(g_j)) and np.all(np.isfinite(G_x))):
-                return None
-            g_j, G_x, G_u = g_j[keep], G_x[keep], G_u[keep]
-            m_j = len(g_j)
-            A_j = np.zeros((m_j, nv, N))
-            A_j[:, :, j] = G_u
-            if o.state_aware:
-                A_j += G_x[:, :nv, None] * Lq[j][None, None, :]
-                A_j += G_x[:, nv:, None] * Lv[j][None, None, :]
-            A_j = A_j.reshape(m_j, n_u)
-            block = slice(row, row + m_j)
-            A[block, :n_u] = A_j
-            A[block, n_u + j] = -1.0
-            ub[block] = A_j @ U_vec - g_j
-            row += m_j
-        if len(limited):
-            # The joint limits on knots 1..N (a side the start is already
-            # beyond left free).
-            lo = np.where(self._q_lower <= q0, self._q_lower, -np.inf)[limited]
-            hi = np.where(self._q_upper >= q0, self._q_upper, np.inf)[limited]
-            for j in range(1, N + 1):
-                for k, i in enumerate(limited):
-                    A[row, i * N : (i + 1) * N] = Lq[j]
-                    free = q0[i] + t[j] * v0[i]
-                    lb[row], ub[row] = lo[k] - free, hi[k] - free
-                    row += 1
-        cost["rows"].UpdateCoefficients(A[:row], lb[:row], ub[:row])
-        radius = o.trust_region_rad_s2
-        lower = np.concatenate([U_vec - radius, np.zeros(N)])
-        upper = np.concatenate([U_vec + radius, np.full(N, np.inf)])
-        cost["bounds"].evaluator().set_bounds(lower, upper)
-        guess = np.concatenate([U_vec, np.zeros(N)])
-        result = self._solver.Solve(cost["prog"], guess, self._solver_options)
-        if not result.is_success():
-            return None
-        solution = result.GetSolution(cost["z"])
-        if not np.all(np.isfinite(solution)):
-            return None
-        return solution[:n_u].reshape(nv, N).T
 
 
 def _structure(scenario) -> list:

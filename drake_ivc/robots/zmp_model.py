@@ -4,6 +4,7 @@ from the ground reaction wrench of a copy of the robot (docs/method.md §2)."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.multibody.tree import BodyIndex, RotationalInertia, SpatialInertia
@@ -44,6 +45,36 @@ def _dof_index(plant, copy):
         for k in range(joint.num_velocities()):
             v_index[joint.velocity_start() + k] = twin.velocity_start() + k
     return q_index, v_index
+
+
+@dataclass(frozen=True)
+class FloatingCopy:
+    """A ZmpModel's floating copy for a caller's own inverse dynamics (the
+    recover mode's rows, the limit's transcription), with a context of its
+    own so that the model's cache is untouched.
+
+    ``plant``: the copy (its stance foot a floating base, held at the weld
+    pose; point masses or inertias as the ZMP method says); ``context``: a
+    fresh context of it with the model's parameters and the foot's pose;
+    ``qv_full``: the copy's (q, v) at that pose (a template to write the
+    welded robot's x into, a copy); ``qv_index``: where the welded robot's
+    x = (q, v) goes in it; ``joint_columns``: the joints' velocity columns
+    (a slice when contiguous); ``base``: the floating joint's six velocity
+    columns (ω_WF, v_WFo in W: the ground's wrench rows (n_Fo, f));
+    ``wrench_to_zmp``: the 3×6 map (n_Fo, f) -> (N_x, N_y, D); ``nv``: the
+    welded robot's velocities; ``mass``: the total mass, kg; ``gravity``:
+    g_W, m/s²."""
+
+    plant: object
+    context: object
+    qv_full: np.ndarray
+    qv_index: np.ndarray
+    joint_columns: object
+    base: slice
+    wrench_to_zmp: np.ndarray
+    nv: int
+    mass: float
+    gravity: np.ndarray
 
 
 class ZmpModel:
@@ -160,6 +191,30 @@ class ZmpModel:
         L_Fo, P = W_u[:3] @ v, W_u[3:] @ v
         _, p_WCcm, _ = self.calc_com(x)
         return L_Fo - np.cross(p_WCcm - self._p_WFo, P)
+
+    def floating_copy(self) -> FloatingCopy:
+        """The floating copy and its layout, in a context of the caller's own
+        (FloatingCopy)."""
+        context = self._copy.CreateDefaultContext()
+        context.SetTimeStateAndParametersFrom(self._context)
+        return FloatingCopy(
+            plant=self._copy,
+            context=context,
+            qv_full=self._qv_full.copy(),
+            qv_index=self._qv_index,
+            joint_columns=self._joint_columns,
+            base=self._base,
+            wrench_to_zmp=self._wrench_to_zmp,
+            nv=self._nv,
+            mass=float(self._mass),
+            gravity=self._gravity,
+        )
+
+    @property
+    def wrench_to_zmp(self) -> np.ndarray:
+        """The 3×6 map from the ground's wrench on the held foot (n_Fo, f),
+        world frame, moment about the foot's origin, to (N_x, N_y, D)."""
+        return self._wrench_to_zmp
 
     @property
     def gravity(self) -> np.ndarray:
