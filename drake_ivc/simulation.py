@@ -12,7 +12,7 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from drake_ivc.diagram import BalanceDiagram, build_diagram
-from drake_ivc.errors import ScenarioError
+from drake_ivc.errors import PolygonError, ScenarioError
 from drake_ivc.scenario import JointVectors, Scenario, q_bias
 from drake_ivc.systems.fall_monitor import FallMonitor, FootRule, Outcome, SettleRule
 from drake_ivc.systems.foot_sensor import FootReading
@@ -92,27 +92,44 @@ def _aligned_logs(balance: BalanceDiagram, context) -> dict[str, np.ndarray]:
     return logs
 
 
+def real_sole(balance: BalanceDiagram, scenario: Scenario) -> tuple:
+    """(sole, offset): the real sole against the controller's, its polygon (a
+    SolePolygon) inset by uncertainty.sole_shrink_m, and the offset
+    uncertainty.sole_offset_m from the foot's frame into the world (the
+    foot level), (2,). A shrink that leaves nothing is refused
+    (ScenarioError)."""
+    u = scenario.uncertainty
+    try:
+        sole = balance.sole.inset(u.sole_shrink_m)
+    except PolygonError:
+        raise ScenarioError(
+            f"uncertainty.sole_shrink_m={u.sole_shrink_m:g} leaves no sole (the sole polygon "
+            "inset by it is empty)"
+        ) from None
+    X_WF = balance.plant.GetBodyByName(balance.robot.stance_foot_body).EvalPoseInWorld(
+        balance.plant.CreateDefaultContext()
+    )
+    return sole, X_WF.rotation().matrix()[:2, :2] @ np.asarray(u.sole_offset_m, dtype=float)
+
+
 def _true_zmp(balance: BalanceDiagram, scenario: Scenario, logs) -> None:
     """Under uncertainty, the ZMP the controller reports is its belief: the
     true one is the plant's own CoP (welded: at the weld, logged; on the
     ground: the contact CoP over the steps in contact), judged against the
-    real sole (moved by uncertainty.sole_offset_m). Adds zmp_true and
-    max_h_true (NaN where there is none) to the logs."""
+    real sole (real_sole: shrunk by uncertainty.sole_shrink_m and moved by
+    uncertainty.sole_offset_m). Adds zmp_true and max_h_true (NaN where
+    there is none) to the logs."""
     if "foot" in logs:
         foot = FootReading(logs["foot"].T)
         cop = np.column_stack([foot.cop_x, foot.cop_y])
         contact = np.asarray(foot.normal_force_N) > CONTACT_FORCE_MIN_N
         logs["zmp_true"] = np.where(contact[:, None], cop, np.nan)
     p = logs["zmp_true"]
-    # The sole's offset, from the foot's frame into the world (the foot level).
-    X_WF = balance.plant.GetBodyByName(balance.robot.stance_foot_body).EvalPoseInWorld(
-        balance.plant.CreateDefaultContext()
-    )
-    offset_W = X_WF.rotation().matrix()[:2, :2] @ np.asarray(scenario.uncertainty.sole_offset_m)
+    sole, offset_W = real_sole(balance, scenario)
     finite = np.all(np.isfinite(p), axis=1)
     h = np.full(len(p), np.nan)
     if finite.any():
-        h[finite] = np.max(balance.sole.h(p[finite] - offset_W), axis=1)
+        h[finite] = np.max(sole.h(p[finite] - offset_W), axis=1)
     logs["max_h_true"] = h
 
 
@@ -221,6 +238,8 @@ def simulate(scenario: Scenario, *, balance: BalanceDiagram | None = None) -> Si
     # is piecewise constant on every step.
     context = simulator.get_mutable_context()
     joints = balance.configure(context, scenario)
+    if balance.sensing is not None:
+        real_sole(balance, scenario)  # a shrink that leaves no sole, before the run
     monitor = _fall_monitor(balance, scenario, joints)
     outcome = monitor.outcome
     simulator.set_monitor(monitor)
@@ -315,6 +334,7 @@ def uncertainty_details(balance: BalanceDiagram, scenario: Scenario, root_contex
     max_h = np.where(logs["foot_unloaded"], np.nan, logs["max_h_applied"])
     outside = np.flatnonzero(max_h > ZMP_EXIT_TOLERANCE_M)
     gap = np.linalg.norm(logs["zmp_true"] - logs["zmp_applied"], axis=1)
+    sole, offset_W = real_sole(balance, scenario)
     return {
         "errors": u.errors_given(),
         "block": asdict(u),  # as given (maps by name), the delays in control periods
@@ -324,6 +344,9 @@ def uncertainty_details(balance: BalanceDiagram, scenario: Scenario, root_contex
         "gravity_controller": balance.plant.gravity_field().gravity_vector().tolist(),
         "friction_sim": u.friction or scenario.robot.friction,
         "sole_offset_m": list(u.sole_offset_m),
+        "sole_shrink_m": u.sole_shrink_m,
+        # The real sole the truth is judged against, in the world (the foot level).
+        "real_sole_polygon_W": (sole.vertices + offset_W).tolist(),
         "seed": u.seed,
         # The controller's belief: its ZMP of the applied u against its sole.
         "belief_zmp_left_sole": bool(len(outside)),

@@ -224,3 +224,52 @@ def test_a_resolved_scenario_with_maps_by_name_loads_again(tmp_path):
     path = tmp_path / "scenario.yaml"
     path.write_text(dump_scenario(scenario))
     assert scenario_to_data(load_scenario(str(path))) == scenario_to_data(scenario)
+
+
+def test_a_shrunk_real_sole_judges_the_truth_against_the_inset_polygon():
+    """two_dof_sine holds its ZMP on the sole's edge: against a real sole
+    5 mm smaller the truth is outside by 5 mm more (the inset's
+    half-planes n_i·r ≤ d_i − s, none of the thesis sole's edges vanishing
+    at 5 mm), and the run would tip; the belief is unchanged."""
+    shrink = 0.005
+    base = ["duration_s=1.0", "uncertainty.estimated_state=true"]
+    plain = simulate(load_scenario("two_dof_sine", base))
+    shrunk = simulate(load_scenario("two_dof_sine", [*base, f"uncertainty.sole_shrink_m={shrink}"]))
+    np.testing.assert_array_equal(shrunk.logs["zmp_applied"], plain.logs["zmp_applied"])
+    sole = plain.balance.sole
+    assert len(sole.inset(shrink).vertices) == len(sole.vertices)
+    loaded = ~shrunk.logs["foot_unloaded"]
+    h = np.max(sole.h(shrunk.logs["zmp_true"][loaded]), axis=1) + shrink
+    assert shrunk.summary["max_zmp_violation_m"] == pytest.approx(float(np.max(h)), abs=1e-12)
+    # L0 leaves the sole by the hold's few µm alone (method.md §14), the
+    # shrunk sole by 5 mm more.
+    assert plain.summary["max_zmp_violation_m"] < 1e-5
+    assert shrunk.summary["outcome"] == "would_tip"
+    assert shrunk.summary["max_zmp_violation_m"] == pytest.approx(
+        plain.summary["max_zmp_violation_m"] + shrink, abs=1e-9
+    )
+    real = np.array(shrunk.details["uncertainty"]["real_sole_polygon_W"])
+    assert np.max(sole.h(real)) == pytest.approx(-shrink, abs=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (["robot.contact=ground", "uncertainty.sole_shrink_m=0.005"],
+         r"uncertainty.sole_shrink_m applies to the welded foot"),
+        (["robot.contact=ground", "uncertainty.sole_offset_m=[0.01, 0]"],
+         r"uncertainty.sole_offset_m applies to the welded foot"),
+        (["uncertainty.sole_shrink_m=-0.001"], r"uncertainty.sole_shrink_m must be >= 0"),
+    ],
+)  # fmt: skip
+def test_the_real_sole_is_refused_where_it_cannot_apply(overrides, message):
+    with pytest.raises(ScenarioError, match=message):
+        load_scenario("two_dof_sine", overrides)
+
+
+def test_a_shrink_that_leaves_no_sole_exits_2(capsys):
+    from drake_ivc.cli import main
+
+    assert main(["run", "two_dof_sine", "--set", "uncertainty.sole_shrink_m=0.2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "sole_shrink_m=0.2 leaves no sole" in err[0]

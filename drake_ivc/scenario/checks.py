@@ -158,13 +158,18 @@ def check_uncertainty(scenario: Scenario) -> None:
             raise ScenarioError(
                 f"uncertainty.{name} must be <= {MAX_DELAY_PERIODS}, got {getattr(u, name)}"
             )
-    if any(u.sole_offset_m) and scenario.robot.contact == "ground":
-        # The ground's contact geometry is the model's own (or spheres at
-        # the sole's vertices): not moved yet.
-        raise ScenarioError(
-            "uncertainty.sole_offset_m applies to the welded foot (robot.contact: welded) "
-            "for now; on the ground the contact geometry is the model's"
-        )
+    for name in ("sole_offset_m", "sole_shrink_m"):
+        if any(np.atleast_1d(getattr(u, name))) and scenario.robot.contact == "ground":
+            # On the ground the real sole is the contact geometry itself (the
+            # model's own spheres, or spheres at the sole's vertices), put in
+            # the plant when its diagram is built: moving or shrinking it
+            # would be structure of robots/builder.py, not a per-run value.
+            raise ScenarioError(
+                f"uncertainty.{name} applies to the welded foot (robot.contact: welded); on "
+                "the ground the real sole is the contact geometry (the model's collision "
+                "spheres, or spheres at robot.sole_polygon's vertices, which the controller "
+                "uses too), built into the plant with the diagram"
+            )
     if u.friction > 0 and scenario.robot.contact != "ground":
         raise ScenarioError(
             "uncertainty.friction applies on the ground (robot.contact: ground); a welded "

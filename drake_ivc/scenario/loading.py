@@ -66,37 +66,48 @@ def _check_tree(data, schema, path: str) -> None:
         _check_value(value, fields[key], where)
 
 
+# The keys that take one value for every joint (link) or a map by its name
+# (schema.Gains, PerJoint, PerLink, PerLinkVector): what the names name and
+# each value's type. The one value is a list of numbers, but for PerLink a
+# number and for Gains either.
+_ONE_OR_MAP = {
+    Gains: ("joint", float),
+    PerJoint: ("joint", float),
+    PerLink: ("link", float),
+    PerLinkVector: ("link", list[float]),
+}
+
+
+def _one_kind(value, kind):
+    """The type the one value (not a map) of an _ONE_OR_MAP key must have."""
+    if kind is PerLink or (kind is Gains and not isinstance(value, (list, tuple, np.ndarray))):
+        return float
+    return list[float]
+
+
+def _check_one_or_map(value, kind, where: str) -> None:
+    names, each = _ONE_OR_MAP[kind]
+    if isinstance(value, dict):
+        for name, x in value.items():
+            if not isinstance(name, str):
+                raise ScenarioError(f"{where}: {names} names must be strings, got {name!r}")
+            _check_value(x, each, f"{where}.{name}")
+        return
+    one = _one_kind(value, kind)
+    if one is float and not _is_number(value):
+        expected = (
+            "a number, a list (one per joint) or a map by joint name"
+            if kind is Gains
+            else "a number (every link) or a map by link name"
+        )
+        raise ScenarioError(f"{where}: expected {expected}, got {value!r}")
+    _check_value(value, one, where)
+
+
 def _check_value(value, kind, where: str) -> None:
     origin = typing.get_origin(kind)
-    if kind is Gains:
-        if not isinstance(value, (list, dict)) and not _is_number(value):
-            raise ScenarioError(
-                f"{where}: expected a number, a list (one per joint) or a map by joint name, "
-                f"got {value!r}"
-            )
-        if isinstance(value, (list, dict)):
-            _check_value(value, PerJoint, where)
-    elif kind in (PerLink, PerLinkVector):
-        each = float if kind is PerLink else list[float]
-        if isinstance(value, dict):
-            for name, x in value.items():
-                if not isinstance(name, str):
-                    raise ScenarioError(f"{where}: link names must be strings, got {name!r}")
-                _check_value(x, each, f"{where}.{name}")
-        elif kind is PerLink and not _is_number(value):
-            raise ScenarioError(
-                f"{where}: expected a number (every link) or a map by link name, got {value!r}"
-            )
-        else:
-            _check_value(value, each, where)
-    elif kind is PerJoint:
-        if isinstance(value, dict):
-            for name, x in value.items():
-                if not isinstance(name, str):
-                    raise ScenarioError(f"{where}: joint names must be strings, got {name!r}")
-                _check_value(x, float, f"{where}.{name}")
-        else:
-            _check_value(value, list[float], where)
+    if kind in _ONE_OR_MAP:
+        _check_one_or_map(value, kind, where)
     elif dataclasses.is_dataclass(kind):
         _check_tree(value, kind, where)
     elif origin is dict:
@@ -246,19 +257,11 @@ def apply_override(scenario: Scenario, item: str) -> Scenario:
 def _typed(value, kind, where: str):
     """``value`` as the schema's type ``kind`` (numbers as float, arrays as
     lists), or ScenarioError naming the key."""
-    if kind is Gains:
-        if isinstance(value, (list, tuple, dict, np.ndarray)):
-            return _typed(value, PerJoint, where)
-        return _typed(value, float, where)
-    if kind is PerJoint:
-        if isinstance(value, dict):
-            return {str(k): _typed(v, float, f"{where}.{k}") for k, v in value.items()}
-        return _typed(value, list[float], where)
-    if kind in (PerLink, PerLinkVector):
-        each = float if kind is PerLink else list[float]
+    if kind in _ONE_OR_MAP:
+        each = _ONE_OR_MAP[kind][1]
         if isinstance(value, dict):
             return {str(k): _typed(v, each, f"{where}.{k}") for k, v in value.items()}
-        return _typed(value, each, where)
+        return _typed(value, _one_kind(value, kind), where)
     if dataclasses.is_dataclass(kind) or kind is SimulatorConfig:
         if not isinstance(value, kind):
             raise ScenarioError(f"{where}: expected a {kind.__name__}, got {value!r}")

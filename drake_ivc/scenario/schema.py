@@ -299,6 +299,10 @@ class UncertaintyConfig:
     # sole the controller holds the ZMP on (welded: the true ZMP is judged
     # against it).
     sole_offset_m: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    # The real sole smaller than the controller's: its polygon inset by this
+    # on every edge, m (then moved by sole_offset_m). Welded: the true ZMP
+    # is judged against it.
+    sole_shrink_m: float = non_negative(0.0)
     # State estimation: zero-mean Gaussian noise on every joint's q and q̇
     # (standard deviations, deg and deg/s), drawn per control period, and a
     # constant bias on q, deg (a number for every joint, a list, or a map by
