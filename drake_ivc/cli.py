@@ -149,6 +149,21 @@ def _add_gains(sweep_sub):
         "--weights", default=None, metavar="W1,W2,...;...",
         help="W diagonals separated by ';' (default: the scenario's own W)",
     )  # fmt: skip
+    gains.add_argument(
+        "--to-rest", nargs="?", const="", default=None, metavar="PUSHED_SCENARIO",
+        help="per cell, the push thresholds to rest (the limit's criterion) of this scenario's "
+        "last push (default: SCENARIO's own)",
+    )  # fmt: skip
+    gains.add_argument(
+        "--to-rest-angles-deg", default=None, help="comma-separated push directions, deg "
+        "(default: the push's own)",
+    )  # fmt: skip
+    gains.add_argument("--to-rest-tolerance-Ns", type=float, default=0.25,
+                       help="the to-rest bisection's tolerance, N·s")  # fmt: skip
+    gains.add_argument("--upright-limit", action="store_true",
+                       help="per (kp, kd), the 2-DOF upright limit (thesis 4.1.2) too")  # fmt: skip
+    gains.add_argument("--upright-tolerance-deg", type=float, default=0.5,
+                       help="the upright limit's bisection tolerance, deg")  # fmt: skip
     return gains
 
 
@@ -348,17 +363,29 @@ def _numbers(text: str, option: str) -> list[float]:
 
 
 def _cmd_gains(args) -> int:
-    from drake_ivc.experiments.gains import gains_figure, gains_map
+    from drake_ivc.experiments.gains import ToRestSpec, gains_figure, gains_map
     from drake_ivc.scenario import load_scenario
 
     weights = None
     if args.weights:
         weights = [_numbers(w, "--weights") for w in args.weights.split(";")]
+    base = load_scenario(args.scenario, args.overrides)
+    to_rest = None
+    if args.to_rest is not None:
+        pushed = load_scenario(args.to_rest, args.overrides) if args.to_rest else base
+        angles = args.to_rest_angles_deg
+        to_rest = ToRestSpec(
+            scenario=pushed,
+            angles_deg=None if angles is None else tuple(_numbers(angles, "--to-rest-angles-deg")),
+            tolerance_Ns=args.to_rest_tolerance_Ns,
+        )
     result = gains_map(
-        load_scenario(args.scenario, args.overrides),
+        base,
         kp=_numbers(args.kp, "--kp"),
         kd=_numbers(args.kd, "--kd"),
         weights=weights,
+        to_rest=to_rest,
+        upright_tolerance_deg=args.upright_tolerance_deg if args.upright_limit else None,
         store=args.output / "runs",
         workers=args.workers,
         scheduler=args.scheduler,
