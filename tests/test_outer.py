@@ -219,10 +219,14 @@ def test_fraction_of_kernel_has_the_optimizer_only_denominator(tmp_path):
     assert set(finder[recovered & ~in_opt]) <= {"optimizer+invariance", "invariance", None}
 
 
-def test_outer_does_not_apply_to_the_seven_dof():
+def test_the_seven_dof_gets_the_momentum_budget_not_the_sphere():
+    from drake_ivc.limit.kernel import outer_kind
+
     scenario = load_scenario("seven_dof_two_pushes")
     outer, why = outer_bound(scenario)
-    assert outer is None and why
+    assert outer is not None and not why
+    assert outer_kind(outer) == "momentum"
+    assert outer_kind(outer_bound(load_scenario("two_dof_upright"))[0]) == "braking"
 
 
 def test_the_verifier_rejects_a_line_that_cuts_the_sole():

@@ -93,6 +93,7 @@ class LimitBasin:
     outer: dict | None  # the outer bound's model, lines and regions
     outer_missing: str | None  # why there is none
     wall_s: float
+    outer_kind: str | None = None  # "braking", "momentum" or None (kernel.outer_kind)
 
     @classmethod
     def of(cls, basin: dict) -> LimitBasin:
@@ -182,6 +183,7 @@ class PushTable:
     tolerance_Ns: float
     directions: list[PushRow]
     wall_s: float
+    outer_kind: str | None = None  # "braking", "momentum" or None (kernel.outer_kind)
 
     @classmethod
     def of(cls, table: dict) -> PushTable:
@@ -268,6 +270,13 @@ SECTION = "How close to the limit"
 UNKNOWN_TARGET = 0.05
 GAP_TARGET = {"two_dof": 0.05}
 GAP_TARGET_OTHER = 0.30
+# The outer certificates' arguments (docs/method.md §13).
+OUTER_KINDS = {
+    "braking": "the braking bound: the point mass on a sphere (limit/outer.py), tight",
+    "momentum": "the momentum budget: K0 > K_tol + W T d_max about a sole line "
+    "(limit/outer.py), sound for the multibody model but loose: it grows with the horizon, "
+    "as nothing bounds the momentum the joints can hold",
+}
 
 
 def _count(values) -> dict[str, int]:
@@ -308,7 +317,7 @@ def _slices_claim(basin: LimitBasin) -> Claim:
         "every step admissible (ZMP on the sole, D ≥ D_min, joint rule)",
         "outer bound": "none: " + (basin.outer_missing or "")
         if basin.outer is None
-        else "the point mass on a sphere (limit/outer.py)",
+        else OUTER_KINDS.get(basin.outer_kind or "braking", basin.outer_kind),
     }
     met = True
     for name, entry in basin.slices.items():
@@ -382,6 +391,8 @@ def _push_claim(model: str, table: PushTable) -> Claim:
     gaps = [r.gap() for r in table.directions]
     if table.outer_missing:
         rows["outer bound"] = f"none: {table.outer_missing}"
+    elif table.outer_kind:
+        rows["outer bound"] = OUTER_KINDS.get(table.outer_kind, table.outer_kind)
     # The kernel's limit lies in [kernel_Ns, kernel_Ns + tolerance]: a gap
     # the bisection's tolerance could close is not decided.
     closable = [

@@ -143,17 +143,33 @@ def static_zmp_inside(scenario: Scenario, starts) -> list[bool]:
 
 
 def outer_bound(scenario: Scenario):
-    """(OuterBound, Verifier) for the scenario's model, or (None, why not):
-    the outer certificates (limit/outer.py) and their re-verification
-    (limit/verify.py)."""
-    from drake_ivc.limit.outer import OuterBound, sphere_model
-    from drake_ivc.limit.verify import Verifier
+    """(bound, verifier) for the scenario's model, or (None, why not): the
+    outer certificates (limit/outer.py) and their re-verification
+    (limit/verify.py). The braking bound where the moving mass is one point
+    on a sphere (the 2-DOF pendulum: tight), else the momentum budget (any
+    welded model of revolute joints: sound, loose; docs/method.md §13)."""
+    from drake_ivc.limit.outer import MomentumBound, OuterBound, momentum_model, sphere_model
+    from drake_ivc.limit.verify import MomentumVerifier, Verifier
 
     model, why = sphere_model(scenario)
+    if model is not None:
+        bound = OuterBound(model)
+        return (bound, Verifier(scenario, bound.lines)), ""
+    model, why_not = momentum_model(scenario)
     if model is None:
-        return None, why
-    bound = OuterBound(model)
-    return (bound, Verifier(scenario, bound.lines)), ""
+        return None, f"{why}; the momentum budget: {why_not}"
+    bound = MomentumBound(model, scenario)
+    return (bound, MomentumVerifier(scenario, bound.lines)), ""
+
+
+def outer_kind(outer) -> str | None:
+    """Which argument certifies out: "braking" (the sphere's), "momentum"
+    (the momentum budget) or None."""
+    if outer is None:
+        return None
+    from drake_ivc.limit.outer import MomentumBound
+
+    return "momentum" if isinstance(outer[0], MomentumBound) else "braking"
 
 
 def certified_out(bound, verifier, q, v) -> tuple[dict | None, str]:
@@ -349,6 +365,7 @@ def limit_basin(
         "beyond_optimizer_certified": {},
         "slices": {},
         "outer": None,
+        "outer_kind": outer_kind(outer),
         "outer_missing": why_not or None,
     }
     for name in slices:
@@ -409,6 +426,7 @@ def limit_basin(
     if outer is not None:
         bound = outer[0]
         result["outer"] = {
+            "kind": outer_kind(outer),
             "model": bound.model.to_data(),
             "lines": bound.lines.tolist(),
             "regions": bound.records,
@@ -496,10 +514,12 @@ def _bounds(scenario: Scenario, push: int, thetas) -> tuple[list, list, dict]:
 def _outer_push(scenario: Scenario, push: int, thetas, hi, outer, *, tol=1e-4):
     """Per direction, the smallest impulse whose post-push state is
     certified out (bisected to ``tol`` between the largest not certified
-    and it), its certificate; None where none up to 8 times ``hi``."""
+    and it), its certificate; None where none up to 8 times ``hi`` (the
+    braking bound) or 2²⁴ times (the momentum budget, which lies far out)."""
     from drake_ivc.limit.jobs import post_push_state
 
     bound, verifier = outer
+    cap = 2.0**24 if outer_kind(outer) == "momentum" else 8.0
     x_pre, _ = post_push_state(scenario, push=push, angle_deg=0.0, impulse_Ns=0.0)
     n = len(x_pre) // 2
     rows = []
@@ -519,7 +539,7 @@ def _outer_push(scenario: Scenario, push: int, thetas, hi, outer, *, tol=1e-4):
             continue
         lo, top = 0.0, hi[k]
         certificate = out_at(top)
-        while certificate is None and top < 8 * hi[k]:
+        while certificate is None and top < cap * hi[k]:
             lo, top = top, 2 * top
             certificate = out_at(top)
         if certificate is None:
@@ -698,6 +718,7 @@ def limit_push(
             "<mode>_survived_Ns: the scenario as it is (its dance goes on), balanced to its "
             "end, not the kernel's criterion and never compared with it"
         ),
+        "outer_kind": outer_kind(outer),
         "outer_missing": why_not or None,
         "flywheel": assumed,
         "tolerance_Ns": tol,

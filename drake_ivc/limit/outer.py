@@ -474,3 +474,227 @@ def region_record(region: dict) -> dict:
 def region_key(region: dict) -> str:
     """A short name of a region chain (the excluded sets met)."""
     return "|".join(",".join(str(j) for j in sorted(s["excluded"])) for s in region["steps"])
+
+
+# The momentum budget (docs/method.md §13, "Certified out: any model") -------
+#
+# For any welded model: about a supporting line of the sole (on the ground,
+# z = 0; outward normal n, offset d, a = ẑ × n along it) the robot's angular
+# momentum K = a · H_e (e on the line; the ZMP model's copy: point masses or
+# inertias, as zmp.method says) obeys K̇ = W h(c̄) + D (d − n·p) ≥ W h(c̄)
+# with the ZMP p on the sole and D ≥ 0 (friction acts in the ground plane
+# and has no moment about a line in it). At rest |K| ≤ K_tol. So a history
+# that is at rest at some t* ≤ T has K0 − K_tol ≤ W ∫ (−h)⁺ dt ≤ W T d_max,
+# d_max a bound on how far inside the line the CoM can be in any posture:
+# each moving body's CoM lies within its chain length R_i of the first
+# joint's origin A_i on the welded foot (the triangle inequality along the
+# chain of revolute joints). Out when K0 > K_tol + W T d_max⁺.
+
+
+@dataclass(frozen=True)
+class MomentumModel:
+    """The simulated model's numbers that the momentum budget uses."""
+
+    zmp_method: str
+    mass_kg: float  # the whole robot, the foot included
+    g: float
+    horizon_s: float
+    vertices: tuple
+    foot_mass_kg: float
+    foot_com: tuple  # (x, y, z), m
+    bodies: tuple  # per moving body with mass: (name, mass, A_i (x, y, z), R_i)
+    # Per velocity j, the bodies it moves: (m_i, R_ij from joint j's origin to
+    # the CoM, R_i, A_i, λ_i the largest principal inertia or 0 for point
+    # masses), for the bound on |K| at rest (MomentumBound._budget).
+    columns: tuple
+    rest_v_rad_s: float
+
+    def to_data(self) -> dict:
+        return json.loads(json.dumps(asdict(self)))
+
+
+def _chains(plant):
+    """Per body: the path of joints from the world out to it, each as (joint,
+    the frame on the side the path enters, the frame on the side it leaves),
+    starting at the first joint with a velocity (before it, everything is
+    welded to the world); raises ValueError for a moving joint the triangle
+    inequality does not cover (only revolute joints: their two frames share
+    an origin). The joints' parent and child need not point outwards (a
+    model's tree re-rooted at the welded foot)."""
+    from collections import deque
+
+    edges = {}
+    for j in plant.GetJointIndices():
+        joint = plant.get_joint(j)
+        if joint.num_velocities() > 0 and joint.type_name() != "revolute":
+            raise ValueError(f"joint {joint.name()!r} is {joint.type_name()}, not revolute")
+        P, C = joint.parent_body().index(), joint.child_body().index()
+        edges.setdefault(P, []).append((joint, joint.frame_on_parent(), joint.frame_on_child(), C))
+        edges.setdefault(C, []).append((joint, joint.frame_on_child(), joint.frame_on_parent(), P))
+    world = plant.world_body().index()
+    paths = {world: []}
+    queue = deque([world])
+    while queue:
+        b = queue.popleft()
+        for joint, enter, leave, other in edges.get(b, []):
+            if other not in paths:
+                paths[other] = [*paths[b], (joint, enter, leave)]
+                queue.append(other)
+    chains = {}
+    for b, path in paths.items():
+        moving = [k for k, (joint, _, _) in enumerate(path) if joint.num_velocities() > 0]
+        chains[b] = path[moving[0] :] if moving else []
+    return chains
+
+
+def momentum_model(scenario) -> tuple[MomentumModel | None, str]:
+    """The model's MomentumModel, or None and why the budget does not apply."""
+    from pydrake.multibody.tree import BodyIndex
+    from pydrake.systems.framework import DiagramBuilder
+
+    from drake_ivc.robots.builder import add_robot
+
+    if scenario.robot.contact != "welded":
+        return None, "the kernel is defined for the welded foot"
+    gravity = np.asarray(scenario.gravity, float)
+    if abs(gravity[0]) > 0 or abs(gravity[1]) > 0 or gravity[2] >= 0:
+        return None, "gravity is not vertical"
+    robot = add_robot(DiagramBuilder(), robot=scenario.robot, gravity=scenario.gravity)
+    plant = robot.plant
+    context = plant.CreateDefaultContext()
+    try:
+        chains = _chains(plant)
+    except ValueError as error:
+        return None, str(error)
+    world = plant.world_frame()
+    foot_mass, foot_moment = 0.0, np.zeros(3)
+    bodies, per_body = [], {}
+    for i in range(1, plant.num_bodies()):
+        body = plant.get_body(BodyIndex(i))
+        M = body.CalcSpatialInertiaInBodyFrame(context)
+        mass = M.get_mass()
+        if mass <= 0.0:
+            continue
+        c = plant.CalcPointsPositions(context, body.body_frame(), M.get_com(), world)[:, 0]
+        chain = chains[body.index()]
+        if not chain:  # welded to the foot: never moves
+            foot_mass += mass
+            foot_moment += mass * c
+            continue
+        # Points along the chain, each pair fixed on one body: joint origins
+        # (a revolute joint's two frames share theirs), then the CoM.
+        points = []
+        for _, enter, leave in chain:
+            points.append(enter.CalcPoseInWorld(context).translation())
+            points.append(leave.CalcPoseInWorld(context).translation())
+        points.append(c)
+        steps = np.linalg.norm(np.diff(np.array(points), axis=0), axis=1)
+        R = float(np.sum(steps))
+        A = points[0]
+        inertia = M.Shift(M.get_com()).CalcRotationalInertia().CopyToFullMatrix3()
+        # The point-mass ZMP's copy has no rotational inertia.
+        point_mass = scenario.zmp.method == "point_mass"
+        lam = 0.0 if point_mass else float(np.max(np.linalg.eigvalsh(inertia)))
+        # From each joint of the chain to the CoM: R_ij (the joint's origin
+        # is the chain's point 2k).
+        for k, (joint, _, _) in enumerate(chain):
+            if joint.num_velocities() == 0:
+                continue
+            R_ij = float(np.sum(steps[2 * k :]))
+            per_body.setdefault(joint.velocity_start(), []).append(
+                (float(mass), R_ij, R, tuple(float(a) for a in A), lam)
+            )
+        bodies.append((body.name(), float(mass), tuple(float(a) for a in A), R))
+    n = plant.num_velocities()
+    lim = scenario.limit
+    model = MomentumModel(
+        zmp_method=scenario.zmp.method,
+        mass_kg=float(foot_mass + sum(b[1] for b in bodies)),
+        g=float(-gravity[2]), horizon_s=float(lim.horizon_s),
+        vertices=tuple(tuple(float(a) for a in v) for v in robot.sole.vertices),
+        foot_mass_kg=float(foot_mass),
+        foot_com=tuple(float(a) for a in foot_moment / max(foot_mass, 1e-300)),
+        bodies=tuple(bodies), columns=tuple(tuple(per_body.get(j, ())) for j in range(n)),
+        rest_v_rad_s=math.radians(lim.rest_tolerance_deg_s),
+    )  # fmt: skip
+    return model, ""
+
+
+class MomentumBound:
+    """Outer certificates by the momentum budget, for any welded model (the
+    block comment above). ``certificate(q, v)`` as OuterBound's."""
+
+    def __init__(self, model: MomentumModel, scenario):
+        from pydrake.systems.framework import DiagramBuilder
+
+        from drake_ivc.robots.builder import add_robot
+
+        self.model = model
+        self.lines = support_lines(model.vertices)
+        self.records: dict = {}
+        robot = add_robot(DiagramBuilder(), robot=scenario.robot, gravity=scenario.gravity)
+        self._zmp = robot.zmp_model(model.zmp_method)
+        n, d = self.lines[:, :2], self.lines[:, 2]
+        self._n, self._d = n, d
+        self._a = np.column_stack([-n[:, 1], n[:, 0], np.zeros(len(n))])  # ẑ × n
+        self.d_max, self.k_tol = self._budget()
+        W, T = model.mass_kg * model.g, model.horizon_s
+        self.budget = self.k_tol + W * T * np.maximum(self.d_max, 0.0)
+
+    def _budget(self):
+        """(d_max, K_tol) per line."""
+        m = self.model
+        n, d = self._n, self._d
+        inside = m.foot_mass_kg * (d - n @ np.asarray(m.foot_com)[:2])
+        for _, mass, A, R in m.bodies:
+            inside = inside + mass * (d - n @ np.asarray(A)[:2] + R)
+        d_max = inside / m.mass_kg
+
+        def far(A):  # |A − e|, e the point of the line nearest A (on z = 0)
+            return np.hypot(n @ np.asarray(A)[:2] - d, A[2])
+
+        # |a · ∂H_e/∂v_j| ≤ Σ over bodies outboard of j of m_i R_ij |c_i − e| + λ_i,
+        # |c_i − e| ≤ R_i + |A_i − e| (ċ_i = u_j × (c_i − o_j) per unit v_j).
+        k_tol = np.zeros(len(d))
+        for column in m.columns:
+            for mass, R_ij, R, A, lam in column:
+                k_tol += mass * R_ij * (R + far(A)) + lam
+        return d_max, m.rest_v_rad_s * k_tol
+
+    def momenta(self, q, v) -> np.ndarray:
+        """K0 per line: a · H_e of the ZMP model's copy at (q, v)."""
+        x = np.concatenate([q, v])
+        L_cm = self._zmp.calc_angular_momentum(x)
+        mass, c, cdot = self._zmp.calc_com(x)
+        e = np.column_stack([self._n * self._d[:, None], np.zeros(len(self._d))])
+        H = L_cm[None, :] + np.cross(c[None, :] - e, mass * cdot[None, :])
+        return np.sum(self._a * H, axis=1)
+
+    def certificate(self, q, v) -> dict | None:
+        q, v = np.asarray(q, float), np.asarray(v, float)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            return None
+        K0 = self.momenta(q, v)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            margin = np.where(K0 > 0, (K0 - self.budget) / K0, -np.inf)
+        i = int(np.argmax(margin))
+        if not margin[i] > MIN_MARGIN:
+            return None
+        m = self.model
+        return {
+            "kind": "momentum",
+            "line": i,
+            "n": [float(self._n[i, 0]), float(self._n[i, 1])],
+            "d_m": float(self._d[i]),
+            "K0": float(K0[i]),
+            "K_tol": float(self.k_tol[i]),
+            "weight_N": float(m.mass_kg * m.g),
+            "horizon_s": m.horizon_s,
+            "d_max_m": float(self.d_max[i]),
+            "bound": float(self.budget[i]),
+            "margin": float(margin[i]),
+            "q": [float(a) for a in q],
+            "v": [float(a) for a in v],
+            "region": None,
+            "step": 0,
+        }

@@ -363,3 +363,164 @@ class Verifier:
                 return False, f"beyond: ½K0² = {energy:.6g} not below R = {R:.6g}"
             return True, ""
         return False, f"unknown certificate kind {certificate['kind']!r}"
+
+
+# The momentum budget's certificates (outer.MomentumBound), re-verified ------
+
+
+class MomentumVerifier:
+    """Re-verifies momentum-budget certificates from the Drake plant, by its
+    own route: the joints that move each body from
+    GetBodiesKinematicallyAffectedBy (ordered root first by how many bodies
+    each moves), every joint checked revolute with its origin fixed on both
+    sides at random postures, the chain lengths between joint origins
+    checked constant there, K0 summed body by body from positions and
+    Jacobians (not the momentum or the ZMP model's copy)."""
+
+    def __init__(self, scenario, lines):
+        from pydrake.multibody.tree import BodyIndex
+        from pydrake.systems.framework import DiagramBuilder
+
+        from drake_ivc.robots.builder import add_robot
+
+        if scenario.robot.contact != "welded":
+            raise ValueError("the certificate needs the welded foot")
+        g_vec = np.asarray(scenario.gravity, float)
+        if np.any(g_vec[:2] != 0.0) or not g_vec[2] < 0:
+            raise ValueError("gravity is not vertical")
+        robot = add_robot(DiagramBuilder(), robot=scenario.robot, gravity=scenario.gravity)
+        plant = robot.plant
+        self.plant, self.context = plant, plant.CreateDefaultContext()
+        self.point_mass = scenario.zmp.method == "point_mass"
+        self.g = float(-g_vec[2])
+        self.T = float(scenario.limit.horizon_s)
+        self.tol_v = math.radians(scenario.limit.rest_tolerance_deg_s)
+        vertices = np.asarray(robot.sole.vertices, float)
+        self.lines = []
+        for row in lines:
+            n, d = np.asarray(row[:2], float), float(row[2])
+            if abs(np.linalg.norm(n) - 1.0) > 1e-12:
+                raise ValueError("a line's normal is not a unit vector")
+            if np.any(vertices @ n > d + 1e-12):
+                raise ValueError("a line does not hold the sole on its side")
+            self.lines.append((n, d))
+        joints = [plant.get_joint(j) for j in plant.GetJointIndices()
+                  if plant.get_joint(j).num_velocities() > 0]  # fmt: skip
+        for joint in joints:
+            if joint.type_name() != "revolute":
+                raise ValueError(f"joint {joint.name()!r} is not revolute")
+        moved = {j.index(): set(plant.GetBodiesKinematicallyAffectedBy([j.index()]))
+                 for j in joints}  # fmt: skip
+        context, world = self.context, plant.world_frame()
+        rng = np.random.default_rng(2024)
+        postures = [rng.uniform(-3.0, 3.0, plant.num_positions()) for _ in range(4)]
+
+        def origins(joint):
+            out = []
+            for q in postures:
+                plant.SetPositions(context, q)
+                frames = (joint.frame_on_parent(), joint.frame_on_child())
+                out.append([f.CalcPoseInWorld(context).translation() for f in frames])
+            return np.array(out)  # (posture, side, xyz)
+
+        origin = {}
+        for joint in joints:
+            o = origins(joint)
+            if np.max(np.abs(o[:, 0] - o[:, 1])) > 1e-9:
+                raise ValueError(f"joint {joint.name()!r}: its two frames' origins differ")
+            origin[joint.index()] = o[:, 0]
+        self.bodies = []  # (body, spatial inertia, mass, A, R, {joint index: R_ij})
+        self.still_mass, still_moment = 0.0, np.zeros(3)
+        for i in range(1, plant.num_bodies()):
+            body = plant.get_body(BodyIndex(i))
+            spatial = body.CalcSpatialInertiaInBodyFrame(context)
+            mass = spatial.get_mass()
+            if mass == 0.0:
+                continue
+            mine = sorted((j for j in joints if body.index() in moved[j.index()]),
+                          key=lambda j: -len(moved[j.index()]))  # fmt: skip
+            com = []
+            for q in postures:
+                plant.SetPositions(context, q)
+                com.append(plant.CalcPointsPositions(
+                    context, body.body_frame(), spatial.get_com(), world)[:, 0])  # fmt: skip
+            com = np.array(com)
+            if not mine:
+                if np.max(np.abs(com - com[0])) > 1e-9:
+                    raise ValueError(f"body {body.name()!r} moves with no joint")
+                self.still_mass += mass
+                still_moment += mass * com[0]
+                continue
+            points = [origin[j.index()] for j in mine] + [com]
+            A = points[0]
+            if np.max(np.abs(A - A[0])) > 1e-9:
+                raise ValueError(f"the first joint of {body.name()!r} moves")
+            pairs = zip(points[:-1], points[1:], strict=True)
+            steps = [np.linalg.norm(b - a, axis=1) for a, b in pairs]
+            if any(np.max(s) - np.min(s) > 1e-9 for s in steps):
+                raise ValueError(f"a chain length of {body.name()!r} is not constant")
+            lengths = [float(np.max(s)) for s in steps]
+            R = float(sum(lengths))
+            R_ij = {j.index(): float(sum(lengths[k:])) for k, j in enumerate(mine)}
+            self.bodies.append((body, spatial, mass, A[0], R, R_ij))
+        self.mass = self.still_mass + sum(b[2] for b in self.bodies)
+        self.still_com = still_moment / self.still_mass if self.still_mass > 0 else np.zeros(3)
+        self.joints = joints
+
+    def _K0(self, q, v, n, d) -> float:
+        from pydrake.multibody.tree import JacobianWrtVariable
+
+        plant, context, world = self.plant, self.context, self.plant.world_frame()
+        plant.SetPositions(context, q)
+        e = np.array([n[0] * d, n[1] * d, 0.0])
+        axis = np.array([-n[1], n[0], 0.0])  # ẑ × n
+        H = np.zeros(3)
+        for body, spatial, mass, *_ in self.bodies:
+            p = spatial.get_com()
+            c = plant.CalcPointsPositions(context, body.body_frame(), p, world)[:, 0]
+            Jv = plant.CalcJacobianTranslationalVelocity(
+                context, JacobianWrtVariable.kV, body.body_frame(), p, world, world
+            )
+            H += mass * np.cross(c - e, Jv @ v)
+            if not self.point_mass:
+                Jw = plant.CalcJacobianAngularVelocity(
+                    context, JacobianWrtVariable.kV, body.body_frame(), world, world
+                )
+                R_WB = body.EvalPoseInWorld(context).rotation().matrix()
+                I_B = spatial.Shift(p).CalcRotationalInertia().CopyToFullMatrix3()
+                H += R_WB @ I_B @ R_WB.T @ (Jw @ v)
+        return float(axis @ H)
+
+    def _budget(self, n, d) -> tuple[float, float, float]:
+        """(d_max, K_tol, bound) about the line."""
+        inside = self.still_mass * (d - n @ self.still_com[:2])
+        k_tol = 0.0
+        for _, spatial, mass, A, R, R_ij in self.bodies:
+            inside += mass * (d - n @ A[:2] + R)
+            lam = 0.0
+            if not self.point_mass:
+                inertia = spatial.Shift(spatial.get_com()).CalcRotationalInertia()
+                lam = float(np.max(np.linalg.eigvalsh(inertia.CopyToFullMatrix3())))
+            far = math.hypot(float(n @ A[:2] - d), float(A[2])) + R  # |c_i − e| ≤ this
+            k_tol += sum(mass * r * far + lam for r in R_ij.values())
+        d_max = inside / self.mass
+        k_tol *= self.tol_v
+        return d_max, k_tol, k_tol + self.mass * self.g * self.T * max(d_max, 0.0)
+
+    def verify(self, certificate: dict, records=None) -> tuple[bool, str]:
+        if certificate.get("kind") != "momentum":
+            return False, f"not a momentum certificate: {certificate.get('kind')!r}"
+        n, d = self.lines[certificate["line"]]
+        if (
+            np.max(np.abs(n - certificate["n"])) > TOLERANCE
+            or abs(d - certificate["d_m"]) > TOLERANCE
+        ):
+            return False, "the certificate's line is not the verifier's"
+        q, v = np.asarray(certificate["q"], float), np.asarray(certificate["v"], float)
+        K0 = self._K0(q, v, n, d)
+        if abs(K0 - certificate["K0"]) > 1e-7 * max(1.0, abs(K0)):
+            return False, f"the start's momentum differs: {K0} against {certificate['K0']}"
+        _, _, bound = self._budget(n, d)
+        if not K0 > bound:
+            return False, f"K0 = {K0:.6g} not above the budget {bound:.6g}"
+        return True, ""
