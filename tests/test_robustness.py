@@ -73,6 +73,16 @@ def test_levels_turn_into_the_uncertainty_block():
         "uncertainty.estimated_state": True,
         "uncertainty.seed": 0,
     }
+    # The torque lag: alone only (no combined level holds it), deterministic.
+    assert all(not level.torque_lag_s for level in R.LEVELS.values())
+    assert "uncertainty.torque_lag_s" not in changes
+    lag = R.one_error(R.LEVELS["L2"], "lag")
+    assert R.uncertainty_changes(lag, 5, facts=facts, period_s=0.001) == {
+        "uncertainty.estimated_state": True,
+        "uncertainty.seed": 0,
+        "uncertainty.torque_lag_s": 0.005,
+    }
+    assert R.one_error(R.LEVELS["L0"], "lag").torque_lag_s == 0.0
     delay = R.one_error(R.LEVELS["L3"], "delay")
     assert R.uncertainty_changes(delay, 5, facts=facts, period_s=0.002) == {
         "uncertainty.estimated_state": True,
@@ -96,10 +106,10 @@ def test_a_tiny_sweeps_runs_are_single_simulate_runs(tiny):
     study = R.study_of(data)
     assert [(c.level, c.margin_m) for c in study.cells] == [("L0", 0.0), ("L2", 0.0)]
     assert [c.level for c in study.one_at_a_time] == [
-        "L2:mass", "L2:com", "L2:delay", "L2:noise"
+        "L2:mass", "L2:com", "L2:delay", "L2:noise", "L2:lag"
     ]  # fmt: skip
-    # L0 once, L2 twice, each error alone twice but the delay once.
-    assert study.distinct_runs == 1 + 2 + 2 + 2 + 1 + 2
+    # L0 once, L2 twice, each error alone twice but the delay and the lag once.
+    assert study.distinct_runs == 1 + 2 + 2 + 2 + 1 + 2 + 1
     facts = R.robot_facts(vary(base, {"robot.contact": "ground"}))
     for cell in study.cells + study.one_at_a_time[:1]:
         level = R.LEVELS.get(cell.level) or R.one_error(
@@ -183,3 +193,30 @@ def test_the_cli_writes_json_and_a_figure(tiny, tmp_path, capsys):
     assert printed["cells"] == data["cells"]
     assert (out / "robustness.png").stat().st_size > 0
     assert json.loads((out / "robustness.json").read_text())["cells"] == data["cells"]
+
+
+def test_the_guarantee_paragraph_is_built_from_the_study(tiny):
+    """The report's paragraph carries each cell's counts, and names as
+    breaking first whichever error the study's cells say: made to leave its
+    seeds not flat, the angle noise alone is named."""
+    import dataclasses
+
+    from drake_ivc.experiments.real_robot import RobotStudy, guarantee_paragraph
+
+    _, _, data = tiny
+    study = R.study_of(data)
+    text = guarantee_paragraph(RobotStudy("seven_dof", study, None))
+    for cell in study.one_at_a_time:
+        error = cell.level.split(":")[1]
+        assert f"the {R.ERROR_LABELS[error]} alone" in text
+    assert f"{study.cells[0].flat}/{study.cells[0].seeds} flat" in text
+    assert "torque lag alone 5 ms" in text
+    broken = [
+        dataclasses.replace(c, flat=0, flat_fraction=0.0) if c.level == "L2:noise" else c
+        for c in study.one_at_a_time
+    ]
+    study = dataclasses.replace(
+        study, one_at_a_time=broken, breaks_first=R.breaks_first(broken, ["L0", "L2"], 0.0)
+    )
+    text = guarantee_paragraph(RobotStudy("seven_dof", study, None))
+    assert "The angle noise breaks it first (at L2, σ 0.1°: 0/2 flat" in text

@@ -5,7 +5,10 @@ ground: per uncertainty level (L0–L3: model error, measurement delay,
 angle noise) and sole margin, N seeds; the balanced and flat fractions with
 their Clopper–Pearson 95 % intervals, the smallest margin with the foot
 flat in every seed at L2, and each error alone, so that the one that breaks
-the guarantee first is named. The report's section "On a real robot"."""
+the guarantee first is named; and, for the 7-DOF welded, the gains maps
+(experiments/gains.py: the dance's tracking error and corrective share,
+the lateral push's threshold to rest, the 2-DOF upright limit, over
+kp × kd). The report's section "On a real robot"."""
 
 from __future__ import annotations
 
@@ -13,16 +16,21 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from drake_ivc.experiments import robot_registry
-from drake_ivc.experiments.experiment import Experiment
+from drake_ivc.experiments.experiment import Experiment, from_data, to_data
+from drake_ivc.experiments.gains import GainsMap, ToRestSpec, gains_figure, gains_map
 from drake_ivc.experiments.robustness import (
+    ERROR_LABELS,
     ERRORS,
     FLAT_TILT_DEG,
+    RobustnessCell,
     RobustnessStudy,
+    one_error,
     robustness_figure,
     robustness_sweep,
     study_of,
 )
 from drake_ivc.report.claims import Claim, share
+from drake_ivc.scenario import load_scenario
 
 SECTION = "On a real robot"
 # The level the smallest flat margin is asked at (issue 23: 10 % mass and
@@ -41,9 +49,33 @@ class RobotStudy:
     smallest_flat_margin_m: float | None
 
 
+@dataclass(frozen=True)
+class GainsPreset:
+    """The gains maps in one report preset: the grid (1/s², 1/s, every
+    joint), the dance's duration (s) and the bisections' tolerances."""
+
+    kp: tuple[float, ...]
+    kd: tuple[float, ...]
+    duration_s: float
+    to_rest_tolerance_Ns: float
+    upright_tolerance_deg: float
+
+
+# The tracking map's dance, and the scenario whose last push (the thesis's
+# 2.3 N·s lateral one) is measured to rest; both welded, W the thesis's.
+GAINS_DANCE, GAINS_PUSHED = "seven_dof_dance", "seven_dof_two_pushes"
+GAINS_PRESETS = {
+    "full": GainsPreset((5.0, 25.0, 100.0, 400.0), (2.5, 10.0, 20.0, 40.0), 5.0, 0.1, 0.1),
+    "default": GainsPreset((5.0, 25.0, 100.0), (2.5, 10.0, 20.0), 5.0, 0.25, 0.5),
+    # One cell: the page's browser test stays quick.
+    "quick": GainsPreset((100.0,), (20.0,), 0.2, 4.0, 8.0),
+}
+
+
 @dataclass
 class OnARealRobot:
     studies: dict[str, RobotStudy]  # by robot
+    gains: GainsMap | None = None  # the 7-DOF's (None: not in this preset)
 
 
 def smallest_flat_margin(study: RobustnessStudy, level: str = FLAT_LEVEL) -> float | None:
@@ -69,10 +101,16 @@ def settings(preset, needed) -> dict:
             "levels": list(r.levels),
             "margins_m": list(r.margins_m),
         }
-    return {"robots": robots}
+    g = GAINS_PRESETS.get(preset.name)
+    gains = None
+    if g is not None:
+        gains = {"kp": list(g.kp), "kd": list(g.kd), "duration_s": g.duration_s,
+                 "to_rest_tolerance_Ns": g.to_rest_tolerance_Ns,
+                 "upright_tolerance_deg": g.upright_tolerance_deg}  # fmt: skip
+    return {"robots": robots, "gains": gains}
 
 
-def compute(*, robots: dict, store, workers=None) -> OnARealRobot:
+def compute(*, robots: dict, gains: dict | None = None, store, workers=None) -> OnARealRobot:
     studies = {}
     for name, s in robots.items():
         base = robot_registry.get(name).robustness.build({"duration_s": s["duration_s"]})
@@ -82,7 +120,19 @@ def compute(*, robots: dict, store, workers=None) -> OnARealRobot:
         )  # fmt: skip
         study = study_of(data)
         studies[name] = RobotStudy(name, study, smallest_flat_margin(study))
-    return OnARealRobot(studies=studies)
+    gains_data = None
+    if gains is not None:
+        gains_data = gains_map(
+            load_scenario(GAINS_DANCE, [f"duration_s={gains['duration_s']}"]),
+            kp=gains["kp"], kd=gains["kd"],
+            to_rest=ToRestSpec(scenario=load_scenario(GAINS_PUSHED),
+                               tolerance_Ns=gains["to_rest_tolerance_Ns"]),
+            upright_tolerance_deg=gains["upright_tolerance_deg"],
+            store=Path(store) / "gains", workers=workers, progress=False,
+        )  # fmt: skip
+    return OnARealRobot(
+        studies=studies, gains=None if gains_data is None else from_data(GainsMap, gains_data)
+    )
 
 
 def _mm(m: float) -> str:
@@ -202,6 +252,152 @@ def _breaks_first_claim(r: RobotStudy) -> Claim | None:
     )
 
 
+def _size(study: RobustnessStudy, error: str, level: str) -> str:
+    """The size of ``error`` alone at ``level``, in its units."""
+    lv = one_error(study.levels[level], error)
+    if error == "mass":
+        return f"±{100 * lv.mass_error:g} %"
+    if error == "com":
+        return f"{1000 * lv.com_shift_fraction * study.sole_length_m:.1f} mm"
+    if error == "delay":
+        return f"{study.delay_periods[level]} periods ({1000 * lv.delay_s:g} ms)"
+    if error == "noise":
+        return f"σ {lv.q_noise_deg:g}°"
+    return f"{1000 * lv.torque_lag_s:g} ms"
+
+
+def _seeds(c: RobustnessCell) -> str:
+    tilt = "" if c.max_tilt_p95_deg is None else f", tilt p95 {c.max_tilt_p95_deg:.3f}°"
+    return f"{c.flat}/{c.seeds} flat ({c.balanced} balanced{tilt})"
+
+
+def guarantee_paragraph(r: RobotStudy) -> str:
+    """One paragraph, every number from the study: L0, each error alone per
+    level, which breaks the guarantee first, and the combined levels."""
+    s = r.study
+    first_margin = s.margins_m[0]
+    l0 = [c for c in s.cells if c.level == "L0"]
+    parts = [
+        f"On {s.scenario} on the ground ({s.seeds} seeds × {s.duration_s:g} s), without error "
+        "the ZMP of the applied command stays on the sole as a theorem; with the sample and "
+        "hold alone (L0) "
+        + ("; ".join(f"{_seeds(c)} at margin {_mm(c.margin_m)}" for c in l0) if l0 else "(not run)")
+        + "."
+    ]
+    by_name = {c.level: c for c in s.one_at_a_time}
+    alone = []
+    for error in ERRORS:
+        steps = [
+            f"{_size(s, error, level)}: {_seeds(by_name[f'{level}:{error}'])}"
+            for level in s.levels
+            if f"{level}:{error}" in by_name
+        ]
+        if steps:
+            alone.append(f"the {ERROR_LABELS[error]} alone " + ", ".join(steps))
+    if alone:
+        margin = s.breaks_first.margin_m if s.breaks_first else first_margin
+        parts.append(
+            f"Under each error alone (margin {_mm(margin)}) it becomes a measured rate: "
+            + "; ".join(alone)
+            + "."
+        )
+    b = s.breaks_first
+    if b is not None and b.error is not None:
+        level = b.first_level[b.error]
+        parts.append(
+            f"The {ERROR_LABELS[b.error]} breaks it first (at {level}, "
+            f"{_size(s, b.error, level)}: "
+            f"{_seeds(by_name[f'{level}:{b.error}'])})."
+        )
+    elif b is not None:
+        parts.append(f"No error alone breaks it up to {list(s.levels)[-1]}.")
+    combined = [c for c in s.cells if c.level != "L0"]
+    if combined:
+        parts.append(
+            "Together: "
+            + "; ".join(f"{c.level} at {_mm(c.margin_m)} {_seeds(c)}" for c in combined)
+            + "."
+        )
+    return " ".join(parts)
+
+
+def _guarantee_claim(r: RobotStudy) -> Claim:
+    s = r.study
+    numbers = {f"{c.level} @ {_mm(c.margin_m)}": _seeds(c) for c in [*s.cells, *s.one_at_a_time]}
+    return Claim(
+        SECTION,
+        f"{s.scenario}: what the invariance guarantee (the ZMP on the sole, the foot flat) "
+        "becomes under each error, and which breaks it first.",
+        numbers,
+        [f"fig/fig_real_robot_{r.robot}.png"],
+        "new",
+        guarantee_paragraph(r),
+    )
+
+
+def _span(values, unit: str, digits: int = 3) -> str:
+    known = [v for v in values if v is not None]
+    if not known:
+        return "none"
+    low, high = min(known), max(known)
+    unit = unit if unit == "°" else f" {unit}"
+    if low == high:
+        return f"{low:.{digits}g}{unit}"
+    return f"{low:.{digits}g}–{high:.{digits}g}{unit}"
+
+
+def _gains_claim(g: GainsMap) -> Claim:
+    rest, upright = g.to_rest, g.upright
+    numbers = {}
+    for c in g.cells:
+        key = f"kp {c.kp:g}, kd {c.kd:g}"
+        numbers[key] = (
+            f"{c.outcome}; RMS tracking error {_span([c.rms_tracking_error_deg], '°')}; corrective "
+            f"share {share(c.corrective_share)}"
+        )
+    mode = rest.modes[0] if rest else None
+    for c in rest.cells if rest else ():
+        J = c.by_mode[mode][0]
+        numbers[f"kp {c.kp:g}, kd {c.kd:g}"] += (
+            f"; {mode} to rest {'none' if J is None else f'{J:.2f} N·s'}"
+        )
+    for c in upright.cells if upright else ():
+        a = c.largest_recovering_a_deg
+        numbers[f"kp {c.kp:g}, kd {c.kd:g}"] += (
+            f"; 2-DOF upright limit {'none' if a is None else f'{a:.2f}°'}"
+        )
+    if rest:
+        numbers["to-rest criterion"] = rest.rest_criterion
+        numbers["to-rest bisection (N·s)"] = f"[0, {rest.upper_Ns:g}] to {rest.tolerance_Ns:g}"
+    if upright:
+        numbers["upright bisection (deg)"] = (
+            f"[0, {upright.upper_deg:g}] to {upright.tolerance_deg:g}"
+        )
+    numbers["wall time (s)"] = g.wall_s
+    rms = [c.rms_tracking_error_deg for c in g.cells]
+    how = f"over kp {', '.join(f'{v:g}' for v in g.kp)} × kd {', '.join(f'{v:g}' for v in g.kd)}: "
+    how += f"RMS tracking error {_span(rms, '°')}"
+    if rest:
+        how += (
+            f"; {mode}'s threshold to rest of {rest.scenario}'s push at "
+            f"{rest.angles_deg[0]:g}° {_span([c.by_mode[mode][0] for c in rest.cells], 'N·s')}"
+        )
+    if upright:
+        how += (
+            f"; the 2-DOF upright limit "
+            f"{_span([c.largest_recovering_a_deg for c in upright.cells], '°')}"
+        )
+    return Claim(
+        SECTION,
+        f"{g.scenario} welded: how K_P and K_D change the tracking error, the corrective share, "
+        "the push threshold to rest and the 2-DOF upright limit (the thesis's future work).",
+        numbers,
+        ["fig/fig_real_robot_gains.png"],
+        "new",
+        how,
+    )
+
+
 def claims(g: OnARealRobot, needed) -> list[Claim]:
     out = []
     for r in g.studies.values():
@@ -209,17 +405,22 @@ def claims(g: OnARealRobot, needed) -> list[Claim]:
         first = _breaks_first_claim(r)
         if first is not None:
             out.append(first)
+        out.append(_guarantee_claim(r))
+    if g.gains is not None:
+        out.append(_gains_claim(g.gains))
     return out
 
 
 def figures(g: OnARealRobot, runs, folder) -> None:
     for name, r in g.studies.items():
         robustness_figure(r.study, Path(folder) / f"fig_real_robot_{name}.png")
+    if g.gains is not None:
+        gains_figure(to_data(g.gains), Path(folder) / "fig_real_robot_gains.png")
 
 
 EXPERIMENT = Experiment(
     name="real_robot",
-    scenarios=("seven_dof_dance", "g1_one_leg_dance"),
+    scenarios=("seven_dof_dance", "g1_one_leg_dance", GAINS_PUSHED, "two_dof_upright"),
     settings=settings,
     compute=compute,
     result=OnARealRobot,

@@ -24,7 +24,10 @@ A level is data (``UncertaintyLevel``), turned into a scenario's
   delayed;
 - ``q_noise_deg``: Gaussian noise on every joint angle, per control period
   (q̇ is not noised: differentiated at 1 ms, 0.05° of angle noise would be
-  50 °/s).
+  50 °/s);
+- ``torque_lag_s``: a first-order lag on every joint's torque
+  (``uncertainty.torque_lag_s``), run alone only (``ALONE_ONLY``: the
+  issue's combined levels hold none), its time constant the level's delay.
 
 The draws come from numpy's ``default_rng([seed, 23])`` (the signs, then the
 directions, whatever the level holds: an error alone gets the draw it has
@@ -62,6 +65,7 @@ class UncertaintyLevel:
     com_shift_fraction: float = 0.0  # of the sole's length, each link's CoM
     delay_s: float = 0.0  # measurement delay, s (whole control periods)
     q_noise_deg: float = 0.0  # σ of the joint-angle noise, deg
+    torque_lag_s: float = 0.0  # the actuators' first-order lag, s (alone only)
 
     @property
     def random(self) -> bool:
@@ -82,14 +86,27 @@ ERRORS = {
     "com": "com_shift_fraction",
     "delay": "delay_s",
     "noise": "q_noise_deg",
+    "lag": "torque_lag_s",
 }
+# How the paragraphs and figures name them.
+ERROR_LABELS = {
+    "mass": "mass error",
+    "com": "CoM shift",
+    "delay": "measurement delay",
+    "noise": "angle noise",
+    "lag": "torque lag",
+}
+# Errors run alone only, not in the combined levels: their size per level.
+ALONE_ONLY = {"lag": {"L1": 0.002, "L2": 0.005, "L3": 0.010}}
 
 
 def one_error(level: UncertaintyLevel, error: str) -> UncertaintyLevel:
     """``level`` with only ``error`` (an ERRORS key) left, named
-    ``"<level>:<error>"``."""
+    ``"<level>:<error>"`` (an ALONE_ONLY error at its size for the level)."""
     attribute = ERRORS[error]
-    return UncertaintyLevel(f"{level.name}:{error}", **{attribute: getattr(level, attribute)})
+    size = ALONE_ONLY[error].get(level.name, 0.0) if error in ALONE_ONLY else None
+    value = getattr(level, attribute) if size is None else size
+    return UncertaintyLevel(f"{level.name}:{error}", **{attribute: value})
 
 
 # Clopper–Pearson ---------------------------------------------------------------
@@ -196,6 +213,8 @@ def uncertainty_changes(
         changes["uncertainty.delay_periods"] = delay_periods(level.delay_s, period_s)
     if level.q_noise_deg:
         changes["uncertainty.q_noise_deg"] = float(level.q_noise_deg)
+    if level.torque_lag_s:
+        changes["uncertainty.torque_lag_s"] = float(level.torque_lag_s)
     return changes
 
 
@@ -412,7 +431,7 @@ def robustness_sweep(
         for level in chosen.values()
         if one_at_a_time
         for error, attribute in ERRORS.items()
-        if getattr(level, attribute)
+        if getattr(one_error(level, error), attribute)
     ]
     cases = [(level, m, seed) for level, m in combined + single for seed in range(seeds)]
     scenarios = [robustness_scenario(base, lv, m, s, facts=facts) for lv, m, s in cases]
@@ -458,7 +477,14 @@ def robustness_sweep(
             f"on the ground; delays as measurement delay in control periods of "
             f"{1000 * period_s:g} ms: "
             + ", ".join(f"{n} {delay_periods(lv.delay_s, period_s)}" for n, lv in chosen.items()),
-            "CoM shift: the level's fraction of the sole's length "
+            "torque lag (alone only): "
+            + (
+                ", ".join(
+                    f"{n} {1000 * t:g} ms" for n, t in ALONE_ONLY["lag"].items() if n in chosen
+                )
+                or "none"
+            )
+            + "; CoM shift: the level's fraction of the sole's length "
             f"({1000 * facts.sole_length_m:.0f} mm) per link, a random direction per link "
             "and seed; mass: each link × (1 ± the level's fraction), a random sign per link "
             "and seed; noise on q only",
@@ -512,14 +538,16 @@ def robustness_figure(study: RobustnessStudy, path, *, title: str | None = None)
     if study.one_at_a_time:
         ax = axes[0, 1]
         by_name = {c.level: c for c in study.one_at_a_time}
-        styles = dict(zip(ERRORS, (("o", 9), ("s", 7), ("^", 6), ("x", 6)), strict=True))
+        styles = dict(zip(ERRORS, (("o", 9), ("s", 7), ("^", 6), ("x", 6), ("v", 5)),
+                          strict=True))  # fmt: skip
         for error in ERRORS:
             points = [(k, by_name[f"{lv}:{error}"]) for k, lv in enumerate(levels)
                       if f"{lv}:{error}" in by_name]  # fmt: skip
             if points:
                 marker, size = styles[error]
                 ax.plot([k for k, _ in points], [c.flat_fraction for _, c in points],
-                        marker=marker, markersize=size, label=f"{error} alone")  # fmt: skip
+                        marker=marker, markersize=size,
+                        label=f"{ERROR_LABELS[error]} alone")  # fmt: skip
         margin = study.breaks_first.margin_m if study.breaks_first else study.margins_m[0]
         ax.set_xticks(x, levels)
         ax.set_ylim(-0.05, 1.05)
