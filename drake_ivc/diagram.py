@@ -26,9 +26,11 @@ from pydrake.systems.primitives import (
     MatrixGain,
     Multiplexer,
     Saturation,
+    ZeroOrderHold,
 )
 
 from drake_ivc import modes
+from drake_ivc.errors import ScenarioError
 from drake_ivc.robots.builder import Robot, add_robot
 from drake_ivc.robots.ground import actuation_selector, joint_selector, settled_pose
 from drake_ivc.robots.sole import SolePolygon
@@ -40,6 +42,12 @@ from drake_ivc.scenario import (
     link_errors,
     q_bias,
     torque_limits,
+)
+from drake_ivc.systems.cop_feedback import (
+    ContactWrenchFeedback,
+    GroundFootWrench,
+    MomentumWrenchObserver,
+    WeldFootWrench,
 )
 from drake_ivc.systems.foot_sensor import FootSensor
 from drake_ivc.systems.nominal import NominalController
@@ -470,6 +478,7 @@ def _add_controller(
     mode = modes.get(c.mode)
     qp_mode = mode.filter in QP_FILTERS
     capture = mode.filter == "capture"
+    feedback = modes.wrench_feedback(c) if qp_mode else 0
     tau_max = tau_max if qp_mode else None
     zmp_model = robot.zmp_model(scenario.zmp.method)
     contact = None
@@ -488,7 +497,7 @@ def _add_controller(
             zmp_model=zmp_model,
             nv=nv,
             torque_map=tau_max is not None,
-            wrench_map=contact is not None or capture,
+            wrench_map=contact is not None or capture or feedback,
             com_state=capture,
         ),
     )
@@ -511,10 +520,20 @@ def _add_controller(
     )
     if capture:
         builder.Connect(zmp_estimator.GetOutputPort("com_state"), switch.GetInputPort("com_state"))
+    # The maps the switch reads: the model's, or with the measured wrench's
+    # difference from it added (the contact-wrench feedback).
+    maps = zmp_estimator
+    if feedback:
+        maps = _add_wrench_feedback(
+            builder, robot, zmp_estimator, switch, zmp_model, c.period_s, kind=feedback,
+            joint_state_port=state_port,
+            # A continuous plant under the held τ of the estimated path reads,
+            # at t_k, the torque of the decision of t_{k−1}.
+            u_of_last_decision=robot.sim_plant.time_step() == 0 and scenario.uncertainty.active,
+        )  # fmt: skip
     if contact is not None or capture:
         builder.Connect(
-            zmp_estimator.GetOutputPort("contact_wrench_map"),
-            switch.GetInputPort("contact_wrench_map"),
+            maps.GetOutputPort("contact_wrench_map"), switch.GetInputPort("contact_wrench_map")
         )
     if tau_max is not None:
         builder.Connect(
@@ -534,10 +553,87 @@ def _add_controller(
         command = mode.add_command(wiring)
         logged = wiring.logged
     builder.Connect(command, switch.GetInputPort("u_nom"))
-    builder.Connect(
-        zmp_estimator.GetOutputPort("zmp_affine_map"), switch.GetInputPort("zmp_affine_map")
-    )
+    builder.Connect(maps.GetOutputPort("zmp_affine_map"), switch.GetInputPort("zmp_affine_map"))
+    if feedback:
+        logged["external_wrench"] = maps.GetOutputPort("external_wrench")
     return nominal, switch, logged
+
+
+def _add_wrench_feedback(
+    builder, robot: Robot, zmp_estimator, switch, zmp_model, period_s, *, kind,
+    joint_state_port, u_of_last_decision,
+):  # fmt: skip
+    """The foot's measured contact wrench (on the ground: its floating
+    joint's share of the contact forces; welded: the weld's reaction) and
+    the feedback that adds its difference from the model's prediction for
+    the applied u to the maps (systems/cop_feedback.py); returns the
+    feedback system, whose outputs the switch reads in place of the
+    estimator's. ``u_of_last_decision``: the plant's wrench at t_k is
+    under the decision of t_{k−1} while the switch's output is that of t_k
+    (a continuous plant under the estimated path's held τ): u through a
+    zero-order hold. ``kind`` 1: measured minus predicted
+    (ContactWrenchFeedback); 2 (on the ground): from the momentum
+    (MomentumWrenchObserver)."""
+    sim = robot.sim_plant
+    nv = robot.plant.num_velocities()
+    if robot.on_ground:
+        foot = sim.GetBodyByName(robot.stance_foot_body)
+        sensor = builder.AddNamedSystem(
+            "foot_wrench",
+            GroundFootWrench(
+                plant=sim,
+                floating_joint=sim.GetJointByName(f"{robot.stance_foot_body}_floating"),
+                p_WFo_model=zmp_model.p_WFo,
+            ),
+        )
+        builder.Connect(sim.get_state_output_port(), sensor.GetInputPort("state"))
+        builder.Connect(
+            sim.get_generalized_contact_forces_output_port(foot.model_instance()),
+            sensor.GetInputPort("generalized_contact_forces"),
+        )
+    else:
+        sensor = builder.AddNamedSystem(
+            "foot_wrench",
+            WeldFootWrench(
+                plant=sim, weld=weld_to_world(sim, robot.stance_foot_body),
+                p_WFo_model=zmp_model.p_WFo,
+            ),
+        )  # fmt: skip
+        builder.Connect(
+            sim.get_reaction_forces_output_port(), sensor.GetInputPort("reaction_forces")
+        )
+    if kind == 2:
+        floating = sim.GetJointByName(f"{robot.stance_foot_body}_floating")
+        if not robot.on_ground:
+            raise ScenarioError(
+                "controller.options.wrench_feedback: 2 (the momentum observer) is for "
+                "robot.contact: ground"
+            )
+        feedback = builder.AddNamedSystem(
+            "wrench_feedback",
+            MomentumWrenchObserver(
+                nv=nv, wrench_to_zmp=zmp_model.wrench_to_zmp, p_WFo=zmp_model.p_WFo, plant=sim,
+                period_s=period_s, joint_velocities=_joint_velocities(sim, robot.plant),
+                base=np.arange(6) + floating.velocity_start(),
+            ),
+        )  # fmt: skip
+        builder.Connect(joint_state_port, feedback.GetInputPort("joint_state"))
+        builder.Connect(sim.get_state_output_port(), feedback.GetInputPort("floating_state"))
+    else:
+        feedback = builder.AddNamedSystem(
+            "wrench_feedback",
+            ContactWrenchFeedback(nv=nv, wrench_to_zmp=zmp_model.wrench_to_zmp, period_s=period_s),
+        )
+    for name in ("zmp_affine_map", "contact_wrench_map"):
+        builder.Connect(zmp_estimator.GetOutputPort(name), feedback.GetInputPort(name))
+    u_port = switch.GetOutputPort("u")
+    if u_of_last_decision:
+        hold = builder.AddNamedSystem("wrench_feedback_u_hold", ZeroOrderHold(period_s, nv))
+        builder.Connect(u_port, hold.get_input_port())
+        u_port = hold.get_output_port()
+    builder.Connect(u_port, feedback.GetInputPort("u_applied"))
+    builder.Connect(sensor.GetOutputPort("wrench"), feedback.GetInputPort("measured_wrench"))
+    return feedback
 
 
 def build_diagram(scenario: Scenario) -> BalanceDiagram:
@@ -660,6 +756,20 @@ def _log_sensing(builder, robot: Robot, sensing: Sensing, groups: dict) -> None:
     )
     builder.Connect(sim.get_reaction_forces_output_port(), cop.GetInputPort("reaction_forces"))
     groups["plant_side"] = {"p_WCop_true": cop.GetOutputPort("p_WCop")}
+
+
+def _joint_velocities(sim, plant) -> np.ndarray:
+    """The joints' velocity indices in ``sim``, in ``plant``'s velocity order
+    (matched by joint name)."""
+    index = np.empty(plant.num_velocities(), dtype=int)
+    for j in plant.GetJointIndices():
+        joint = plant.get_joint(j)
+        if joint.num_velocities() == 0:
+            continue
+        twin = sim.GetJointByName(joint.name())
+        for k in range(joint.num_velocities()):
+            index[joint.velocity_start() + k] = twin.velocity_start() + k
+    return index
 
 
 def _joint_state_port(builder, robot: Robot):

@@ -66,8 +66,8 @@ def test_a_mode_reads_its_own_options(dummy):
     np.testing.assert_allclose(logs["u"][passed], 0.25 * logs["u_nom"][passed], atol=1e-12)
     with pytest.raises(ScenarioError, match=r"unknown \['gain'\] for mode 'dummy'; options: scale"):
         vary(scenario, {"controller.options": {"gain": 1.0}})
-    with pytest.raises(ScenarioError, match="mode 'qp' takes no options"):
-        vary(scenario, {"controller.mode": "qp"})
+    with pytest.raises(ScenarioError, match="mode 'invariance' takes no options"):
+        vary(scenario, {"controller.mode": "invariance"})
 
 
 def test_a_sweep_on_spawned_workers_sees_the_registered_mode(dummy, tmp_path, capsys):

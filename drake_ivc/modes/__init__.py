@@ -177,3 +177,13 @@ def options_of(controller) -> object | None:
             f"{', '.join(sorted(fields))}"
         )
     return mode.options(**given)
+
+
+def wrench_feedback(controller) -> int:
+    """The contact-wrench feedback the mode's options ask for
+    (``controller.options.wrench_feedback``, the QP filters' and recover's):
+    0 none, 1 measured minus predicted, 2 from the momentum (ground)."""
+    kind = getattr(options_of(controller), "wrench_feedback", 0)
+    if kind not in (0, 1, 2):
+        raise ScenarioError(f"controller.options.wrench_feedback must be 0, 1 or 2, got {kind}")
+    return int(kind)

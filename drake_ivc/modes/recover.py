@@ -87,6 +87,8 @@ class RecoverOptions:
     sqp_iterations: float = 1  # QPs per tick, each re-linearised at the last one's answer
     solver: float = 0  # 0: Clarabel (interior point), 1: OSQP (ADMM, warm-started)
     max_iterations: float = 200  # the solver's iterations per solve (1: every solve fails)
+    # 1: the measured contact wrench fed back into the filter's ZMP rows (§15)
+    wrench_feedback: float = 0
 
 
 @dataclass(frozen=True)
