@@ -353,26 +353,27 @@ def gains_figure(data: dict, path) -> None:
     for r, ws in enumerate(g.weights):
         cells = [c for c in g.cells if c.weights == ws]
         fell = [c.outcome != "balanced" for c in cells]
-        w = f"W = diag({ws or 'I'})"
+        w = "W = I" if not ws else f"W = diag({', '.join(f'{v:g}' for v in ws)})"
         _heat(fig, axes[r, 0], g, [c.rms_tracking_error_deg for c in cells], fell,
-              f"{g.scenario}, {w}: RMS tracking error (deg)")  # fmt: skip
+              f"RMS tracking error (deg)\n{g.scenario}, {w}")  # fmt: skip
         _heat(fig, axes[r, 1], g, [c.corrective_share for c in cells], fell,
-              f"{g.scenario}, {w}: corrective-step share")  # fmt: skip
+              f"corrective-step share\n{g.scenario}, {w}")  # fmt: skip
         if g.to_rest is not None:
             t = g.to_rest
             mode, rest = t.modes[0], [c for c in t.cells if c.weights == ws]
             _heat(fig, axes[r, 2], g, [c.by_mode[mode][0] for c in rest],
                   [c.by_mode[mode][0] is None for c in rest],
-                  f"{t.scenario}, {w}: {mode} to rest at {t.angles_deg[0]:g}° (N·s, ± "
-                  f"{t.tolerance_Ns:g})")  # fmt: skip
+                  f"{mode} to rest, push at {t.angles_deg[0]:g}° (N·s, ± {t.tolerance_Ns:g})"
+                  f"\n{t.scenario}, {w}")  # fmt: skip
     if g.upright is not None:
         u = g.upright
         _heat(fig, axes[-1, 0], g, [c.largest_recovering_a_deg for c in u.cells],
               [c.capped for c in u.cells],
-              f"{u.scenario}: upright limit a (deg, ± {u.tolerance_deg:g}; ×: ≥ "
-              f"{u.upper_deg:g})")  # fmt: skip
+              f"upright limit a (deg, ± {u.tolerance_deg:g}; ×: ≥ {u.upper_deg:g})"
+              f"\n{u.scenario}, W = I")  # fmt: skip
         for ax in axes[-1, 1:]:
             ax.axis("off")
-    fig.suptitle(f"{g.scenario}: over kp and kd (×: not balanced)", fontsize=9)
+    fig.suptitle("over kp and kd, the same for every joint (×: not balanced, or none to rest)",
+                 fontsize=9)  # fmt: skip
     fig.tight_layout()
     save(fig, path)
