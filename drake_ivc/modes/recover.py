@@ -586,7 +586,10 @@ class RecoveryPlanner(LeafSystem):
                 E[rows, ix(j)] = -F
         prog = MathematicalProgram()
         z = prog.NewContinuousVariables(nz, "z")
-        cost = prog.AddQuadraticCost(H, np.zeros(nz), z, is_convex=True)
+        # The Hessian fixed, its gradient a linear cost of its own: a tick
+        # updates nz numbers, not the nz × nz matrix.
+        prog.AddQuadraticCost(H, np.zeros(nz), z, is_convex=True)
+        cost = prog.AddLinearCost(np.zeros(nz), 0.0, z)
         dynamics = LinearEqualityConstraint(E, np.zeros(n_x))
         prog.AddConstraint(dynamics, z)
         rows = LinearConstraint(np.zeros((1, nz)), [-np.inf], [0.0])
@@ -620,10 +623,10 @@ class RecoveryPlanner(LeafSystem):
         g[xN.start : xN.start + nv] += -2.0 * o.terminal_q_weight * q_ref[N]
         g[xN.start + nv : xN.stop] += -2.0 * o.terminal_v_weight * v_ref[N]
         g[n_u + n_x :] = o.slack_weight
-        sp["cost"].evaluator().UpdateCoefficients(sp["H"], g, 0.0, is_convex=True)
+        sp["cost"].evaluator().UpdateCoefficients(g, 0.0)
         rhs = np.zeros(n_x)
         rhs[:nx] = sp["F0"] @ x0
-        sp["dynamics"].UpdateCoefficients(sp["E"], rhs)
+        sp["dynamics"].set_bounds(rhs, rhs)  # (E fixed: the start's rows only)
         X_bar = self._predict(x0, U_bar)
         model = self._row_model
         A = np.zeros((N * model.num_rows, nz))

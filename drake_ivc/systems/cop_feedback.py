@@ -25,9 +25,16 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 WRENCH_SIZE = 6
 
 
+def _cross(a, b) -> np.ndarray:
+    """a × b for 3-vectors, written out (np.cross costs ~20 µs a call)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+
+
 def _shift_moment(n_A, f, p_BA) -> np.ndarray:
     """The moment about B of a wrench (n_A, f) about A, p_BA = p_A − p_B."""
-    return n_A + np.cross(p_BA, f)
+    return n_A + _cross(p_BA, f)
 
 
 class GroundFootWrench(LeafSystem):
@@ -263,6 +270,7 @@ class MomentumWrenchObserver(LeafSystem):
         self._mass = plant.CalcTotalMass(self._plant_context)
         self._joints = np.asarray(joint_velocities, dtype=int)
         self._base = np.asarray(base, dtype=int)
+        self._origin = np.zeros(3)
         self._gravity = np.asarray(plant.gravity_field().gravity_vector(), dtype=float)
         self._map_port = self.DeclareVectorInputPort("zmp_affine_map", 3 * (nv + 1))
         self._wrench_map_port = self.DeclareVectorInputPort("contact_wrench_map", 6 * nv + 6)
@@ -282,6 +290,12 @@ class MomentumWrenchObserver(LeafSystem):
             ticket(self._floating_port.get_index()),
             self.xd_ticket(),
         }
+        # (h_O, p_WCcm, v_F, M_jj⁻¹ M_jb row by row) at the floating state:
+        # a port, so that the update and the outputs share one evaluation.
+        self._kinetics_port = self.DeclareVectorOutputPort(
+            "kinetics", 15 + 6 * nv, self._CalcKinetics,
+            prerequisites_of_calc={ticket(self._floating_port.get_index())},
+        )  # fmt: skip
         self._external_port = self.DeclareVectorOutputPort(
             "external_wrench", WRENCH_SIZE, self._CalcExternal, prerequisites_of_calc=reads
         )
@@ -294,14 +308,23 @@ class MomentumWrenchObserver(LeafSystem):
             prerequisites_of_calc={ticket(self._wrench_map_port.get_index()), *reads},
         )  # fmt: skip
 
-    def _momentum(self, x_floating) -> tuple[np.ndarray, np.ndarray]:
-        """(h_O as (L_O, p), p_WCcm) of the floating plant at its state (and
-        the context left at it)."""
-        plant, context = self._plant, self._plant_context
-        plant.SetPositionsAndVelocities(context, x_floating)
-        L = plant.CalcSpatialMomentumInWorldAboutPoint(context, np.zeros(3))
-        p_WCcm = plant.CalcCenterOfMassPositionInWorld(context)
-        return np.concatenate([L.rotational(), L.translational()]), np.asarray(p_WCcm)
+    def _CalcKinetics(self, context, output: BasicVector):
+        """h_O as (L_O, p), p_WCcm, the foot's velocity v_F and
+        M_jj⁻¹ M_jb of the floating plant at its state."""
+        plant, plant_context = self._plant, self._plant_context
+        x_floating = self._floating_port.Eval(context)
+        plant.SetPositionsAndVelocities(plant_context, x_floating)
+        L = plant.CalcSpatialMomentumInWorldAboutPoint(plant_context, self._origin)
+        p_WCcm = plant.CalcCenterOfMassPositionInWorld(plant_context)
+        M = plant.CalcMassMatrix(plant_context)
+        joints, base = self._joints, self._base
+        K = np.linalg.solve(M[np.ix_(joints, joints)], M[np.ix_(joints, base)])
+        output.SetFromVector(
+            np.concatenate(
+                [L.rotational(), L.translational(), p_WCcm,
+                 x_floating[plant.num_positions() + self._base], K.ravel()]
+            )
+        )  # fmt: skip
 
     def _part(self, vector, i):
         return vector[self._layout[i] : self._layout[i + 1]]
@@ -316,23 +339,20 @@ class MomentumWrenchObserver(LeafSystem):
         W_u = self._part(stored, 3).reshape(6, nv)
         h_k, c_k, w_Fo = self._part(stored, 4), self._part(stored, 5), self._part(stored, 6)
         v = self._joint_port.Eval(context)[nv:]
-        x_floating = self._floating_port.Eval(context)
-        h, c = self._momentum(x_floating)
-        M = self._plant.CalcMassMatrix(self._plant_context)
-        v_F = x_floating[self._plant.num_positions() + self._base]
+        kinetics = self._kinetics_port.Eval(context)
+        h, c, v_F = kinetics[:6], kinetics[6:9], kinetics[9:15]
         a_F = (v_F - self._part(stored, 7)) / P
-        M_jj = M[np.ix_(self._joints, self._joints)]
-        foot_share = np.linalg.solve(M_jj, M[np.ix_(self._joints, self._base)] @ a_F)
+        foot_share = kinetics[15:].reshape(nv, 6) @ a_F
         m_g = self._mass * self._gravity
         c_mid = 0.5 * (c + c_k)
         f = w_Fo[3:]
         # Wrenches about the world origin O: the contact's, gravity's.
-        n_O = w_Fo[:3] + np.cross(self._p_WFo, f)
+        n_O = w_Fo[:3] + _cross(self._p_WFo, f)
         external_O = (
-            (h - h_k) / P - np.concatenate([n_O, f]) - np.concatenate([np.cross(c_mid, m_g), m_g])
+            (h - h_k) / P - np.concatenate([n_O, f]) - np.concatenate([_cross(c_mid, m_g), m_g])
         )
         f_ext = external_O[3:]
-        external_Fo = np.concatenate([external_O[:3] - np.cross(self._p_WFo, f_ext), f_ext])
+        external_Fo = np.concatenate([external_O[:3] - _cross(self._p_WFo, f_ext), f_ext])
         delta = W_u @ ((v - v_k) / P - u_k + foot_share) - external_Fo
         output.SetFromVector(delta if np.all(np.isfinite(delta)) else np.zeros(WRENCH_SIZE))
 
@@ -348,18 +368,16 @@ class MomentumWrenchObserver(LeafSystem):
 
     def _Update(self, context, discrete_state):
         nv = self._nv
-        x_floating = self._floating_port.Eval(context)
-        h, c = self._momentum(x_floating)
+        kinetics = self._kinetics_port.Eval(context)
         stored = np.concatenate(
             [
                 [1.0],
                 self._joint_port.Eval(context)[nv:],
                 self._u_port.Eval(context),
                 self._wrench_map_port.Eval(context)[: 6 * nv],
-                h,
-                c,
+                kinetics[:9],
                 self._measured_port.Eval(context),
-                x_floating[self._plant.num_positions() + self._base],
+                kinetics[9:15],
             ]
         )
         if not np.all(np.isfinite(stored)):
