@@ -315,20 +315,33 @@ def sweep_benchmark(*, log=print, old_way: bool = True) -> dict:
 
 def limit_benchmark(*, grid: int = 21, log=print) -> dict:
     """The 2-DOF's (q2, q̇2) slice of the limit of balance at its default
-    grid, from scratch on every core: wall time and what it left unknown."""
+    grid, from scratch on every core: wall time, what it left unknown, the
+    optimizer's share of it (its solve jobs' own wall time, summed over
+    workers) and the load average before and after (the machine may be
+    shared: compare timings taken at like loads)."""
     from drake_ivc.experiments import robot_registry
     from drake_ivc.limit.kernel import limit_basin
 
     scenario = robot_registry.get("two_dof").limit_basin.build()
+    load_before = os.getloadavg()[0]
     start = time.perf_counter()
     with tempfile.TemporaryDirectory() as folder:
         basin = limit_basin(scenario, grid=grid, slices=("q2_q2dot",), store=folder, progress=False)
     wall = time.perf_counter() - start
+    load_after = os.getloadavg()[0]
     entry = basin["slices"]["q2_q2dot"]
-    log(f"limit slice {grid}x{grid}: {wall:.1f} s, {entry['unknown']} unknown")
+    log(
+        f"limit slice {grid}x{grid}: {wall:.1f} s, {entry['unknown']} unknown, "
+        f"{entry['solves']} solves ({entry['solve_s']:.0f} s), load {load_before:.2f} -> "
+        f"{load_after:.2f}"
+    )
     return {
         f"limit_slice_{grid}x{grid}_wall_s": wall,
         f"limit_slice_{grid}x{grid}_unknown_share": entry["unknown"] / grid**2,
+        f"limit_slice_{grid}x{grid}_solve_job_s": entry["solve_s"],
+        f"limit_slice_{grid}x{grid}_solves": entry["solves"],
+        "limit_load_average_before": load_before,
+        "limit_load_average_after": load_after,
         "limit_workers": os.cpu_count(),
     }
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
 from drake_ivc.limit.transcription import RecoveryProblem, Trajectory
@@ -129,8 +129,10 @@ def check_fine(
 
 class _Tracker(LeafSystem):
     """Computed torque around the found trajectory, held per control period;
-    its discrete state is (τ, max h of the applied u's ZMP, D, torque ratio,
-    lowest link z) of the last control step."""
+    two discrete state groups, written at each control step: τ, and (max h
+    of the applied u's ZMP, D, torque ratio, lowest link z). Both output
+    ports are state output ports: the integrator reads τ without a Python
+    callback."""
 
     def __init__(self, *, trajectory, problem, zmp_model, sole, clearance, plant, kp, kd):
         super().__init__()
@@ -146,13 +148,11 @@ class _Tracker(LeafSystem):
         self._reference = trajectory.states_at(times)
         self._period = period
         self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * n)
-        index = self.DeclareDiscreteState(n + 4)
+        self._tau_index = self.DeclareDiscreteState(n)
+        self._checks_index = self.DeclareDiscreteState(4)
         self.DeclarePeriodicDiscreteUpdateEvent(problem.period_s, 0.0, self._Update)
-        self.DeclareStateOutputPort("state", index)
-        self._tau = self.DeclareVectorOutputPort("tau", n, self._CalcTau)
-
-    def _CalcTau(self, context, output: BasicVector):
-        output.SetFromVector(context.get_discrete_state_vector().value()[: self._n])
+        self.DeclareStateOutputPort("state", self._checks_index)
+        self.DeclareStateOutputPort("tau", self._tau_index)
 
     def _Update(self, context, discrete_state):
         x = self._state_port.Eval(context)
@@ -165,7 +165,10 @@ class _Tracker(LeafSystem):
         zmp_model = self._args[0]
         M, bias = zmp_model.calc_dynamics(x)
         max_h, D, ratio, lowest = _admissible(*self._args[:5], self._args[5], q, v, u)
-        discrete_state.set_value(np.concatenate([M @ u + bias, [max_h, D, ratio, lowest]]))
+        discrete_state.get_mutable_vector(self._tau_index).SetFromVector(M @ u + bias)
+        discrete_state.get_mutable_vector(self._checks_index).SetFromVector(
+            [max_h, D, ratio, lowest]
+        )
 
 
 def replay(
@@ -200,12 +203,11 @@ def replay(
 
     ApplySimulatorConfig(scenario.simulator_config, simulator)
     context = simulator.get_mutable_context()
-    n = plant.num_velocities()
     plant_context = plant.GetMyMutableContextFromRoot(context)
     plant.SetPositions(plant_context, trajectory.q[0])
     plant.SetVelocities(plant_context, trajectory.v[0])
     simulator.AdvanceTo(trajectory.t[-1])
-    checks = check_log.FindLog(context).data()[n:]  # (4, K): state after each step
+    checks = check_log.FindLog(context).data()  # (4, K): after each step
     worst = float(np.max(checks[0][1:])) if checks.shape[1] > 1 else -math.inf
     load = float(np.min(checks[1][1:])) if checks.shape[1] > 1 else math.inf
 

@@ -100,10 +100,25 @@ def _build_models(scenario: Scenario, margin_m: float):
     return robot, zmp_model, problem, rows, clearance, above
 
 
-def post_push_state(scenario: Scenario, *, push: int, angle_deg: float, impulse_Ns: float):
-    """(x, fell): the state at push ``push``'s time under the scenario's own
-    controller (earlier pushes as they are), plus the velocity change
-    Δv = M⁻¹ Jᵀ ι of an impulse ι = J (cos θ, sin θ, 0) at its body point."""
+# A worker's pre-push states, by scenario and push (the run up to the push
+# does not depend on the impulse: every job of a push table shares it).
+_PRE_PUSH = WorkerCache(size=8)
+
+
+def _pre_push(scenario: Scenario, push: int):
+    """(q, v, fell, M, J) at push ``push``'s time under the scenario's own
+    controller (earlier pushes as they are): the state, whether the run fell
+    or missed the time, the mass matrix and the push point's translational
+    Jacobian there. Built once per worker and scenario."""
+    from drake_ivc.scenario import scenario_to_data
+
+    key = json.dumps([scenario_to_data(scenario), push], sort_keys=True)
+    return _PRE_PUSH.get(key, lambda: _run_to_push(scenario, push))
+
+
+def _run_to_push(scenario: Scenario, push: int):
+    from pydrake.multibody.tree import JacobianWrtVariable
+
     from drake_ivc.simulation import simulate
 
     p = scenario.pushes[push]
@@ -119,24 +134,38 @@ def post_push_state(scenario: Scenario, *, push: int, angle_deg: float, impulse_
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, q)
     plant.SetVelocities(context, v)
-    from pydrake.multibody.tree import JacobianWrtVariable
-
     frame = plant.GetBodyByName(p.body).body_frame()
     world = plant.world_frame()
     J = plant.CalcJacobianTranslationalVelocity(
         context, JacobianWrtVariable.kV, frame, np.asarray(p.p_BoBq_B, float), world, world
     )
+    return q, v, fell, plant.CalcMassMatrix(context), J
+
+
+def post_push_state(scenario: Scenario, *, push: int, angle_deg: float, impulse_Ns: float):
+    """(x, fell): the state at push ``push``'s time under the scenario's own
+    controller (earlier pushes as they are), plus the velocity change
+    Δv = M⁻¹ Jᵀ ι of an impulse ι = J (cos θ, sin θ, 0) at its body point.
+    The run up to the push is made once per worker (_pre_push)."""
+    q, v, fell, M, J = _pre_push(scenario, push)
     theta = math.radians(angle_deg)
     iota = impulse_Ns * np.array([math.cos(theta), math.sin(theta), 0.0])
-    dv = np.linalg.solve(plant.CalcMassMatrix(context), J.T @ iota)
+    dv = np.linalg.solve(M, J.T @ iota)
     return np.concatenate([q, v + dv]), fell
+
+
+# A worker's last controller runs (a push table's kernel job and a mode's
+# to-rest job at the same impulse run the same one; deterministic).
+_RUNS = WorkerCache(size=4)
 
 
 def _controller_run(scenario: Scenario, x0, mode: str):
     """A controller's run from x0 holding the mean posture over the horizon
     (stopped once settled): whether it recovers x0 (limit/kernel.recovered),
-    and its logs (a warm start, or the history certify_run checks)."""
+    and its logs (a warm start, or the history certify_run checks; read,
+    never written: the worker keeps the last few)."""
     from drake_ivc.limit.kernel import at_rest_base, recovered
+    from drake_ivc.scenario import scenario_to_data
     from drake_ivc.simulation import simulate
 
     n = len(x0) // 2
@@ -148,8 +177,12 @@ def _controller_run(scenario: Scenario, x0, mode: str):
             "initial_qdot_deg_s": [float(a) for a in np.degrees(x0[n:])],
         },
     )
-    result = simulate(start)
-    return recovered(result.summary, start), result.logs
+
+    def run():
+        result = simulate(start)
+        return recovered(result.summary, start), result.logs
+
+    return _RUNS.get(json.dumps(scenario_to_data(start), sort_keys=True), run)
 
 
 def trajectory_data(trajectory: Trajectory) -> dict:
