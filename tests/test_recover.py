@@ -204,3 +204,31 @@ def test_a_reused_diagram_never_keeps_the_planners_gains_or_reference():
         assert structure_key(vary(recover, change)) != structure_key(recover), change
         # Other modes set them per run: the same diagram.
         assert structure_key(vary(base, change)) == structure_key(base), change
+
+
+def test_on_the_ground_the_wrench_feedback_keeps_the_foot_flat_through_a_lateral_push():
+    # 1.5 N·s along +y in 10 ms at the torso, the 7-DOF dancing on the ground
+    # (docs/method.md §15.1): with the model alone the pulse pins the contact
+    # CoP on the +y edge and the foot tilts beyond 1° before the plan can
+    # act; with the momentum observer the filter complies during the pulse
+    # and the foot stays flat, and the plan brings the robot through.
+    from drake_ivc.scenario import PushConfig
+    from drake_ivc.systems.foot_sensor import FootReading
+
+    scenario = vary(
+        load_scenario("seven_dof_two_pushes"),
+        {
+            "controller.mode": "recover", "robot.contact": "ground",
+            "controller.margin_m": 0.005, "duration_s": 1.4,
+            "pushes": [PushConfig(time_s=1.0, impulse_Ns=[0.0, 1.5, 0.0], duration_s=0.01,
+                                  body="torso", p_BoBq_B=[0.0, 0.0, 0.15])],
+        },
+    )  # fmt: skip
+    tilt = {}
+    for kind in (0, 2):
+        options = {"wrench_feedback": kind, "margin_m": 0.008, "period_s": 0.01}
+        result = simulate(vary(scenario, {"controller.options": options}))
+        assert result.summary["outcome"] == "balanced", (kind, result.summary)
+        tilt[kind] = float(np.max(FootReading(result.logs["foot"].T).tilt_deg))
+    assert tilt[0] > 1.0, tilt
+    assert tilt[2] < 0.1, tilt
