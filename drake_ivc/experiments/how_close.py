@@ -568,6 +568,10 @@ def draw_push_table(table: PushTable, path) -> None:
         ax.bar(x + offset, values, width, label=label, color=colour, hatch=hatch,
                edgecolor="k", linewidth=0.4)  # fmt: skip
     ax.set_xticks(x, [f"{r.angle_deg:g}°" for r in rows])
+    shown = [v for _, values, _, _ in series for v in values if v is not None and v > 0]
+    if shown and max(shown) > 20 * min(shown):
+        # The momentum budget's out lies hundreds of times above the kernel.
+        ax.set_yscale("log")
     ax.set_ylabel("largest impulse (N·s)")
     ax.set_title(f"{table.scenario}: largest push per direction", fontsize=10)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
