@@ -160,3 +160,27 @@ def test_no_state_of_a_run_that_comes_to_rest_is_out():
         assert certified_out(bound, verifier, state[:n], state[n:]) == (None, "")
     # And the push's own momentum is far inside the budget.
     assert np.max(bound.momenta(x[:n], x[n:]) / bound.budget) < 0.1
+
+
+def test_the_post_push_state_is_shared_and_the_same(lip_scenario, monkeypatch):
+    """A push table's jobs share the run up to the push (per worker): the
+    second call simulates nothing, and both equal the state computed here
+    by hand, the mass at rest upright plus ι/m along the push."""
+    from drake_ivc import simulation
+
+    first, fell = jobs.post_push_state(lip_scenario, push=0, angle_deg=90.0, impulse_Ns=0.3)
+    assert not fell
+
+    def no_run(*args, **kwargs):
+        raise AssertionError("simulated again")
+
+    monkeypatch.setattr(simulation, "simulate", no_run)
+    again, _ = jobs.post_push_state(lip_scenario, push=0, angle_deg=90.0, impulse_Ns=0.3)
+    other, _ = jobs.post_push_state(lip_scenario, push=0, angle_deg=0.0, impulse_Ns=0.6)
+    assert np.array_equal(first, again)
+    # By hand: at rest upright, the mass at L above the pivot; ι = 0.3 N·s
+    # along +y gives ẏ = ι/m, i.e. −q̇1 L = ι/m (y = −L sin q1 cos q2);
+    # 0.6 N·s along +x gives q̇2 L = ι/m.
+    assert np.allclose(first[:2], 0.0, atol=1e-9) and np.allclose(other[:2], 0.0, atol=1e-9)
+    assert first[2:] == pytest.approx([-0.3 / (M * L), 0.0], abs=1e-9)
+    assert other[2:] == pytest.approx([0.0, 0.6 / (M * L)], abs=1e-9)
