@@ -11,8 +11,9 @@ offsets) and slower than limit.rest_tolerance_deg_s.
   found by the optimizer alone, by the optimizer warm-started from a
   controller's run, or a controller's run itself (the finder says which).
 - ``out``: a certificate that no admissible history recovers the state
-  (limit/outer.py), re-verified by separate code (limit/verify.py); only
-  for a model the argument covers (the 2-DOF pendulum).
+  (limit/outer.py), re-verified by separate code (limit/verify.py): the
+  braking bound on the 2-DOF pendulum (tight), the momentum budget on any
+  other welded model of revolute joints (sound, loose).
 - ``unknown``: everything else (iteration limits, numerical stops), after
   another try from a neighbouring cell's trajectory and from a
   controller's run.

@@ -44,9 +44,13 @@ unit normal n and offset d, a = ẑ × n along it:
   fall rule alone (each step sound given the one before), lines whose hill
   the start is beyond left out.
 
-Only for a model whose moving mass is one point mass on a sphere
-(``sphere_model``); the 7-DOF and G1 get none (docs/method.md §13 says what
-is missing there).
+That braking bound is only for a model whose moving mass is one point
+mass on a sphere (``sphere_model``). Any other welded model of revolute
+joints (the 7-DOF, G1) gets the momentum budget below (MomentumBound):
+the same inequality K̇ ≥ W h(c̄) integrated over the horizon, with the
+CoM's reach inside the line bounded by the links' chain lengths. Sound,
+and hundreds of times above the kernel (docs/method.md §13 says what a
+tight bound is missing).
 """
 
 from __future__ import annotations
