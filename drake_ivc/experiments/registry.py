@@ -16,6 +16,7 @@ from drake_ivc.experiments import (
     humanoid,
     on_real_ground,
     real_robot,
+    recovery,
     robots,
     seven_dof_runs,
     two_dof_runs,
@@ -36,6 +37,7 @@ EXPERIMENTS: tuple[Experiment, ...] = (
     on_real_ground.EXPERIMENT,
     how_close.EXPERIMENT,
     real_robot.EXPERIMENT,
+    recovery.EXPERIMENT,
 )
 
 
