@@ -103,6 +103,8 @@ class Replay:
     # The CoP's largest signed distance past an edge in the pulse (< 0: inside), m.
     cop_beyond_sole_in_pulse_m: float
     max_cop_zmp_gap_in_pulse_m: float
+    # The same from the pulse's second step on (the feedback's Δw is one period old).
+    max_cop_zmp_gap_after_first_step_m: float
     angular_impulse_Nms: float  # the pulse's, about the +y edge (J × the push point's height)
     sole_moment_impulse_Nms: float  # at most W × the sole's width × the pulse's length
     sole_y_m: list[float]  # the sole's lateral extent (min, max), m
@@ -149,6 +151,7 @@ def replay_of(result) -> Replay:
     pulse = (t >= t0 - 1e-9) & (t < t1 - 1e-9)
     sole = result.balance.robot.sole
     beyond = np.max(sole.h(cop[pulse]), axis=1)
+    gap = np.linalg.norm(cop[pulse] - zmp[pulse], axis=1)
     flat_until = np.flatnonzero(tilt >= FLAT_DEG)
     # The pulse's angular impulse about the +y edge: |J| times the push
     # point's height (at the pulse's start) over the sole.
@@ -177,7 +180,8 @@ def replay_of(result) -> Replay:
         max_tilt_deg=float(tilt.max()),
         flat_until_s=float(t[flat_until[0]]) if flat_until.size else None,
         cop_beyond_sole_in_pulse_m=float(beyond.max()),
-        max_cop_zmp_gap_in_pulse_m=float(np.linalg.norm(cop[pulse] - zmp[pulse], axis=1).max()),
+        max_cop_zmp_gap_in_pulse_m=float(gap.max()),
+        max_cop_zmp_gap_after_first_step_m=float(gap[1:].max()),
         angular_impulse_Nms=impulse * float(p_WQ[2]),
         sole_moment_impulse_Nms=weight * width * p.duration_s,
         sole_y_m=[float(polygon[:, 1].min()), float(polygon[:, 1].max())],
@@ -343,7 +347,11 @@ def _replay_claim(r: Replay) -> Claim:
         "contact CoP past the sole's edge in the pulse (mm; < 0: inside)": (
             1000 * r.cop_beyond_sole_in_pulse_m
         ),
-        "CoP to controller's ZMP, largest in the pulse (mm)": 1000 * r.max_cop_zmp_gap_in_pulse_m,
+        "contact CoP to the controller's ZMP (its map corrected by the feedback), largest in "
+        "the pulse / from its second step on (mm)": (
+            f"{1000 * r.max_cop_zmp_gap_in_pulse_m:.1f} / "
+            f"{1000 * r.max_cop_zmp_gap_after_first_step_m:.1f}"
+        ),
         f"foot flat (tilt < {FLAT_DEG}°) until (s)": (
             "throughout" if r.flat_until_s is None else f"{r.flat_until_s:.3f}"
         ),
