@@ -43,6 +43,17 @@ RECOVER_WELDED = "recover's defaults (margin 0.5 mm, 50 Hz, no wrench feedback)"
 UPPER_NS = 4.6
 # On the ground, "flat" (limit.jobs.GROUND_TILT_DEG's value).
 FLAT_DEG = 0.5
+GROUND_RUN = (
+    "on the ground (limit/jobs.ground_to_rest): the mean posture held from t = 0, the "
+    "scenario's earlier push kept (2.6 N·s along x at 1 s), then the pulse (10 ms at the "
+    "torso); to rest: balanced, the foot in contact with its CoP on the sole and tilted "
+    "< 0.5° throughout, at rest at the end (n/a: not even 0 N·s)"
+)
+WELDED_RUN = (
+    "welded (the limit's push job with a mode): from the kernel's post-push state (the "
+    "scenario's own run to 3 s plus Δv), the mean posture held, at rest within the horizon "
+    "(limit.kernel.recovered)"
+)
 KERNEL_ASSUMES = (
     "the limit's kernel is welded: the impulse is a velocity change Δv = M⁻¹Jᵀι with the "
     "foot held through the pulse (limit/jobs.post_push_state), so the weld returns whatever "
@@ -70,6 +81,9 @@ class Direction:
     welded_Ns: dict[str, float | None]  # by mode, to rest from the kernel's post-push state
     ground_Ns: dict[str, float | None]  # by mode, on the ground (jobs.ground_to_rest)
     capped: dict[str, bool]  # a bracket's top passed, welded or ground
+    # By mode: the ground job's answer at the smallest impulse that failed
+    # (what failed: the outcome, the CoP on the sole, the foot flat, at rest).
+    ground_failed: dict[str, str]
 
 
 @dataclass
@@ -191,6 +205,22 @@ def replay_of(result) -> Replay:
     )  # fmt: skip
 
 
+def _failed(asked: dict, mode: str, k: int) -> str:
+    """The ground answer at the smallest impulse that failed, in words."""
+    failed = sorted(
+        (J, a) for (m, where, kk, J), a in asked.items()
+        if m == mode and where == "ground" and kk == k and not a.get("recoverable")
+    )  # fmt: skip
+    if not failed:
+        return "none failed"
+    J, a = failed[0]
+    return (
+        f"{J:.3f} N·s: {a.get('outcome')}, CoP on the sole throughout {a.get('cop_inside')}, "
+        f"flat {a.get('flat')} (largest tilt {a.get('max_foot_tilt_deg', float('nan')):.2f}°), "
+        f"at rest {a.get('at_rest')}"
+    )
+
+
 def _thresholds(angles_deg, tolerance_Ns, limit: dict, store, workers) -> Thresholds:
     """Each mode's largest impulse to rest per direction, welded and on the
     ground, by the limit's push jobs and bisect_together."""
@@ -202,7 +232,7 @@ def _thresholds(angles_deg, tolerance_Ns, limit: dict, store, workers) -> Thresh
     base = Variant(SCENARIO).build()
     ground_recover = Variant(SCENARIO, RECOVER_GROUND).build()
     keys = list(range(len(angles_deg)))
-    found = {}
+    found, asked = {}, {}
     for mode in MODES:
         for where in ("welded", "ground"):
             # The scenario's own data (the kernel's post-push state) but for
@@ -221,6 +251,8 @@ def _thresholds(angles_deg, tolerance_Ns, limit: dict, store, workers) -> Thresh
                     tasks, store=store, workers=workers,
                     description=f"recovery: {mode} to rest, {where} ({label})",
                 )  # fmt: skip
+                for (k, J), answer in zip(items, answers, strict=True):
+                    asked[(mode, where, k, float(J))] = answer
                 return [bool(a.get("recoverable")) for a in answers]
 
             found[(mode, where)] = bisect_together(keys, UPPER_NS, tolerance_Ns, passes)
@@ -242,6 +274,7 @@ def _thresholds(angles_deg, tolerance_Ns, limit: dict, store, workers) -> Thresh
                 capped={
                     m: bool(found[(m, "welded")][k][1] or found[(m, "ground")][k][1]) for m in MODES
                 },
+                ground_failed={m: _failed(asked, m, k) for m in MODES},
             )
         )
     return Thresholds(
@@ -280,7 +313,10 @@ def _limit_text(at: LimitAt) -> str:
 
 
 def _thresholds_claim(th: Thresholds) -> Claim:
-    numbers = {"the kernel assumes": KERNEL_ASSUMES}
+    numbers = {
+        "the kernel assumes": KERNEL_ASSUMES, "welded criterion": WELDED_RUN,
+        "ground criterion": GROUND_RUN,
+    }  # fmt: skip
     ratios = []
     for d in th.directions:
         key = f"{d.angle_deg:g}°"
@@ -289,6 +325,9 @@ def _thresholds_claim(th: Thresholds) -> Claim:
             capped = " (capped: the bracket's top passed)" if d.capped[m] else ""
             numbers[f"{key}: {m} to rest, welded / ground (N·s)"] = (
                 f"{fmt_ns(d.welded_Ns[m])} / {fmt_ns(d.ground_Ns[m])}{capped}"
+            )
+            numbers[f"{key}: {m} on the ground, the smallest impulse that failed"] = (
+                d.ground_failed[m]
             )
         best = max((v for v in d.ground_Ns.values() if v is not None), default=None)
         kernel = d.limit.kernel_Ns
@@ -413,10 +452,15 @@ def _thresholds_figure(th: Thresholds, path) -> None:
     width = 0.8 / len(series)
     x = np.arange(len(rows))
     for i, (label, values, colour, hatch) in enumerate(series):
-        values = [np.nan if v is None else v for v in values]
-        ax.bar(x + (i - (len(series) - 1) / 2) * width, values, width, label=label, color=colour,
-               hatch=hatch, edgecolor="k", linewidth=0.4, alpha=0.85)  # fmt: skip
-    ax.axhline(2.3, color="0.3", ls=":", lw=1, label="the thesis's 2.3 N·s")
+        at = x + (i - (len(series) - 1) / 2) * width
+        ax.bar(at, [np.nan if v is None else v for v in values], width, label=label,
+               color=colour, hatch=hatch, edgecolor="k", linewidth=0.4, alpha=0.85)  # fmt: skip
+        for where, v in zip(at, values, strict=True):
+            if v is None:  # not even 0 N·s (or, for the kernel, not bisected here)
+                ax.text(where, 0.02, "n/a", rotation=90, ha="center", va="bottom", fontsize=7)
+    certified = any(d.limit.thesis_push_in for d in rows)
+    ax.axhline(2.3, color="0.3", ls=":", lw=1, label="the thesis's 2.3 N·s" + (
+        ": certified in at 90° (welded, the limit's job)" if certified else ""))  # fmt: skip
     ax.set_xticks(x, [f"{d.angle_deg:g}°" for d in rows])
     ax.set_ylabel(f"largest impulse to rest (N·s, ± {th.tolerance_Ns:g})")
     ax.set_title(f"{th.scenario}: to rest after a push at the torso", fontsize=10)
