@@ -367,7 +367,9 @@ def _gains_claim(g: GainsMap) -> Claim:
             f"; 2-DOF upright limit {'none' if a is None else f'{a:.2f}°'}"
         )
     if rest:
-        numbers["to-rest criterion"] = rest.rest_criterion
+        numbers["to-rest criterion"] = rest.rest_criterion + (
+            "; none: not even the unpushed state (0 N·s) comes to rest within the horizon"
+        )
         numbers["to-rest bisection (N·s)"] = f"[0, {rest.upper_Ns:g}] to {rest.tolerance_Ns:g}"
     if upright:
         numbers["upright bisection (deg)"] = (
