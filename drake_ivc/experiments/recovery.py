@@ -448,7 +448,7 @@ def _thresholds_figure(th: Thresholds, path) -> None:
         colour = modes.get(m).style.colour
         series.append((f"{m}, welded", [d.welded_Ns[m] for d in rows], colour, None))
         series.append((f"{m}, ground", [d.ground_Ns[m] for d in rows], colour, "//"))
-    fig, ax = plt.subplots(figsize=(3.0 + 2.2 * len(rows), 4.4))
+    fig, ax = plt.subplots(figsize=(max(7.0, 2.0 + 2.2 * len(rows)), 5.4))
     width = 0.8 / len(series)
     x = np.arange(len(rows))
     for i, (label, values, colour, hatch) in enumerate(series):
@@ -464,7 +464,7 @@ def _thresholds_figure(th: Thresholds, path) -> None:
     ax.set_xticks(x, [f"{d.angle_deg:g}°" for d in rows])
     ax.set_ylabel(f"largest impulse to rest (N·s, ± {th.tolerance_Ns:g})")
     ax.set_title(f"{th.scenario}: to rest after a push at the torso", fontsize=10)
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=3)
     fig.tight_layout()
     save(fig, path)
 
