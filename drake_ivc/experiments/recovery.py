@@ -84,6 +84,7 @@ class Direction:
     # By mode: the ground job's answer at the smallest impulse that failed
     # (what failed: the outcome, the CoP on the sole, the foot flat, at rest).
     ground_failed: dict[str, str]
+    ground_failed_Ns: dict[str, float | None]  # that impulse (None: none failed)
 
 
 @dataclass
@@ -205,6 +206,14 @@ def replay_of(result) -> Replay:
     )  # fmt: skip
 
 
+def _smallest_failed(asked: dict, mode: str, k: int) -> float | None:
+    failed = [
+        J for (m, where, kk, J), a in asked.items()
+        if m == mode and where == "ground" and kk == k and not a.get("recoverable")
+    ]  # fmt: skip
+    return min(failed) if failed else None
+
+
 def _failed(asked: dict, mode: str, k: int) -> str:
     """The ground answer at the smallest impulse that failed, in words."""
     failed = sorted(
@@ -275,6 +284,7 @@ def _thresholds(angles_deg, tolerance_Ns, limit: dict, store, workers) -> Thresh
                     m: bool(found[(m, "welded")][k][1] or found[(m, "ground")][k][1]) for m in MODES
                 },
                 ground_failed={m: _failed(asked, m, k) for m in MODES},
+                ground_failed_Ns={m: _smallest_failed(asked, m, k) for m in MODES},
             )
         )
     return Thresholds(
@@ -329,28 +339,33 @@ def _thresholds_claim(th: Thresholds) -> Claim:
             numbers[f"{key}: {m} on the ground, the smallest impulse that failed"] = (
                 d.ground_failed[m]
             )
-        best = max((v for v in d.ground_Ns.values() if v is not None), default=None)
+        lo, hi = d.ground_Ns["recover"], d.ground_failed_Ns["recover"]
         kernel = d.limit.kernel_Ns
-        if kernel:
-            ratios.append((key, best, best / kernel if best is not None else None, "of"))
-        elif d.limit.thesis_push_in and d.angle_deg == LATERAL_DEG:
-            ratios.append((key, best, best / 2.3 if best is not None else None, "at most"))
+        bracket = f"[{fmt_ns(lo)}, {fmt_ns(hi)})"
+        if kernel and hi is not None:
+            low = 0.0 if lo is None else lo / kernel
+            ratios.append((key, f"{bracket} N·s: {share(low)} to {share(hi / kernel)}", low))
+        elif d.limit.thesis_push_in and d.angle_deg == LATERAL_DEG and hi is not None:
+            # kernel_Ns ≥ 2.3: the share is below hi / 2.3.
+            ratios.append((key, f"{bracket} N·s: below {share(hi / 2.3)} (kernel ≥ 2.3)", None))
     numbers["recover's settings, ground"] = th.recover_ground
     numbers["recover's settings, welded"] = th.recover_welded
     numbers["bracket, tolerance (N·s)"] = f"[0, {th.upper_Ns:g}], {th.tolerance_Ns:g}"
-    numbers["best mode on the ground / the welded kernel"] = {
-        key: f"{fmt_ns(best)} N·s, {how} {share(r)}" for key, best, r, how in ratios
+    numbers["recover's ground threshold (passed, failed) / the welded kernel"] = {
+        key: text for key, text, _ in ratios
     } or "no kernel in this preset"
     lateral = next((d for d in th.directions if d.angle_deg == LATERAL_DEG), None)
     how = []
     if lateral is not None:
-        g = lateral.ground_Ns
-        under = [m for m in MODES if g[m] is None or g[m] < 2.3]
+        failed = lateral.ground_failed_Ns
+        under = [m for m in MODES if failed[m] is not None and failed[m] <= 2.3 + 1e-9]
         how.append(
-            f"lateral: {len(under)} of {len(MODES)} modes bring less than 2.3 N·s to rest on "
-            f"the ground (recover {fmt_ns(g['recover'])}, bracket ± {th.tolerance_Ns:g} N·s)"
+            f"lateral, on the ground: {len(under)} of {len(MODES)} modes ({', '.join(under)}) "
+            "failed at an impulse at or below the thesis's 2.3 N·s; recover passed "
+            f"{fmt_ns(lateral.ground_Ns['recover'])} and failed {fmt_ns(failed['recover'])} N·s "
+            f"(welded: passed {fmt_ns(lateral.welded_Ns['recover'])})"
         )
-    met = all(r is not None and r >= 0.9 and h == "of" for _, _, r, h in ratios) and ratios
+    met = bool(ratios) and all(low is not None and low >= 0.9 for _, _, low in ratios)
     how.append(
         "issue 24's target (recover on the ground ≥ 90 % of the kernel in each direction): "
         + ("met" if met else "NOT met")
