@@ -33,7 +33,7 @@ demo: venv graphviz
 	$(BIN)/drake-ivc reproduce --output report
 
 test: venv graphviz chromium
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --dist loadfile
 
 lint: venv
 	$(BIN)/ruff check .
