@@ -97,23 +97,33 @@ class SphereModel:
         return json.loads(json.dumps(asdict(self)))
 
 
-def sphere_model(scenario) -> tuple[SphereModel | None, str]:
-    """The model's SphereModel, or None and why it does not apply."""
-    from pydrake.multibody.tree import BodyIndex
+def _welded_robot(scenario):
+    """(the scenario's robot built alone, None), or (None, why an outer
+    argument about the welded foot under vertical gravity does not apply)."""
     from pydrake.systems.framework import DiagramBuilder
 
     from drake_ivc.robots.builder import add_robot
-    from drake_ivc.robots.upright import rigid_foot
-    from drake_ivc.scenario import bind
 
     if scenario.robot.contact != "welded":
         return None, "the kernel is defined for the welded foot"
-    if scenario.robot.fall_rule != "joint_beyond_90deg":
-        return None, "the mass's lowest height needs the fall rule |q| <= 90 deg"
     gravity = np.asarray(scenario.gravity, float)
     if abs(gravity[0]) > 0 or abs(gravity[1]) > 0 or gravity[2] >= 0:
         return None, "gravity is not vertical"
-    robot = add_robot(DiagramBuilder(), robot=scenario.robot, gravity=scenario.gravity)
+    return add_robot(DiagramBuilder(), robot=scenario.robot, gravity=scenario.gravity), None
+
+
+def sphere_model(scenario) -> tuple[SphereModel | None, str]:
+    """The model's SphereModel, or None and why it does not apply."""
+    from pydrake.multibody.tree import BodyIndex
+
+    from drake_ivc.robots.upright import rigid_foot
+    from drake_ivc.scenario import bind
+
+    robot, why = _welded_robot(scenario)
+    if robot is None:
+        return None, why
+    if scenario.robot.fall_rule != "joint_beyond_90deg":
+        return None, "the mass's lowest height needs the fall rule |q| <= 90 deg"
     plant = robot.plant
     context = plant.CreateDefaultContext()
     n = plant.num_velocities()
@@ -170,7 +180,7 @@ def sphere_model(scenario) -> tuple[SphereModel | None, str]:
     model = SphereModel(
         body=body.name(), mass_kg=float(mass), pivot=tuple(float(a) for a in pivot),
         radius_m=L, foot_mass_kg=float(m0), foot_com_xy=tuple(float(a) for a in x0),
-        g=float(-gravity[2]), floor_z=float(pivot[2]),
+        g=float(-scenario.gravity[2]), floor_z=float(pivot[2]),
         vertices=tuple(tuple(float(a) for a in v) for v in robot.sole.vertices), joints=n,
         q_mean=tuple(float(a) for a in joint_vectors.offset),
         rest_q_rad=math.radians(lim.rest_tolerance_deg),
@@ -554,16 +564,10 @@ def _chains(plant):
 def momentum_model(scenario) -> tuple[MomentumModel | None, str]:
     """The model's MomentumModel, or None and why the budget does not apply."""
     from pydrake.multibody.tree import BodyIndex
-    from pydrake.systems.framework import DiagramBuilder
 
-    from drake_ivc.robots.builder import add_robot
-
-    if scenario.robot.contact != "welded":
-        return None, "the kernel is defined for the welded foot"
-    gravity = np.asarray(scenario.gravity, float)
-    if abs(gravity[0]) > 0 or abs(gravity[1]) > 0 or gravity[2] >= 0:
-        return None, "gravity is not vertical"
-    robot = add_robot(DiagramBuilder(), robot=scenario.robot, gravity=scenario.gravity)
+    robot, why = _welded_robot(scenario)
+    if robot is None:
+        return None, why
     plant = robot.plant
     context = plant.CreateDefaultContext()
     try:
@@ -614,7 +618,7 @@ def momentum_model(scenario) -> tuple[MomentumModel | None, str]:
     model = MomentumModel(
         zmp_method=scenario.zmp.method,
         mass_kg=float(foot_mass + sum(b[1] for b in bodies)),
-        g=float(-gravity[2]), horizon_s=float(lim.horizon_s),
+        g=float(-scenario.gravity[2]), horizon_s=float(lim.horizon_s),
         vertices=tuple(tuple(float(a) for a in v) for v in robot.sole.vertices),
         foot_mass_kg=float(foot_mass),
         foot_com=tuple(float(a) for a in foot_moment / max(foot_mass, 1e-300)),

@@ -19,6 +19,8 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from drake_ivc.systems.foot_sensor import floating_velocity_index
+
 # The ``measured_wrench`` port: the ground's wrench on the foot, moment about
 # the held foot's origin p_WFo of the controller's model, world frame:
 # (n_Fo, f), as ZmpModel.calc_wrench's rows.
@@ -63,16 +65,14 @@ class GroundFootWrench(LeafSystem):
     def __init__(self, *, plant, floating_joint, p_WFo_model):
         super().__init__()
         self._q0 = floating_joint.position_start()
-        instance = floating_joint.child_body().model_instance()
-        velocities = np.zeros(plant.num_velocities())
-        velocities[floating_joint.velocity_start()] = 1.0
-        self._v0 = int(np.argmax(plant.GetVelocitiesFromArray(instance, velocities)))
+        self._v0 = floating_velocity_index(plant, floating_joint)
         self._p_WFo_model = np.asarray(p_WFo_model, dtype=float)
         self._state_port = self.DeclareVectorInputPort(
             "state", plant.num_positions() + plant.num_velocities()
         )
         self._forces_port = self.DeclareVectorInputPort(
-            "generalized_contact_forces", plant.num_velocities(instance)
+            "generalized_contact_forces",
+            plant.num_velocities(floating_joint.child_body().model_instance()),
         )
         self._wrench_port = self.DeclareVectorOutputPort("wrench", WRENCH_SIZE, self._CalcWrench)
 

@@ -29,6 +29,16 @@ FootReading = namedview(
 )
 
 
+def floating_velocity_index(plant, floating_joint) -> int:
+    """The floating joint's first velocity among its model instance's
+    velocities: where its generalized forces start in the plant's
+    per-instance generalized contact forces output."""
+    instance = floating_joint.child_body().model_instance()
+    velocities = np.zeros(plant.num_velocities())
+    velocities[floating_joint.velocity_start()] = 1.0
+    return int(np.argmax(plant.GetVelocitiesFromArray(instance, velocities)))
+
+
 class FootSensor(LeafSystem):
     """Inputs: the plant's state, the generalized contact forces on the
     robot's model instance and the contact results. With the foot as the
@@ -50,11 +60,7 @@ class FootSensor(LeafSystem):
     def __init__(self, *, plant, floating_joint, contact_points_F, X_WF_rest):
         super().__init__()
         self._q0 = floating_joint.position_start()
-        instance = floating_joint.child_body().model_instance()
-        # The floating joint's place among its model instance's velocities.
-        velocities = np.zeros(plant.num_velocities())
-        velocities[floating_joint.velocity_start()] = 1.0
-        self._v0 = int(np.argmax(plant.GetVelocitiesFromArray(instance, velocities)))
+        self._v0 = floating_velocity_index(plant, floating_joint)
         self._p_FC = np.asarray(contact_points_F, dtype=float)
         self._foot_contacts = self._p_FC.shape[1]
         self._p_WC_rest = X_WF_rest @ self._p_FC
@@ -63,7 +69,8 @@ class FootSensor(LeafSystem):
             "state", plant.num_positions() + plant.num_velocities()
         )
         self._forces_port = self.DeclareVectorInputPort(
-            "generalized_contact_forces", plant.num_velocities(instance)
+            "generalized_contact_forces",
+            plant.num_velocities(floating_joint.child_body().model_instance()),
         )
         self._contact_port = self.DeclareAbstractInputPort(
             "contact_results", Value(ContactResults())
