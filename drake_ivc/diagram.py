@@ -136,6 +136,7 @@ class BalanceDiagram:
             amplitude=joints.amplitude,
             angular_frequency=2 * math.pi * joints.frequency_hz,
             offset=joints.offset,
+            hold_from_s=joints.hold_from_s,
         )
         self.nominal.set_gains(mine(self.nominal), kp=joints.kp, kd=joints.kd)
         self.switch.set_config(mine(self.switch), _switch_config(c, joints))
@@ -317,6 +318,7 @@ def _add_reference(builder, joints: JointVectors):
             amplitude=joints.amplitude,
             angular_frequency=2 * math.pi * joints.frequency_hz,
             offset=joints.offset,
+            hold_from_s=joints.hold_from_s,
         ),
     )
     split = builder.AddNamedSystem("desired_state_and_acceleration", Demultiplexer([2 * n, n]))

@@ -407,53 +407,85 @@ GROUND_TILT_DEG = 0.5
 
 
 def ground_to_rest(scenario: Scenario, job: dict) -> dict:
-    """Controller ``job["mode"]`` on real ground (robot.contact: ground) with
-    the reference held at the mean posture from the start, the push ``job
-    ["push"]`` replaced by J along θ (the scenario's pulse), over the push's
-    time plus the horizon: does it bring the robot to rest with the contact's
-    centre of pressure on the sole and the foot flat (tilt <
-    GROUND_TILT_DEG) throughout? (The welded to-rest run starts from the
-    post-push state after the scenario's own run; here there is no dance
-    before the push either.)"""
+    """Controller ``job["mode"]`` on real ground (robot.contact: ground), the
+    push ``job["push"]`` replaced by J along θ (the scenario's pulse): the
+    scenario's own run up to the push (its reference, the dance, and its
+    earlier pushes), the mean posture held from the push's time on
+    (reference.hold_from_s), over the push's time plus the horizon, as the
+    welded to-rest run (post_push_state, _controller_run) holds it from the
+    post-push state. Does it bring the robot to rest with the foot in
+    contact, its contact centre of pressure on the sole within the contact
+    geometry's tolerance (robots/ground.cop_tolerance: r sin(0.5°) for
+    spheres of radius r, plus friction at the contact's depth) and the foot
+    flat (tilt < GROUND_TILT_DEG), throughout? The controller before the
+    push is ``mode`` itself (welded: the scenario's own); a run that fails
+    before the push (``failed_before_push``) fails at every impulse."""
+    from drake_ivc.limit.ground_criterion import ground_judgement
     from drake_ivc.limit.kernel import _pushed, at_rest_base
     from drake_ivc.simulation import simulate
-    from drake_ivc.systems.foot_sensor import FootReading
 
     lim = scenario.limit
     pushed = _pushed(scenario, job["push"], job["mode"], math.radians(job["angle_deg"]),
                      job["impulse_Ns"])  # fmt: skip
+    t_push = pushed.pushes[job["push"]].time_s
     held = at_rest_base(scenario)
     run = vary(
         pushed,
         {
             "robot.contact": "ground",
-            "reference.amplitude_deg": {},
-            "start_on_reference": False,
-            "duration_s": pushed.pushes[job["push"]].time_s + lim.horizon_s,
+            # (0 is "never": a push at t = 0 holds from the first step.)
+            "reference.hold_from_s": max(t_push, 1e-12),
+            "duration_s": t_push + lim.horizon_s,
             "stop_when_settled_deg": held.stop_when_settled_deg,
         },
     )
     result = simulate(run)
-    summary, logs = result.summary, result.logs
-    foot = FootReading(np.asarray(logs["foot"]).T)
-    sole = result.balance.robot.sole
-    contact = np.asarray(foot.normal_force_N) > 1.0
-    cop = np.column_stack([foot.cop_x, foot.cop_y])
-    # In contact throughout, its centre of pressure on the sole.
-    inside = bool(contact.all()) and bool(np.all(np.max(sole.h(cop), axis=1) <= 1e-6))
-    flat = float(np.max(foot.tilt_deg)) < GROUND_TILT_DEG
+    summary = result.summary
+    judged = ground_judgement(result, t_push=t_push, tilt_deg=GROUND_TILT_DEG)
     at_rest = summary["settled_s"] is not None or (
         summary["final_tracking_error_deg"] <= lim.rest_tolerance_deg
         and summary["final_max_speed_deg_s"] <= lim.rest_tolerance_deg_s
     )
-    ok = summary["outcome"] == "balanced" and inside and flat and at_rest and (
-        summary["torque_limited_steps"] == 0 and summary["joint_limit_steps"] == 0
+    ok = summary["outcome"] == "balanced" and judged["cop_inside"] and judged["flat"] and (
+        at_rest and summary["torque_limited_steps"] == 0 and summary["joint_limit_steps"] == 0
     )  # fmt: skip
     return {
         "recoverable": bool(ok), "mode": job["mode"], "ground": True,
-        "outcome": summary["outcome"], "cop_inside": inside, "flat": flat, "at_rest": at_rest,
-        "max_foot_tilt_deg": float(np.max(foot.tilt_deg)),
+        "outcome": summary["outcome"], "at_rest": at_rest, **judged,
     }  # fmt: skip
+
+
+def push_pulse(scenario: Scenario, *, push: int, angle_deg: float, impulse_Ns: float) -> Pulse:
+    """The scenario's push ``push`` as a transcription.Pulse: the force J / duration
+    along θ at its body point, over its duration in control periods."""
+    p = scenario.pushes[push]
+    theta = math.radians(angle_deg)
+    f_W = impulse_Ns / p.duration_s * np.array([math.cos(theta), math.sin(theta), 0.0])
+    periods = round(p.duration_s / scenario.controller.period_s)
+    return Pulse(
+        body=p.body, p_BoBq_B=tuple(float(a) for a in p.p_BoBq_B),
+        f_W=tuple(float(a) for a in f_W), periods=int(periods),
+    )  # fmt: skip
+
+
+def pulsed_push(scenario: Scenario, job: dict) -> dict:
+    """The kernel for a real foot (docs/method.md §13.6): from the state at
+    the push's time (before it), the optimizer alone with the pulse inside
+    the transcription, so the ZMP, the push force included, stays on the
+    sole through the pulse as well as after it."""
+    q, v, fell, _, _ = _pre_push(scenario, job["push"])
+    if fell:
+        return {
+            "recoverable": False, "verdict": "unknown", "finder": None,
+            "optimizer_alone": False, "found": False, "reason": "fell before the push",
+        }  # fmt: skip
+    pulse = push_pulse(
+        scenario, push=job["push"], angle_deg=job["angle_deg"], impulse_Ns=job["impulse_Ns"]
+    )
+    answer = recover(scenario, np.concatenate([q, v]), warm=False, pulse=pulse)
+    answer.pop("trajectory", None)
+    answer["pulsed"] = True
+    return answer
 
 
 def run_job(scenario: Scenario, job: dict) -> dict:

@@ -128,6 +128,73 @@ def add_ground_contact(
     return stiffness, points
 
 
+# The deepest any foot contact point is taken to sink, m, in the CoP
+# tolerance's friction term (cop_tolerance): ten times EDGE_PENETRATION_M,
+# the whole weight twenty times over on two points.
+COP_TOLERANCE_DEPTH_M = 10 * EDGE_PENETRATION_M
+
+
+def cop_tolerance(robot, *, tilt_deg: float) -> dict:
+    """How far past the sole polygon's edges the contact centre of pressure
+    (FootSensor's) can lie while the foot stands on it tilted less than
+    ``tilt_deg``, from the contact geometry (docs/method.md §13):
+
+    - the contact points are the spheres' lowest points, c − r ẑ_W for a
+      centre c = p + r R ẑ_F above a sole point p: r |(R ẑ_F)_xy| = r sin(tilt)
+      from p horizontally, in any direction, so up to r_max sin(tilt_deg)
+      past the polygon whose vertices (or whose inside) the points p are;
+    - the sensor's CoP is the contact wrench's moment balance on z = 0:
+      Σ (p_i f_iz − z_i f_i,xy) / Σ f_iz, and a point contact acts at
+      depth |z_i| = δ_i k_foot / (k_foot + k_ground) below the surface
+      (Drake's stiffness-weighted point; measured 1.1e-8 m at δ = 1.1e-4 m),
+      with |f_i,xy| ≤ μ f_iz: at most μ δ̄ k_foot / (k_foot + k_ground),
+      δ̄ = COP_TOLERANCE_DEPTH_M.
+
+    Returns {"tolerance_m", "sphere_term_m", "friction_term_m", "radius_m",
+    "friction", "depth_m"}: the largest sphere radius, the largest μ of
+    the foot's and the ground's. ValueError when the foot's contact shapes
+    are not all spheres (the builder makes them so)."""
+    import math
+
+    from drake_ivc.robots.upright import rigid_foot
+
+    plant, scene_graph = robot.sim_plant, robot.scene_graph
+    inspector = scene_graph.model_inspector()
+    foot = plant.GetBodyByName(robot.stance_foot_body)
+    radii, mus, stiffness = [], [], []
+    for body, _ in rigid_foot(plant, foot):
+        for g in plant.GetCollisionGeometriesForBody(body):
+            props = inspector.GetProximityProperties(g)
+            if props is None:
+                continue
+            shape = inspector.GetShape(g)
+            if not isinstance(shape, Sphere):
+                raise ValueError(f"cop_tolerance: the foot's contact shape {shape} is no sphere")
+            radii.append(shape.radius())
+            friction = props.GetProperty("material", "coulomb_friction")
+            mus.append(max(friction.static_friction(), friction.dynamic_friction()))
+            stiffness.append(props.GetProperty("material", "point_contact_stiffness"))
+    if not radii:
+        raise ValueError("cop_tolerance: the stance foot has no contact spheres")
+    (ground_id,) = [
+        g for g in plant.GetCollisionGeometriesForBody(plant.world_body())
+        if inspector.GetName(g).endswith("ground")
+    ]  # fmt: skip
+    ground = inspector.GetProximityProperties(ground_id)
+    ground_friction = ground.GetProperty("material", "coulomb_friction")
+    mu = max(*mus, ground_friction.static_friction(), ground_friction.dynamic_friction())
+    k_ground = ground.GetProperty("material", "point_contact_stiffness")
+    k_foot = max(stiffness)
+    r = max(radii)
+    sphere_term = r * math.sin(math.radians(tilt_deg))
+    friction_term = mu * COP_TOLERANCE_DEPTH_M * k_foot / (k_foot + k_ground)
+    return {
+        "tolerance_m": sphere_term + friction_term, "sphere_term_m": sphere_term,
+        "friction_term_m": friction_term, "radius_m": r, "friction": mu,
+        "depth_m": COP_TOLERANCE_DEPTH_M,
+    }  # fmt: skip
+
+
 def settled_pose(X_WF_flat, p_FC, p_WCop_xy, *, weight, stiffness) -> RigidTransform:
     """The foot's pose under the robot's weight with the centre of pressure
     at p_WCop_xy: each contact point on a linear spring, the penetrations a

@@ -29,11 +29,17 @@ class JointVectors:
     offset: np.ndarray  # c, rad
     q0: np.ndarray  # rad
     v0: np.ndarray  # rad/s
+    # reference.hold_from_s (0: never), s.
+    hold_from_s: float = 0.0
+    # The reference is held (c) from no later than the last push's end, when
+    # the settle rule starts looking (simulation._fall_monitor).
+    held_before_settle: bool = False
 
     @property
     def q_target(self) -> np.ndarray | None:
-        """q_des when the reference is constant (all amplitudes zero)."""
-        return None if np.any(self.amplitude) else self.offset
+        """q_des when the reference is constant (all amplitudes zero, or held
+        from before the settle rule starts)."""
+        return None if np.any(self.amplitude) and not self.held_before_settle else self.offset
 
 
 def _vector(values, n, name, plant=None, default=0.0) -> np.ndarray:
@@ -133,6 +139,10 @@ def bind(scenario: Scenario, plant) -> JointVectors:
         vectors["q0"] = vectors["offset"].copy()
         if scenario.start_on_reference or not qdot:
             vectors["v0"] = vectors["amplitude"] * 2 * math.pi * vectors["frequency_hz"]
+    hold = scenario.reference.hold_from_s
+    if hold > 0:
+        last_push_end = max((p.time_s + p.duration_s for p in scenario.pushes), default=0.0)
+        vectors.update(hold_from_s=hold, held_before_settle=hold <= last_push_end)
     check_push_bodies(scenario.pushes, plant)
     return JointVectors(**vectors)
 

@@ -177,6 +177,10 @@ class ReferenceConfig:
     # c_i, degrees (list or map; unnamed 0); [] = not given: the start
     # posture, held.
     offset_deg: PerJoint = field(default_factory=list)
+    # From this time on, s, q_des = c held (q̇_des = q̈_des = 0): the dance
+    # up to it, the mean posture after (the limit's ground to-rest runs hold
+    # from the push's time, docs/method.md §13); 0 = never.
+    hold_from_s: float = non_negative(0.0)
 
 
 @dataclass
