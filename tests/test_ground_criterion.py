@@ -76,8 +76,8 @@ def test_a_tilted_foots_contact_points_lie_r_sin_tilt_past_the_edge(seven_dof_gr
 @pytest.fixture(scope="module")
 def held_from_start():
     """qp on the ground, the mean posture held from t = 0, through the first
-    push (1 s, 2.6 N·s along x): flat, its CoP about 14 µm past the toe at
-    1.47 s while the foot rocks 0.19° (the run the old 1e-6 m rule failed)."""
+    push (1 s, 2.6 N·s along x): flat, its CoP about 21 µm past the sole at
+    1.52 s while the foot rocks 0.26° (a run the old 1e-6 m rule failed)."""
     scenario = Variant(
         "seven_dof_two_pushes",
         {"controller.mode": "qp", "robot.contact": "ground", "reference.amplitude_deg": {},

@@ -77,3 +77,21 @@ def test_the_stored_cop_is_the_contacts_own_and_on_the_sole_through_the_pulse(re
     # The stored summary says the same of its own trace, and the foot is flat.
     assert replay.cop_beyond_sole_in_pulse_m <= 1e-6
     assert replay.max_tilt_in_pulse_deg < recovery.FLAT_DEG
+
+
+def test_the_ground_failure_in_words_names_the_cop_excursion_and_a_failure_before_the_push():
+    asked = {
+        ("qp", "ground", 0, 0.0): {
+            "recoverable": False, "outcome": "balanced", "cop_inside": False, "flat": False,
+            "max_foot_tilt_deg": 0.84, "at_rest": True, "failed_before_push": True,
+            "max_cop_beyond_sole_m": 4.35e-4,
+        },
+        ("qp", "ground", 0, 1.0): {"recoverable": True},
+    }  # fmt: skip
+    text = recovery._failed(asked, "qp", 0)
+    assert text.startswith("0.000 N·s: balanced") and "failed before the push" in text
+    assert "435.0 µm past an edge" in text and "largest tilt 0.84°" in text
+    assert recovery._smallest_failed(asked, "qp", 0) == 0.0
+    assert recovery._failed(asked, "capture", 0) == "none failed"
+    # The criterion in words says what the run is.
+    assert "reference.hold_from_s" in recovery.GROUND_RUN and "43.7 µm" in recovery.GROUND_RUN

@@ -44,10 +44,13 @@ UPPER_NS = 4.6
 # On the ground, "flat" (limit.jobs.GROUND_TILT_DEG's value).
 FLAT_DEG = 0.5
 GROUND_RUN = (
-    "on the ground (limit/jobs.ground_to_rest): the mean posture held from t = 0, the "
-    "scenario's earlier push kept (2.6 N·s along x at 1 s), then the pulse (10 ms at the "
-    "torso); to rest: balanced, the foot in contact with its CoP on the sole and tilted "
-    "< 0.5° throughout, at rest at the end (n/a: not even 0 N·s)"
+    "on the ground (limit/jobs.ground_to_rest): the scenario's own run up to the push (its "
+    "dance and its earlier push, 2.6 N·s along x at 1 s, under the mode itself), the pulse "
+    "(10 ms at the torso), the mean posture held from the push's time on "
+    "(reference.hold_from_s); to rest: balanced, the foot in contact, tilted < 0.5° and its "
+    "CoP on the sole within the contact geometry's tolerance (robots/ground.cop_tolerance: "
+    "the 5 mm spheres' r sin 0.5° plus friction at the contact's depth, 43.7 µm) "
+    "throughout, at rest at the end (n/a: not even 0 N·s)"
 )
 WELDED_RUN = (
     "welded (the limit's push job with a mode): from the kernel's post-push state (the "
@@ -223,10 +226,13 @@ def _failed(asked: dict, mode: str, k: int) -> str:
     if not failed:
         return "none failed"
     J, a = failed[0]
+    beyond = a.get("max_cop_beyond_sole_m")
     return (
-        f"{J:.3f} N·s: {a.get('outcome')}, CoP on the sole throughout {a.get('cop_inside')}, "
-        f"flat {a.get('flat')} (largest tilt {a.get('max_foot_tilt_deg', float('nan')):.2f}°), "
-        f"at rest {a.get('at_rest')}"
+        f"{J:.3f} N·s: {a.get('outcome')}, CoP on the sole throughout {a.get('cop_inside')}"
+        + ("" if beyond is None else f" (at most {1e6 * beyond:.1f} µm past an edge)")
+        + f", flat {a.get('flat')} (largest tilt {a.get('max_foot_tilt_deg', float('nan')):.2f}°)"
+        f", at rest {a.get('at_rest')}"
+        + (", failed before the push" if a.get("failed_before_push") else "")
     )
 
 
