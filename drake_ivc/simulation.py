@@ -14,7 +14,13 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from drake_ivc.diagram import BalanceDiagram, build_diagram
 from drake_ivc.errors import PolygonError, ScenarioError
 from drake_ivc.scenario import JointVectors, Scenario, q_bias
-from drake_ivc.systems.fall_monitor import FallMonitor, FootRule, Outcome, SettleRule
+from drake_ivc.systems.fall_monitor import (
+    FallMonitor,
+    FootRule,
+    Outcome,
+    SettleRule,
+    UnrecoverableRule,
+)
 from drake_ivc.systems.foot_sensor import FootReading
 from drake_ivc.systems.switch import MODE_NOMINAL, MODE_POINT, Diagnostics
 
@@ -211,6 +217,21 @@ def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, joints) -> FallMo
             slip_m=r.foot_slip_limit_m,
             lift_m=r.foot_lift_limit_m,
         )
+    unrecoverable = None
+    if scenario.stop_when_unrecoverable:
+        plant = balance.plant
+        # The ZMP as the summary judges it: welded, the controller's own
+        # (under uncertainty the truth counts, which the switch does not see).
+        watch_zmp = scenario.robot.contact == "welded" and balance.sensing is None
+        unrecoverable = UnrecoverableRule(
+            period_s=scenario.controller.period_s,
+            zmp_tolerance_m=ZMP_EXIT_TOLERANCE_M if watch_zmp else None,
+            q_lower=plant.GetPositionLowerLimits(),
+            q_upper=plant.GetPositionUpperLimits(),
+            v_lower=plant.GetVelocityLowerLimits(),
+            v_upper=plant.GetVelocityUpperLimits(),
+            tolerance=JOINT_LIMIT_TOLERANCE,
+        )
     return FallMonitor(
         diagram=balance.diagram,
         plant=balance.plant,
@@ -221,6 +242,7 @@ def _fall_monitor(balance: BalanceDiagram, scenario: Scenario, joints) -> FallMo
         q0=joints.q0,
         settle=settle,
         stop_on_unloaded=scenario.robot.stop_on_foot_unloaded,
+        unrecoverable=unrecoverable,
     )
 
 
@@ -275,6 +297,9 @@ def simulate(scenario: Scenario, *, balance: BalanceDiagram | None = None) -> Si
         "joint_beyond_90deg_s": outcome.joint_beyond_90deg_s,
         "settled_s": outcome.settled_s,
         "foot_unloaded_s": outcome.foot_unloaded_s,
+        # When stop_when_unrecoverable ended the run, and why.
+        "unrecoverable_s": outcome.unrecoverable_s,
+        "unrecoverable_reason": outcome.unrecoverable_reason,
         "message": message,
         # CPU time of Initialize and AdvanceTo alone (the sweeps' overhead ratio).
         "advance_cpu_s": cpu_s,

@@ -116,9 +116,14 @@ def slice_starts(scenario: Scenario, name: str, *, grid, range_deg, range_deg_s)
 
 
 def _controller_scenario(base: Scenario, mode: str, q, v) -> Scenario:
+    """A slice's controller run, classified by ``recovered`` alone: stopped
+    too once that can no longer hold (stop_when_unrecoverable: the ZMP off
+    the sole, a joint beyond its limits). limit/jobs.py's runs, whose logs
+    are warm starts and histories, run whole."""
     return vary(
         base,
         {
+            "stop_when_unrecoverable": True,
             "controller.mode": mode,
             "initial_q_deg": [float(x) for x in np.degrees(q)],
             "initial_qdot_deg_s": [float(x) for x in np.degrees(v)],

@@ -383,6 +383,12 @@ class Scenario:
     # deg and deg/s, with u_nom in charge, the reference constant and every
     # push over; 0 = never. Sweeps use it: the classification cannot change.
     stop_when_settled_deg: float = 0.0
+    # Stop early at the first control step after which the run can no longer
+    # count as recovered by the limit of balance (limit/kernel.recovered):
+    # welded, the applied ZMP off the sole (outcome would_tip, as without the
+    # stop), or a joint beyond the model's limits. The limit's slices use it;
+    # the logs end there, so a run wanted whole (a warm start) leaves it off.
+    stop_when_unrecoverable: bool = False
     # Gravity in the ground frame, m/s² (tilt it for an inclined ground).
     gravity: list[float] = field(default_factory=lambda: [0.0, 0.0, -9.80665])
     # Drake's integrator settings. Steps never straddle a control update or

@@ -1,6 +1,7 @@
 """The fall rules, checked after every integrator step as the Simulator's
 monitor (docs/method.md §8): the run ends at the first fall, or early once
-it has settled."""
+it has settled, or (an UnrecoverableRule) once it can no longer count as
+recovered."""
 
 from __future__ import annotations
 
@@ -28,6 +29,10 @@ class Outcome:
     joint_beyond_90deg_s: float | None = None
     settled_s: float | None = None
     foot_unloaded_s: float | None = None
+    # When an UnrecoverableRule ended the run, and why ("zmp_left_sole",
+    # "joint_limit").
+    unrecoverable_s: float | None = None
+    unrecoverable_reason: str | None = None
 
 
 @dataclass(frozen=True)
@@ -51,6 +56,26 @@ class SettleRule:
     after_s: float
 
 
+@dataclass(frozen=True)
+class UnrecoverableRule:
+    """Stop (the outcome as the logs say) at the first control step after
+    which limit/kernel.recovered cannot hold, once that step is in the logs:
+    the applied ZMP of a loaded step more than ``zmp_tolerance_m`` outside
+    the sole (None: not watched), or a joint's logged state beyond
+    [lower, upper] by more than ``tolerance``. Checked only at the control
+    steps t_k = k·period_s, where the logs are sampled: the held decision
+    (of t_{k−1}) is logged by then; the state at t_k is logged once t_{k+1}
+    is reached, so that stop waits one period."""
+
+    period_s: float
+    zmp_tolerance_m: float | None
+    q_lower: np.ndarray
+    q_upper: np.ndarray
+    v_lower: np.ndarray
+    v_upper: np.ndarray
+    tolerance: float
+
+
 class FallMonitor:
     """``simulator.set_monitor(monitor)``; its Outcome is filled as it runs.
 
@@ -66,11 +91,12 @@ class FallMonitor:
         settle: a SettleRule, or None.
         stop_on_unloaded: end the run when the foot would unload.
         foot: a FootRule on the ground, else None.
+        unrecoverable: an UnrecoverableRule, or None.
     """
 
     def __init__(
         self, *, diagram, plant, state_port, switch, clearance, q0, settle, stop_on_unloaded,
-        foot=None,
+        foot=None, unrecoverable=None,
     ):  # fmt: skip
         self.outcome = Outcome()
         self._diagram = diagram
@@ -85,6 +111,14 @@ class FallMonitor:
         self._clearance = clearance
         self._settle = settle
         self._stop_on_unloaded = stop_on_unloaded
+        self._unrecoverable = unrecoverable
+        self._pending = None  # a reason seen in a state not logged yet
+        self._watch_limits = unrecoverable is not None and bool(
+            np.isfinite(
+                np.concatenate([unrecoverable.q_lower, unrecoverable.q_upper,
+                                unrecoverable.v_lower, unrecoverable.v_upper])
+            ).any()
+        )  # fmt: skip
         self._nq = plant.num_positions()
         # |q| beyond these counts for the 90° rule (noted, not stopping, when
         # the fall rule is another one).
@@ -142,6 +176,32 @@ class FallMonitor:
             == MODE_NOMINAL
         )
 
+    def _unrecoverable_reason(self, root_context, x, diagnostics):
+        rule = self._unrecoverable
+        steps = root_context.get_time() / rule.period_s
+        if abs(steps - round(steps)) > 1e-6:
+            return None  # between control steps: nothing new in the logs
+        if self._pending is not None:
+            return self._pending
+        if (
+            rule.zmp_tolerance_m is not None
+            and not diagnostics.unloaded
+            and diagnostics.max_h > rule.zmp_tolerance_m
+        ):
+            return "zmp_left_sole"
+        if not self._watch_limits:
+            return None
+        nq, tol = self._nq, rule.tolerance
+        q, v = x[:nq], x[nq:]
+        if (
+            (q < rule.q_lower - tol).any()
+            or (q > rule.q_upper + tol).any()
+            or (v < rule.v_lower - tol).any()
+            or (v > rule.v_upper + tol).any()
+        ):
+            self._pending = "joint_limit"  # logged at the next control step
+        return None
+
     def _foot_reason(self, sensor_context):
         rule = self._foot
         r = FootReading(rule.reading_port.Eval(sensor_context))
@@ -175,6 +235,12 @@ class FallMonitor:
             outcome.fall_reason = reason
             outcome.fall_time_s = root_context.get_time()
             return EventStatus.ReachedTermination(self._diagram, reason)
+        if self._unrecoverable is not None:
+            why = self._unrecoverable_reason(root_context, x, diagnostics)
+            if why is not None:
+                outcome.unrecoverable_s = root_context.get_time()
+                outcome.unrecoverable_reason = why
+                return EventStatus.ReachedTermination(self._diagram, f"unrecoverable: {why}")
         if self._settle is not None and self._settled(root_context, switch_context, x, diagnostics):
             outcome.settled_s = root_context.get_time()
             return EventStatus.ReachedTermination(self._diagram, "settled")
