@@ -40,17 +40,24 @@ class Check:
     final_state: np.ndarray | None = None  # the replay's (q, v) at its end
 
 
-def _admissible(zmp_model, sole, problem: RecoveryProblem, clearance, plant, context, q, v, u):
-    """(max h of the ZMP, D, worst torque ratio, lowest link z) at one point."""
+def _admissible(
+    zmp_model, sole, problem: RecoveryProblem, clearance, plant, context, q, v, u, pulsed=False
+):  # fmt: skip
+    """(max h of the ZMP, D, worst torque ratio, lowest link z) at one point
+    (``pulsed``: with the problem's pulse acting on the robot)."""
     x = np.concatenate([q, v])
     zmp_map = zmp_model.calc(x)
     ND = zmp_map.ND_u @ u + zmp_map.ND_0
+    d_tau = 0.0
+    if pulsed:
+        d_ND, d_tau = zmp_model.calc_pulse(x, problem.pulse)
+        ND = ND + d_ND
     D = float(ND[2])
     max_h = float(np.max(sole.h(ND[:2] / D))) if D > 0 else math.inf
     ratio = 0.0
     if problem.tau_max is not None:
         M, n = zmp_model.calc_dynamics(x)
-        tau = M @ u + n
+        tau = M @ u + n + d_tau
         limited = np.isfinite(problem.tau_max)
         if limited.any():
             ratio = float(np.max(np.abs(tau[limited]) / problem.tau_max[limited]))
@@ -118,7 +125,7 @@ def check_fine(
             if reason:
                 return result(reason)
             max_h, D, ratio, lowest = _admissible(
-                zmp_model, sole, problem, clearance, plant, context, q, v, u
+                zmp_model, sole, problem, clearance, plant, context, q, v, u, problem.pulsed(k)
             )
             worst, min_load = max(worst, max_h), min(min_load, D)
             reason = _point_reason(problem, max_h, D, ratio, lowest)
@@ -147,6 +154,9 @@ class _Tracker(LeafSystem):
         times = np.minimum(np.arange(steps) * period, trajectory.t[-1])
         self._reference = trajectory.states_at(times)
         self._period = period
+        # The pulse's control steps (the known push fed forward: the joints
+        # take J_Bqᵀ F_W off, so q̈ = u as planned).
+        self._pulse_steps = 0 if problem.pulse is None else int(problem.pulse.periods)
         self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * n)
         self._tau_index = self.DeclareDiscreteState(n)
         self._checks_index = self.DeclareDiscreteState(4)
@@ -164,8 +174,12 @@ class _Tracker(LeafSystem):
         u = u_ff + self._kp * (q_ref - q) + self._kd * (v_ref - v)
         zmp_model = self._args[0]
         M, bias = zmp_model.calc_dynamics(x)
-        max_h, D, ratio, lowest = _admissible(*self._args[:5], self._args[5], q, v, u)
-        discrete_state.get_mutable_vector(self._tau_index).SetFromVector(M @ u + bias)
+        pulsed = k < self._pulse_steps
+        max_h, D, ratio, lowest = _admissible(*self._args[:5], self._args[5], q, v, u, pulsed)
+        tau = M @ u + bias
+        if pulsed:
+            tau = tau + zmp_model.calc_pulse(x, self._args[2].pulse)[1]
+        discrete_state.get_mutable_vector(self._tau_index).SetFromVector(tau)
         discrete_state.get_mutable_vector(self._checks_index).SetFromVector(
             [max_h, D, ratio, lowest]
         )
@@ -196,6 +210,20 @@ def replay(
     )  # fmt: skip
     builder.Connect(plant.get_state_output_port(), tracker.GetInputPort("estimated_state"))
     connect_actuation(builder, plant, tracker.GetOutputPort("tau"))
+    if problem.pulse is not None:
+        from drake_ivc.scenario.schema import PushConfig
+        from drake_ivc.systems.pusher import Pusher
+
+        pulse = problem.pulse
+        duration = pulse.periods * problem.period_s
+        push = PushConfig(
+            time_s=0.0, duration_s=duration, body=pulse.body, p_BoBq_B=list(pulse.p_BoBq_B),
+            impulse_Ns=[float(f) * duration for f in pulse.f_W],
+        )  # fmt: skip
+        pusher = builder.AddNamedSystem("pusher", Pusher(plant=plant, pushes=[push]))
+        builder.Connect(
+            pusher.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port()
+        )
     check_log = LogVectorOutput(tracker.GetOutputPort("state"), builder, problem.period_s)
     diagram = builder.Build()
     simulator = Simulator(diagram)

@@ -38,12 +38,14 @@ from drake_ivc.batch.runner import Task
 from drake_ivc.limit.certificate import check_fine, replay
 from drake_ivc.limit.transcription import (
     ClearanceRows,
+    Pulse,
     RecoveryProblem,
     Trajectory,
     WrenchRows,
     problem_of,
     solve_recovery,
     warm_start,
+    with_pulse,
 )
 from drake_ivc.scenario import Scenario, bind, vary
 
@@ -70,18 +72,20 @@ def job_task(scenario_data: dict, job: dict) -> Task:
 _MODELS = WorkerCache()
 
 
-def models(scenario: Scenario, *, margin_m: float):
+def models(scenario: Scenario, *, margin_m: float, pulse: Pulse | None = None):
     """(robot, zmp_model, problem, rows, clearance, above) for the scenario
-    with the optimizer's margin ``margin_m``, built once per worker."""
+    with the optimizer's margin ``margin_m`` (and ``pulse`` over a first
+    interval of its own), built once per worker."""
     from drake_ivc.scenario import scenario_to_data
 
     # The whole scenario (its offsets give q_mean, its limits the rows);
     # a sweep's jobs share one, their start states are in the jobs.
-    key = json.dumps([scenario_to_data(scenario), margin_m], sort_keys=True)
-    return _MODELS.get(key, lambda: _build_models(scenario, margin_m))
+    pulse_key = None if pulse is None else dataclasses.asdict(pulse)
+    key = json.dumps([scenario_to_data(scenario), margin_m, pulse_key], sort_keys=True)
+    return _MODELS.get(key, lambda: _build_models(scenario, margin_m, pulse))
 
 
-def _build_models(scenario: Scenario, margin_m: float):
+def _build_models(scenario: Scenario, margin_m: float, pulse: Pulse | None = None):
     from pydrake.systems.framework import DiagramBuilder
 
     from drake_ivc.robots.builder import add_robot
@@ -91,6 +95,8 @@ def _build_models(scenario: Scenario, margin_m: float):
     problem = problem_of(scenario, robot, q_mean=joints.offset)
     if margin_m != problem.margin_m:
         problem = dataclasses.replace(problem, margin_m=margin_m)
+    if pulse is not None:
+        problem = dataclasses.replace(with_pulse(problem, pulse), clearance_mid=True)
     zmp_model = robot.zmp_model(scenario.zmp.method)
     rows = WrenchRows(zmp_model=zmp_model, sole=robot.sole, problem=problem)
     clearance = (
@@ -259,7 +265,7 @@ def _certify(scenario, trajectory, *, robot, zmp_model, problem, clearance, fine
 
 def recover(
     scenario: Scenario, x0, *, controllers: bool = False, warm: bool = True, guess=None,
-    from_mode: str | None = None,
+    from_mode: str | None = None, pulse: Pulse | None = None,
 ) -> dict:  # fmt: skip
     """Whether x0 is certified recoverable (docs/method.md §13), and who
     found the history (``finder``):
@@ -280,7 +286,8 @@ def recover(
     when certified, else "unknown" (never "out": that is
     limit/outer.py's); ``optimizer_alone``: certified with finder
     "optimizer"; ``trajectory``: the certified history when the optimizer
-    found it."""
+    found it. ``pulse``: a push acting over the first interval from x0
+    (transcription.Pulse), the optimizer alone (no controller run has it)."""
     start = time.perf_counter()
     x0 = np.asarray(x0, float)
     answer = {
@@ -290,6 +297,8 @@ def recover(
     if not np.all(np.isfinite(x0)):
         answer["reason"] = "start state not finite"
         return answer
+    if pulse is not None and (controllers or warm or from_mode is not None):
+        raise ValueError("recover: with a pulse, the optimizer alone (warm=False)")
     attempts = []
     warm_modes = modes.warm_start_modes()
     runs: dict = {}
@@ -314,7 +323,9 @@ def recover(
         if warm_mode is not None:
             plan.append((f"optimizer+{warm_mode}", ("mode", warm_mode), None))
     for finder, (how, what), share in plan:
-        robot, zmp_model, problem, rows, clearance, above = models(scenario, margin_m=margin)
+        robot, zmp_model, problem, rows, clearance, above = models(
+            scenario, margin_m=margin, pulse=pulse
+        )
         if how == "mode":
             guess_trajectory = warm_start(problem, x0, run_of(what)[1])
         elif how == "guess":
@@ -326,7 +337,9 @@ def recover(
         stepped_down = False
         while True:
             margin_m = MARGIN_LADDER[rung] * margin
-            robot, zmp_model, problem, rows, clearance, above = models(scenario, margin_m=margin_m)
+            robot, zmp_model, problem, rows, clearance, above = models(
+                scenario, margin_m=margin_m, pulse=pulse
+            )
             solved = solve_recovery(
                 problem, rows, x0, guess=guess_trajectory, clearance=above, iterations=iterations
             )
@@ -499,6 +512,8 @@ def run_job(scenario: Scenario, job: dict) -> dict:
         )  # fmt: skip
     if kind == "push" and job.get("ground"):
         return ground_to_rest(scenario, job)
+    if kind == "push" and job.get("pulsed"):
+        return pulsed_push(scenario, job)
     if kind == "push":
         x0, fell = post_push_state(
             scenario, push=job["push"], angle_deg=job["angle_deg"], impulse_Ns=job["impulse_Ns"]

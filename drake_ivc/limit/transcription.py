@@ -15,6 +15,7 @@ dynamics call of the ZMP model's floating copy (WrenchRows): derivatives in
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -24,8 +25,24 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, Ini
 from pydrake.multibody.tree import MultibodyForces_
 from pydrake.solvers import MathematicalProgram, SnoptSolver, SolverOptions
 
+from drake_ivc.robots.zmp_model import pulse_generalized_force
+
 # Constraint rows are scaled to O(1): ZMP rows per (weight × 1 cm).
 _ZMP_ROW_SCALE_M = 0.01
+
+
+@dataclass(frozen=True)
+class Pulse:
+    """A push modelled inside the transcription, not as a velocity jump: the
+    force F_W (N, world) at point Bq of ``body`` (p_BoBq_B, m) over the first
+    ``periods`` control periods from the start state (the first knot
+    interval). The ground's wrench then includes it, so the ZMP rows keep a
+    real foot flat through the pulse too (docs/method.md §13.6)."""
+
+    body: str
+    p_BoBq_B: tuple[float, float, float]
+    f_W: tuple[float, float, float]
+    periods: int
 
 
 @dataclass(frozen=True)
@@ -47,6 +64,14 @@ class RecoveryProblem:
     weight_N: float
     solver_iterations: int = 300
     rest_shrink: float = 0.5  # the optimizer aims at this fraction of the rest box
+    pulse: Pulse | None = None  # acting over intervals[0] (with_pulse)
+    # The links above the ground at each interval's middle too (the fine
+    # check's points lie between the knots).
+    clearance_mid: bool = False
+
+    def pulsed(self, k: int) -> bool:
+        """Whether the pulse acts over knot interval k."""
+        return self.pulse is not None and k == 0
 
     @property
     def num_knots(self) -> int:
@@ -79,6 +104,14 @@ def knot_intervals(*, period_s, horizon_s, fine_s, knot_s, coarse_knot_s) -> tup
     return tuple(intervals)
 
 
+def with_pulse(problem: RecoveryProblem, pulse: Pulse) -> RecoveryProblem:
+    """The problem with the pulse over a first interval of its own (its
+    periods), the horizon after it unchanged."""
+    return dataclasses.replace(
+        problem, pulse=pulse, intervals=(int(pulse.periods),) + tuple(problem.intervals)
+    )
+
+
 class WrenchRows:
     """The admissibility rows c(q, v, u) ≤ 0 and their Jacobian, from the
     ground wrench the ZMP model's floating copy needs (its foot held):
@@ -88,7 +121,9 @@ class WrenchRows:
     - ±τ_j − τ_max,j for joints with a torque limit.
 
     One evaluation is one AutoDiff inverse dynamics call (gravity through the
-    force elements) with derivatives in the 3n directions (q, v, u).
+    force elements) with derivatives in the 3n directions (q, v, u). With
+    ``pulsed``, the problem's pulse acts too: what the ground and the joints
+    supply is the inverse dynamics less J_Bqᵀ F_W.
     """
 
     def __init__(self, *, zmp_model, sole, problem: RecoveryProblem):
@@ -129,11 +164,13 @@ class WrenchRows:
         if problem.tau_max is not None and np.any(np.isfinite(problem.tau_max)):
             limited = np.flatnonzero(np.isfinite(problem.tau_max))
             self._torque = (v_index[limited], problem.tau_max[limited])
+        self._pulse = problem.pulse
         self.num_edges = sole.num_edges
         self.num_rows = len(self._E) + (0 if self._torque is None else 2 * len(self._torque[1]))
 
-    def eval(self, q, v, u) -> tuple[np.ndarray, np.ndarray]:
-        """(c, ∂c/∂(q, v, u)) at one state and command."""
+    def eval(self, q, v, u, pulsed: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """(c, ∂c/∂(q, v, u)) at one state and command (``pulsed``: with the
+        problem's pulse acting)."""
         self._q_full[self._q_index] = q
         self._v_full[self._v_index] = v
         self._a_full[self._v_index] = u
@@ -144,6 +181,8 @@ class WrenchRows:
         tau = ad.CalcInverseDynamics(
             context, InitializeAutoDiff(self._a_full, self._Da), self._forces
         )
+        if pulsed:
+            tau = tau - pulse_generalized_force(ad, context, self._pulse)
         value = ExtractValue(tau)[:, 0]
         grad = ExtractGradient(tau)
         w, dw = value[self._base_rows], grad[self._base_rows]
@@ -292,15 +331,20 @@ def solve_recovery(
     )
     m = rows.num_rows
 
-    def admissible(z):
-        # z = (q, v, u), float or AutoDiff: the rows and their chain rule.
-        if z.dtype == object:
-            value = ExtractValue(z)[:, 0]
-            c, J = rows.eval(value[:n], value[n : 2 * n], value[2 * n :])
-            return InitializeAutoDiff(c, J @ ExtractGradient(z))
-        return rows.eval(z[:n], z[n : 2 * n], z[2 * n :])[0]
+    def admissible_at(pulsed):
+        def f(z):
+            # z = (q, v, u), float or AutoDiff: the rows and their chain rule.
+            if z.dtype == object:
+                value = ExtractValue(z)[:, 0]
+                c, J = rows.eval(value[:n], value[n : 2 * n], value[2 * n :], pulsed)
+                return InitializeAutoDiff(c, J @ ExtractGradient(z))
+            return rows.eval(z[:n], z[n : 2 * n], z[2 * n :], pulsed)[0]
 
-    def admissible_mid(h_k):
+        return f
+
+    admissible = {False: admissible_at(False), True: admissible_at(True)}
+
+    def admissible_mid(h_k, pulsed):
         # At the interval's middle: (q, v) = (q_k + h/2 v_k + h²/8 u_k, v_k + h/2 u_k).
         eye_n, zero = np.eye(n), np.zeros((n, n))
         T = np.block(
@@ -314,20 +358,24 @@ def solve_recovery(
         def f(z):
             if z.dtype == object:
                 value = T @ ExtractValue(z)[:, 0]
-                c, J = rows.eval(value[:n], value[n : 2 * n], value[2 * n :])
+                c, J = rows.eval(value[:n], value[n : 2 * n], value[2 * n :], pulsed)
                 return InitializeAutoDiff(c, J @ T @ ExtractGradient(z))
             y = T @ z
-            return rows.eval(y[:n], y[n : 2 * n], y[2 * n :])[0]
+            return rows.eval(y[:n], y[n : 2 * n], y[2 * n :], pulsed)[0]
 
         return f
 
     lower, upper = np.full(m, -np.inf), np.zeros(m)
     for k in range(N):
         # u_k admissible where it starts, in the middle and where it ends
-        # (the ZMP drifts while u is held).
-        prog.AddConstraint(admissible, lower, upper, np.concatenate([q[k], v[k], u[k]]))
-        prog.AddConstraint(admissible, lower, upper, np.concatenate([q[k + 1], v[k + 1], u[k]]))
-        prog.AddConstraint(admissible_mid(h[k]), lower, upper, np.concatenate([q[k], v[k], u[k]]))
+        # (the ZMP drifts while u is held), with the pulse where it acts.
+        on = problem.pulsed(k)
+        rows_k = admissible[on]
+        prog.AddConstraint(rows_k, lower, upper, np.concatenate([q[k], v[k], u[k]]))
+        prog.AddConstraint(rows_k, lower, upper, np.concatenate([q[k + 1], v[k + 1], u[k]]))
+        prog.AddConstraint(
+            admissible_mid(h[k], on), lower, upper, np.concatenate([q[k], v[k], u[k]])
+        )
     if clearance is not None:
 
         def above(z):
@@ -339,6 +387,25 @@ def solve_recovery(
         bound = np.zeros(clearance.num_rows)
         for k in range(1, N + 1):
             prog.AddConstraint(above, np.full(clearance.num_rows, -np.inf), bound, q[k])
+        if problem.clearance_mid:
+
+            def above_mid(h_k):
+                # q at the interval's middle: q_k + h/2 v_k + h²/8 u_k.
+                T = np.hstack([np.eye(n), 0.5 * h_k * np.eye(n), h_k * h_k / 8 * np.eye(n)])
+
+                def f(z):
+                    if z.dtype == object:
+                        c, J = clearance.eval(T @ ExtractValue(z)[:, 0])
+                        return InitializeAutoDiff(c, J @ T @ ExtractGradient(z))
+                    return clearance.eval(T @ z)[0]
+
+                return f
+
+            for k in range(N):
+                prog.AddConstraint(
+                    above_mid(h[k]), np.full(clearance.num_rows, -np.inf), bound,
+                    np.concatenate([q[k], v[k], u[k]]),
+                )  # fmt: skip
     # No cost: a feasibility problem (SNOPT stops at the first admissible
     # history; an effort cost made the 7-DOF solves five times slower).
     guess = guess if guess is not None else warm_start(problem, x0)

@@ -47,6 +47,20 @@ def _dof_index(plant, copy):
     return q_index, v_index
 
 
+def pulse_generalized_force(plant, context, pulse):
+    """J_Bqᵀ F_W: the pulse's generalised force on the plant at its context
+    (float or AutoDiff, as the plant), J_Bq the point's translational
+    Jacobian in v."""
+    from pydrake.multibody.tree import JacobianWrtVariable
+
+    frame = plant.GetBodyByName(pulse.body).body_frame()
+    world = plant.world_frame()
+    J = plant.CalcJacobianTranslationalVelocity(
+        context, JacobianWrtVariable.kV, frame, np.asarray(pulse.p_BoBq_B, float), world, world
+    )
+    return J.T @ np.asarray(pulse.f_W, float)
+
+
 @dataclass(frozen=True)
 class FloatingCopy:
     """A ZmpModel's floating copy for a caller's own inverse dynamics (the
@@ -191,6 +205,16 @@ class ZmpModel:
         L_Fo, P = W_u[:3] @ v, W_u[3:] @ v
         _, p_WCcm, _ = self.calc_com(x)
         return L_Fo - np.cross(p_WCcm - self._p_WFo, P)
+
+    def calc_pulse(self, x, pulse) -> tuple[np.ndarray, np.ndarray]:
+        """(ΔND, Δτ): what a force F_W at a body point (limit.transcription.
+        Pulse) changes in (N_x, N_y, D) and in the joint torques at the
+        welded robot's state x. The ground and the joints then supply the
+        inverse dynamics less J_Bqᵀ F_W, J_Bq the point's Jacobian in the
+        copy: ΔND = −S (J_Bqᵀ F_W)_base, Δτ = −(J_Bqᵀ F_W)_joints."""
+        self._set_state(x)
+        tau_F = pulse_generalized_force(self._copy, self._context, pulse)
+        return -self._wrench_to_zmp @ tau_F[self._base], -tau_F[self._joint_columns]
 
     def floating_copy(self) -> FloatingCopy:
         """The floating copy and its layout, in a context of the caller's own
