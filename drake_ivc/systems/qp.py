@@ -254,15 +254,20 @@ def _with_slacks(G, g, G_soft, g_soft, slack_weight):
     """The least-distance rows with one scaled slack column per soft row:
     G_soft y − y_s,j / √ρ ≤ g_soft,j and −y_s,j ≤ 0 (hard rows: zeros)."""
     m, j = G.shape[0], len(g_soft)
+    n = G.shape[1]
+    # Filled in place (np.block's bookkeeping cost more than the QP): the
+    # same entries, bit for bit (the negated identities' zeros are −0.0).
+    full = np.zeros((m + 2 * j, n + j))
+    full[:m, :n] = G
+    full[m : m + j, :n] = G_soft
+    full[m:, n:] = -0.0
     slack = np.eye(j) / math.sqrt(slack_weight)
-    G = np.block(
-        [
-            [G, np.zeros((m, j))],
-            [G_soft, -slack],
-            [np.zeros((j, G.shape[1])), -np.eye(j)],
-        ]
-    )
-    return G, np.concatenate([g, g_soft, np.zeros(j)])
+    np.fill_diagonal(full[m : m + j, n:], -slack.diagonal())
+    np.fill_diagonal(full[m + j :, n:], -1.0)
+    rhs = np.zeros(m + 2 * j)
+    rhs[:m] = g
+    rhs[m : m + j] = g_soft
+    return full, rhs
 
 
 def _solve_rows(G, g, keep) -> QpResult:
