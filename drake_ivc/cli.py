@@ -236,6 +236,11 @@ def _add_limit(sub) -> tuple:
         "--ground", action="store_true",
         help="each controller's to-rest threshold on real ground too (robot.contact: ground)",
     )  # fmt: skip
+    limit_push.add_argument(
+        "--flat-foot", action="store_true",
+        help="the kernel for a real foot too: the pulse inside the transcription, the ZMP with "
+        "the push force on the sole through it (the welded kernel holds the foot through it)",
+    )  # fmt: skip
     for p in (limit_basin, limit_push):
         _add_overrides(p)
     return limit_basin, limit_push
@@ -427,7 +432,7 @@ def _cmd_limit(args) -> int:
                 raise DrakeIvcError(f"--angles-deg: not numbers: {args.angles_deg!r}") from None
         table = limit_push(
             scenario, directions=args.directions, angles_deg=angles, push=args.push,
-            tol=args.tolerance, ground=args.ground, **common,
+            tol=args.tolerance, ground=args.ground, flat_foot=args.flat_foot, **common,
         )  # fmt: skip
         brackets = {
             f"{r['angle_deg']:g} deg": [r["kernel_Ns"], r["outer_Ns"]] for r in table["directions"]

@@ -3,6 +3,7 @@ inside the transcription, its ZMP rows checked against Drake's own weld
 reaction, and the flat-foot kernel's job."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,6 +19,7 @@ from drake_ivc.scenario import bind, load_scenario
 from drake_ivc.systems.uncertainty import weld_to_world
 
 SCENARIO = "seven_dof_two_pushes"
+SDF_DIR = Path(__file__).resolve().parents[1] / "sdf"
 # 2.3 N·s along +y over 10 ms at the torso's middle (the thesis's push),
 # with some x and z so that every component is exercised.
 F_W = np.array([40.0, 230.0, -25.0])
@@ -145,3 +147,45 @@ def test_flat_foot_kernel_job_certifies_a_small_push_through_the_pulse():
     assert pulse.periods == 10
     np.testing.assert_allclose(pulse.f_W, [0.0, 50.0, 0.0], atol=1e-12)
     assert math.isclose(pulse.f_W[1] * pulse.periods * scenario.controller.period_s, 0.5)
+
+
+def test_flat_foot_kernel_of_a_lip_matches_the_capture_point_under_a_long_pulse(tmp_path):
+    """The LIP (a point mass on a massless leg, a 2 cm square sole) pushed at
+    the mass by F over τ = 0.2 s. With the ZMP p held at the edge d, the
+    capture point ξ = x + ẋ/ω obeys ξ̇ = ω (ξ − p) + F/(m ω); from rest
+    (ξ = 0) it ends the pulse at d − d e^{ωτ} + F (e^{ωτ} − 1)/(m ω²), which
+    must not pass d: J = F τ ≤ m ω d · ωτ / (1 − e^{−ωτ}), 1.57 times the
+    impulsive m ω d. The flat-foot kernel (the pulse inside the
+    transcription) finds that; the welded kernel (the impulse as a velocity
+    jump) stays at m ω d."""
+    import dataclasses
+
+    from drake_ivc.experiments import robot_registry
+    from drake_ivc.limit.kernel import limit_push
+    from drake_ivc.scenario import vary
+
+    sdf = tmp_path / "lip.sdf"
+    text = (SDF_DIR / "two_dof_pendulum.sdf").read_text()
+    sdf.write_text(text.replace("<mass>1.0</mass>", "<mass>0.0</mass>", 1))
+    m, d, z, g, tau = 5.0, 0.01, 0.025 + 0.4, 9.80665, 0.2
+    variant, _ = robot_registry.having("limit_push")["two_dof"]
+    lip = variant.build(
+        {
+            "name": "lip_long_pulse",
+            "robot.model_file": str(sdf),
+            "robot.sole_polygon": [[-d, -d], [d, -d], [d, d], [-d, d]],
+            "limit.horizon_s": 4.0,
+            "limit.margin_m": 0.0001,
+        }
+    )
+    lip = vary(lip, {"pushes": [dataclasses.replace(lip.pushes[0], duration_s=tau)]})
+    omega = math.sqrt(g / z)
+    impulsive = m * omega * d
+    expected = impulsive * omega * tau / (1 - math.exp(-omega * tau))
+    table = limit_push(
+        lip, directions=1, modes=(), tol=0.005, flat_foot=True, store=tmp_path / "store",
+        workers=1, progress=False,
+    )  # fmt: skip
+    row = table["directions"][0]
+    assert row["kernel_flat_foot_Ns"] == pytest.approx(expected, rel=0.05)
+    assert row["kernel_Ns"] == pytest.approx(impulsive, rel=0.05)

@@ -103,7 +103,7 @@ class LimitBasin:
 
 _ROW_KEYS = ("angle_deg", "kernel_Ns", "kernel_finder", "kernel_optimizer_Ns", "kernel_capped",
              "outer_Ns", "outer_certificate", "unknown_Ns", "upper_limit_Ns",
-             "survived_upper_limit_Ns", "reduced_model_bounds")  # fmt: skip
+             "survived_upper_limit_Ns", "reduced_model_bounds", "kernel_flat_foot_Ns")  # fmt: skip
 _BY_MODE = ("_to_rest_ground_Ns", "_to_rest_Ns", "_survived_Ns")
 
 
@@ -130,6 +130,9 @@ class PushRow:
     to_rest_Ns: dict[str, float | None]
     to_rest_ground_Ns: dict[str, float | None]
     survived_Ns: dict[str, float | None]
+    # The kernel for a real foot (the pulse inside the transcription, the
+    # foot flat through it); None: not computed (welded only) or not found.
+    kernel_flat_foot_Ns: float | None = None
 
     @classmethod
     def of(cls, row: dict) -> PushRow:
@@ -143,7 +146,7 @@ class PushRow:
             by_mode[suffix][key.removesuffix(suffix)] = value
         bounds = row["reduced_model_bounds"]
         return cls(
-            **{k: row[k] for k in _ROW_KEYS if k != "reduced_model_bounds"},
+            **{k: row.get(k) for k in _ROW_KEYS if k != "reduced_model_bounds"},
             lip_bound_Ns=bounds["lip_bound_Ns"],
             flywheel_bound_Ns=bounds["flywheel_bound_Ns"],
             to_rest_Ns=by_mode["_to_rest_Ns"],
@@ -353,21 +356,28 @@ def _push_row(r: PushRow) -> str:
         f"{_style(m, 'k')[1]} {fmt_ns(v)} welded, {fmt_ns(r.to_rest_ground_Ns.get(m))} ground"
         for m, v in r.to_rest_Ns.items()
     )
+    flat = (
+        f"; for a real foot (the pulse modelled, the foot flat) {fmt_ns(r.kernel_flat_foot_Ns)}"
+        if r.kernel_flat_foot_Ns is not None or r.to_rest_ground_Ns
+        else ""
+    )
     return (
         f"in up to {fmt_ns(r.kernel_Ns)}{finder}{capped} (optimizer alone "
-        f"{fmt_ns(r.kernel_optimizer_Ns)}) | out from {fmt_ns(r.outer_Ns)} | gap "
+        f"{fmt_ns(r.kernel_optimizer_Ns)}{flat}) | out from {fmt_ns(r.outer_Ns)} | gap "
         f"{share(gap)} | to rest: {by_mode} | reduced models: LIP {r.lip_bound_Ns:.2f}, "
         f"LIP+flywheel {'unbounded' if fly is None else f'{fly:.2f}'}"
     )
 
 
-def _worst_share(table: PushTable, field: str) -> dict[str, str]:
-    """Per mode, the smallest threshold / the optimizer's own kernel."""
+def _worst_share(table: PushTable, field: str, kernel: str = "kernel_optimizer_Ns") -> dict:
+    """Per mode, the smallest threshold / the optimizer's own kernel (the
+    row's ``kernel`` key)."""
     worst = {}
     for r in table.directions:
         for mode, value in getattr(r, field).items():
-            if r.kernel_optimizer_Ns and value is not None:
-                ratio = value / r.kernel_optimizer_Ns
+            reference = getattr(r, kernel)
+            if reference and value is not None:
+                ratio = value / reference
                 worst[mode] = min(worst.get(mode, ratio), ratio)
     return {mode: share(v) for mode, v in worst.items()}
 
@@ -383,6 +393,10 @@ def _push_claim(model: str, table: PushTable) -> Claim:
     rows["to rest, on the ground / the optimizer's kernel, worst direction"] = _worst_share(
         table, "to_rest_ground_Ns"
     )
+    if any(r.kernel_flat_foot_Ns for r in table.directions):
+        rows["to rest, on the ground / the kernel for a real foot, worst direction"] = _worst_share(
+            table, "to_rest_ground_Ns", kernel="kernel_flat_foot_Ns"
+        )
     rows["survived, the scenario as it is (another criterion, not compared)"] = {
         f"{r.angle_deg:g}°": {m: fmt_ns(v) for m, v in r.survived_Ns.items()}
         for r in table.directions

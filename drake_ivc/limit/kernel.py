@@ -572,6 +572,7 @@ def limit_push(
     tol=0.05,
     hi_multiple=2.0,
     ground=False,
+    flat_foot=False,
     store,
     workers=None,
     scheduler=None,
@@ -589,6 +590,10 @@ def limit_push(
     ``reduced_model_bounds``. ``ground``: each controller's to-rest threshold
     on real ground too (``<mode>_to_rest_ground_Ns``, jobs.ground_to_rest:
     the contact's centre of pressure on the sole, the foot flat, at rest).
+    ``flat_foot``: the kernel for a real foot too (``kernel_flat_foot_Ns``,
+    jobs.pulsed_push: the pulse inside the transcription, the ZMP with the
+    push force on the sole through it; the welded kernel holds the foot
+    through the pulse), by the optimizer alone.
     ``angles_deg``: the directions (deg), instead of ``directions`` evenly
     spread from 0."""
     if not scenario.pushes:
@@ -624,10 +629,11 @@ def limit_push(
 
     def job_passes(extra, what, key="recoverable"):
         def passes(items, label):
+            # The welded kernel's jobs need no solve at or above its outer
+            # bound (the flat-foot kernel's start is another state).
             ask = [
                 (k, J) for k, J in items
-                if not ("mode" not in extra and outer_rows[k][0] is not None
-                        and J >= outer_rows[k][0])
+                if not (not extra and outer_rows[k][0] is not None and J >= outer_rows[k][0])
             ]  # fmt: skip
             found = run_tasks(
                 [
@@ -643,7 +649,7 @@ def limit_push(
                 description=f"{what} ({label})",
             )  # fmt: skip
             by = dict(zip(ask, found, strict=True))
-            if "mode" not in extra:
+            if not extra:
                 answers.update(by)
             return [bool(by[item].get(key)) if item in by else False for item in items]
 
@@ -654,6 +660,16 @@ def limit_push(
     alone = bisect_together(
         keys, hi, tol, job_passes({}, "kernel push, optimizer alone", key="optimizer_alone")
     )
+    # The kernel for a real foot: the pulse inside the transcription, from
+    # the state before it, the optimizer alone (jobs.pulsed_push); the welded
+    # outer bound does not cap it (another start, another push model).
+    flat = (
+        bisect_together(
+            keys, hi_survived, tol,
+            job_passes({"pulsed": True}, "flat-foot kernel push", key="optimizer_alone"),
+        )
+        if flat_foot else {}
+    )  # fmt: skip
     # Each controller by the kernel's criterion: from the post-push state,
     # holding the mean posture, at rest within the horizon.
     to_rest = {
@@ -690,6 +706,9 @@ def limit_push(
             "kernel_finder": answer.get("finder"),
             "kernel_optimizer_Ns": alone[k][0],
             "kernel_capped": kernel[k][1],
+            # The pulse modelled, the foot flat through it (None: not
+            # computed, or not even 0 N·s found).
+            "kernel_flat_foot_Ns": flat[k][0] if flat_foot else None,
             "outer_Ns": J_out,
             "outer_certificate": certificate,
             "unknown_Ns": [J_in, J_out],

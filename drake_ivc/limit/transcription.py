@@ -35,8 +35,8 @@ _ZMP_ROW_SCALE_M = 0.01
 class Pulse:
     """A push modelled inside the transcription, not as a velocity jump: the
     force F_W (N, world) at point Bq of ``body`` (p_BoBq_B, m) over the first
-    ``periods`` control periods from the start state (the first knot
-    interval). The ground's wrench then includes it, so the ZMP rows keep a
+    ``periods`` control periods from the start state (knot intervals of
+    their own: with_pulse). The ground's wrench then includes it, so the ZMP rows keep a
     real foot flat through the pulse too (docs/method.md §13.6)."""
 
     body: str
@@ -64,14 +64,15 @@ class RecoveryProblem:
     weight_N: float
     solver_iterations: int = 300
     rest_shrink: float = 0.5  # the optimizer aims at this fraction of the rest box
-    pulse: Pulse | None = None  # acting over intervals[0] (with_pulse)
+    pulse: Pulse | None = None  # acting over the first intervals (with_pulse)
     # The links above the ground at each interval's middle too (the fine
     # check's points lie between the knots).
     clearance_mid: bool = False
 
     def pulsed(self, k: int) -> bool:
-        """Whether the pulse acts over knot interval k."""
-        return self.pulse is not None and k == 0
+        """Whether the pulse acts over knot interval k (with_pulse aligns
+        the intervals with its end)."""
+        return self.pulse is not None and sum(self.intervals[: k + 1]) <= self.pulse.periods
 
     @property
     def num_knots(self) -> int:
@@ -105,10 +106,13 @@ def knot_intervals(*, period_s, horizon_s, fine_s, knot_s, coarse_knot_s) -> tup
 
 
 def with_pulse(problem: RecoveryProblem, pulse: Pulse) -> RecoveryProblem:
-    """The problem with the pulse over a first interval of its own (its
-    periods), the horizon after it unchanged."""
+    """The problem with the pulse over intervals of its own, as long as the
+    first knot's (the last one cut to end with the pulse), the horizon after
+    it unchanged."""
+    fine, periods = int(problem.intervals[0]), int(pulse.periods)
+    during = [fine] * (periods // fine) + ([periods % fine] if periods % fine else [])
     return dataclasses.replace(
-        problem, pulse=pulse, intervals=(int(pulse.periods),) + tuple(problem.intervals)
+        problem, pulse=pulse, intervals=tuple(during) + tuple(problem.intervals)
     )
 
 
@@ -127,19 +131,20 @@ class WrenchRows:
     """
 
     def __init__(self, *, zmp_model, sole, problem: RecoveryProblem):
-        copy = zmp_model._copy
+        floating = zmp_model.floating_copy()
+        copy = floating.plant
         self._ad = copy.ToAutoDiffXd()
         self._context = self._ad.CreateDefaultContext()
         # The float copy's parameters (lumped point masses) and held foot.
-        self._context.SetTimeStateAndParametersFrom(zmp_model._context)
+        self._context.SetTimeStateAndParametersFrom(floating.context)
         self._forces = MultibodyForces_[AutoDiffXd](self._ad)
         n = problem.q_mean.shape[0]
         self.n = n
         nq, nv = copy.num_positions(), copy.num_velocities()
-        q_index = zmp_model._qv_index[:n]
-        v_index = zmp_model._qv_index[n:] - nq
+        q_index = floating.qv_index[:n]
+        v_index = floating.qv_index[n:] - nq
         self._q_index, self._v_index = q_index, v_index
-        self._q_full = zmp_model._qv_full[:nq].copy()
+        self._q_full = floating.qv_full[:nq].copy()
         self._v_full = np.zeros(nv)
         self._a_full = np.zeros(nv)
         seed = np.arange(n)
@@ -149,9 +154,9 @@ class WrenchRows:
         self._Dv[v_index, n + seed] = 1.0
         self._Da = np.zeros((nv, 3 * n))
         self._Da[v_index, 2 * n + seed] = 1.0
-        base = zmp_model._base
+        base = floating.base
         # (N_x, N_y, D) = S (n_Fo, f); rows: edges, load.
-        S = zmp_model._wrench_to_zmp
+        S = floating.wrench_to_zmp
         d = sole.offsets - problem.margin_m
         W, L = problem.weight_N, _ZMP_ROW_SCALE_M
         edge = (sole.normals @ S[:2] - np.outer(d, S[2])) / (W * L)

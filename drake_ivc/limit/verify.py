@@ -47,21 +47,33 @@ class PlantModel:
     p_com: np.ndarray
 
 
+def _welded_vertical(scenario, welded_message: str):
+    """(robot, g_W): the scenario's robot built on its own, refused unless
+    its foot is welded and gravity vertical (this module's own build, apart
+    from limit/outer.py's: the verifier is independent code)."""
+    from pydrake.systems.framework import DiagramBuilder
+
+    from drake_ivc.robots.builder import add_robot
+
+    if scenario.robot.contact != "welded":
+        raise ValueError(welded_message)
+    g_vec = np.asarray(scenario.gravity, float)
+    if np.any(g_vec[:2] != 0.0) or not g_vec[2] < 0:
+        raise ValueError("gravity is not vertical")
+    return add_robot(DiagramBuilder(), robot=scenario.robot, gravity=scenario.gravity), g_vec
+
+
 def plant_model(scenario) -> PlantModel:
     """The model's numbers, taken from its Drake plant (raises ValueError
     where the certificate's assumptions do not hold)."""
     from pydrake.multibody.tree import BodyIndex
-    from pydrake.systems.framework import DiagramBuilder
 
-    from drake_ivc.robots.builder import add_robot
     from drake_ivc.scenario import bind
 
-    if scenario.robot.contact != "welded" or scenario.robot.fall_rule != "joint_beyond_90deg":
-        raise ValueError("the certificate needs the welded foot and the |q| <= 90 deg rule")
-    g_vec = np.asarray(scenario.gravity, float)
-    if np.any(g_vec[:2] != 0.0) or not g_vec[2] < 0:
-        raise ValueError("gravity is not vertical")
-    robot = add_robot(DiagramBuilder(), robot=scenario.robot, gravity=scenario.gravity)
+    rule = "the certificate needs the welded foot and the |q| <= 90 deg rule"
+    if scenario.robot.fall_rule != "joint_beyond_90deg":
+        raise ValueError(rule)
+    robot, g_vec = _welded_vertical(scenario, rule)
     plant = robot.plant
     context = plant.CreateDefaultContext()
     world = plant.world_frame()
@@ -379,16 +391,8 @@ class MomentumVerifier:
 
     def __init__(self, scenario, lines):
         from pydrake.multibody.tree import BodyIndex
-        from pydrake.systems.framework import DiagramBuilder
 
-        from drake_ivc.robots.builder import add_robot
-
-        if scenario.robot.contact != "welded":
-            raise ValueError("the certificate needs the welded foot")
-        g_vec = np.asarray(scenario.gravity, float)
-        if np.any(g_vec[:2] != 0.0) or not g_vec[2] < 0:
-            raise ValueError("gravity is not vertical")
-        robot = add_robot(DiagramBuilder(), robot=scenario.robot, gravity=scenario.gravity)
+        robot, g_vec = _welded_vertical(scenario, "the certificate needs the welded foot")
         plant = robot.plant
         self.plant, self.context = plant, plant.CreateDefaultContext()
         self.point_mass = scenario.zmp.method == "point_mass"
