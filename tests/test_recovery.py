@@ -95,3 +95,48 @@ def test_the_ground_failure_in_words_names_the_cop_excursion_and_a_failure_befor
     assert recovery._failed(asked, "capture", 0) == "none failed"
     # The criterion in words says what the run is.
     assert "reference.hold_from_s" in recovery.GROUND_RUN and "43.7 µm" in recovery.GROUND_RUN
+
+
+def _direction(recover_ground, recover_failed, flat, welded_kernel):
+    none = dict.fromkeys(recovery.MODES)
+    return recovery.Direction(
+        angle_deg=recovery.LATERAL_DEG,
+        limit=recovery.LimitAt(
+            kernel_Ns=welded_kernel, kernel_finder="optimizer", outer_Ns=None,
+            tolerance_Ns=0.1, thesis_push_in=None,
+        ),  # fmt: skip
+        welded_Ns=none, ground_Ns={**none, "recover": recover_ground},
+        capped=dict.fromkeys(recovery.MODES, False),
+        ground_failed=dict.fromkeys(recovery.MODES, ""),
+        ground_failed_Ns={**none, "recover": recover_failed},
+        flat_foot_Ns=flat, flat_foot_unknown_Ns=None if flat is None else flat + 0.07,
+    )  # fmt: skip
+
+
+def test_recover_is_scored_against_both_kernels_and_the_target_against_the_welded_one():
+    """The claim scores recover's ground threshold against the welded kernel
+    (the issue's target) and against the kernel for a real foot, each its
+    own ratio, and never fills in the second when it was not computed."""
+
+    def claim(*directions):
+        th = recovery.Thresholds(
+            scenario=recovery.SCENARIO, push=recovery.PUSH, upper_Ns=4.6, tolerance_Ns=0.1,
+            recover_ground="", recover_welded="", directions=list(directions), wall_s=0.0,
+        )  # fmt: skip
+        return recovery._thresholds_claim(th)
+
+    scored = claim(_direction(1.76, 1.80, 2.0, 2.73))
+    text = scored.numbers[
+        "recover's ground threshold / the kernel for a real foot (both certified)"
+    ]
+    assert text["90°"] == "[1.76, 1.80) / 2.00 N·s: 88.0 % or more"  # 1.76 / 2.0
+    welded = scored.numbers["recover's ground threshold (passed, failed) / the welded kernel"]
+    assert welded["90°"] == "[1.76, 1.80) N·s: 64.5 % to 65.9 %"  # 1.76 and 1.80 / 2.73
+    assert "90 % of the welded kernel in each direction): NOT met" in scored.how
+    assert "reaches 88.0 % or more" in scored.how
+    unscored = claim(_direction(1.76, 1.80, None, 2.73))
+    assert (
+        unscored.numbers["recover's ground threshold / the kernel for a real foot (both certified)"]
+        == "no kernel for a real foot in this preset"
+    )
+    assert "real foot" not in unscored.how

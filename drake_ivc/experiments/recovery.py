@@ -10,6 +10,7 @@ ZMP, and the foot's tilt. The report's section "Recovery"."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -88,6 +89,11 @@ class Direction:
     # (what failed: the outcome, the CoP on the sole, the foot flat, at rest).
     ground_failed: dict[str, str]
     ground_failed_Ns: dict[str, float | None]  # that impulse (None: none failed)
+    # The kernel for a real foot (limit/jobs.pulsed_push: the pulse inside the
+    # transcription, the foot flat through it; the optimizer alone): the
+    # largest certified in, and the smallest not found (unknown, not out).
+    flat_foot_Ns: float | None = None
+    flat_foot_unknown_Ns: float | None = None
 
 
 @dataclass
@@ -271,6 +277,26 @@ def _thresholds(angles_deg, tolerance_Ns, limit: dict, store, workers) -> Thresh
                 return [bool(a.get("recoverable")) for a in answers]
 
             found[(mode, where)] = bisect_together(keys, UPPER_NS, tolerance_Ns, passes)
+    data = scenario_to_data(base)
+
+    def flat_passes(items, label):
+        tasks = [
+            job_task(data, {"kind": "push", "push": PUSH, "angle_deg": angles_deg[k],
+                            "impulse_Ns": float(J), "pulsed": True})
+            for k, J in items
+        ]  # fmt: skip
+        answers = run_tasks(
+            tasks, store=store, workers=workers,
+            description=f"recovery: the kernel for a real foot ({label})",
+        )  # fmt: skip
+        ok = [bool(a.get("optimizer_alone")) for a in answers]
+        for (k, J), passed in zip(items, ok, strict=True):
+            if not passed:
+                flat_unknown[k] = min(flat_unknown.get(k, math.inf), float(J))
+        return ok
+
+    flat_unknown: dict[int, float] = {}
+    flat = bisect_together(keys, UPPER_NS, tolerance_Ns, flat_passes)
     directions = []
     for k, angle in enumerate(angles_deg):
         at = limit.get(f"{angle:g}") or {}
@@ -291,6 +317,8 @@ def _thresholds(angles_deg, tolerance_Ns, limit: dict, store, workers) -> Thresh
                 },
                 ground_failed={m: _failed(asked, m, k) for m in MODES},
                 ground_failed_Ns={m: _smallest_failed(asked, m, k) for m in MODES},
+                flat_foot_Ns=flat[k][0],
+                flat_foot_unknown_Ns=flat_unknown.get(k),
             )
         )
     return Thresholds(
@@ -333,7 +361,7 @@ def _thresholds_claim(th: Thresholds) -> Claim:
         "the kernel assumes": KERNEL_ASSUMES, "welded criterion": WELDED_RUN,
         "ground criterion": GROUND_RUN,
     }  # fmt: skip
-    ratios = []
+    ratios, flat_ratios = [], []
     for d in th.directions:
         key = f"{d.angle_deg:g}°"
         numbers[f"{key}: limit"] = _limit_text(d.limit)
@@ -345,7 +373,15 @@ def _thresholds_claim(th: Thresholds) -> Claim:
             numbers[f"{key}: {m} on the ground, the smallest impulse that failed"] = (
                 d.ground_failed[m]
             )
+        numbers[f"{key}: the kernel for a real foot (N·s)"] = (
+            f"certified in up to {fmt_ns(d.flat_foot_Ns)}, not found at "
+            f"{fmt_ns(d.flat_foot_unknown_Ns)} (unknown, not out)"
+        )
         lo, hi = d.ground_Ns["recover"], d.ground_failed_Ns["recover"]
+        if d.flat_foot_Ns and hi is not None:
+            low = 0.0 if lo is None else lo / d.flat_foot_Ns
+            flat_ratios.append((key, f"[{fmt_ns(lo)}, {fmt_ns(hi)}) / {fmt_ns(d.flat_foot_Ns)} "
+                                f"N·s: {share(low)} or more", low))  # fmt: skip
         kernel = d.limit.kernel_Ns
         bracket = f"[{fmt_ns(lo)}, {fmt_ns(hi)})"
         if kernel and hi is not None:
@@ -360,6 +396,9 @@ def _thresholds_claim(th: Thresholds) -> Claim:
     numbers["recover's ground threshold (passed, failed) / the welded kernel"] = {
         key: text for key, text, _ in ratios
     } or "no kernel in this preset"
+    numbers["recover's ground threshold / the kernel for a real foot (both certified)"] = {
+        key: text for key, text, _ in flat_ratios
+    } or "no kernel for a real foot in this preset"
     lateral = next((d for d in th.directions if d.angle_deg == LATERAL_DEG), None)
     how = []
     if lateral is not None:
@@ -373,9 +412,15 @@ def _thresholds_claim(th: Thresholds) -> Claim:
         )
     met = bool(ratios) and all(low is not None and low >= 0.9 for _, _, low in ratios)
     how.append(
-        "issue 24's target (recover on the ground ≥ 90 % of the kernel in each direction): "
-        + ("met" if met else "NOT met")
+        "issue 24's target (recover on the ground ≥ 90 % of the welded kernel in each "
+        "direction): " + ("met" if met else "NOT met")
     )
+    if flat_ratios:
+        worst = min(low for _, _, low in flat_ratios)
+        how.append(
+            f"against the kernel for a real foot (the pulse modelled), recover's ground "
+            f"threshold reaches {share(worst)} or more in the worst direction"
+        )
     return Claim(
         SECTION,
         f"{th.scenario}: the largest push per direction (at the torso, 10 ms) that each mode "
@@ -464,7 +509,9 @@ def _thresholds_figure(th: Thresholds, path) -> None:
     from drake_ivc import modes
 
     rows = th.directions
-    series = [("kernel (welded, foot held)", [d.limit.kernel_Ns for d in rows], "#a6dba0", None)]
+    series = [("kernel (welded, foot held)", [d.limit.kernel_Ns for d in rows], "#a6dba0", None),
+              ("kernel for a real foot (pulse modelled)", [d.flat_foot_Ns for d in rows],
+               "#5aae61", "..")]  # fmt: skip
     for m in MODES:
         colour = modes.get(m).style.colour
         series.append((f"{m}, welded", [d.welded_Ns[m] for d in rows], colour, None))
