@@ -15,6 +15,15 @@ from drake_ivc.systems.zmp import ZmpAffineMap
 ZMP_METHODS = ("point_mass", "wrench")
 
 
+def _cross3(a, b) -> np.ndarray:
+    """np.cross of two 3-vectors, in its operation order (each product
+    rounded, then the difference: the same bits), without its per-call
+    overhead (it runs every control step in the capture mode)."""
+    a0, a1, a2 = (float(c) for c in a)
+    b0, b1, b2 = (float(c) for c in b)
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def _lump_masses(copy, context) -> None:
     """Every body a point mass at its CoM (the thesis's model)."""
     for i in range(copy.num_bodies()):
@@ -204,7 +213,7 @@ class ZmpModel:
         v = np.asarray(x, dtype=float)[-self._nv :]
         L_Fo, P = W_u[:3] @ v, W_u[3:] @ v
         _, p_WCcm, _ = self.calc_com(x)
-        return L_Fo - np.cross(p_WCcm - self._p_WFo, P)
+        return L_Fo - _cross3(p_WCcm - self._p_WFo, P)
 
     def calc_pulse(self, x, pulse) -> tuple[np.ndarray, np.ndarray]:
         """(ΔND, Δτ): what a force F_W at a body point (limit.transcription.
