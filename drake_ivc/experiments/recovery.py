@@ -29,12 +29,16 @@ PUSH = 1  # the thesis's second push: 2.3 N·s along +y at 3 s, 10 ms at the tor
 LATERAL_DEG = 90.0
 MODES = ("qp", "capture", "recover")
 # recover as measured best on the ground (docs/method.md §15.1): the filter's
-# margin 5 mm, the plan's 8 mm, the MPC at 100 Hz, the momentum observer.
+# margin 5 mm, the plan's 8 mm, the MPC at 100 Hz, the momentum observer, and
+# the terminal velocity weighed 10 times the default (chosen at 90°: to rest
+# up to 1.98 N·s instead of 1.76).
 RECOVER_GROUND = {
     "controller.mode": "recover",
     "controller.margin_m": 0.005,
-    "controller.options": {"wrench_feedback": 2, "margin_m": 0.008, "period_s": 0.01},
-}
+    "controller.options": {
+        "wrench_feedback": 2, "margin_m": 0.008, "period_s": 0.01, "terminal_v_weight": 1e4,
+    },
+}  # fmt: skip
 # Welded, recover runs with its defaults from the kernel's post-push state:
 # that run has no pulse (the impulse is the kernel's Δv at its start), so a
 # wrench sensor would measure nothing there, and the post-push state stays
