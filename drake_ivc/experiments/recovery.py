@@ -258,6 +258,16 @@ def _thresholds(angles_deg, tolerance_Ns, limit: dict, store, workers) -> Thresh
     ground_recover = Variant(SCENARIO, RECOVER_GROUND).build()
     keys = list(range(len(angles_deg)))
     found, asked = {}, {}
+
+    def push_answers(data, items, extra: dict, what: str) -> list[dict]:
+        """The limit's push jobs at (direction k, impulse J) with ``extra``."""
+        tasks = [
+            job_task(data, {"kind": "push", "push": PUSH, "angle_deg": angles_deg[k],
+                            "impulse_Ns": float(J), **extra})
+            for k, J in items
+        ]  # fmt: skip
+        return run_tasks(tasks, store=store, workers=workers, description=f"recovery: {what}")
+
     for mode in MODES:
         for where in ("welded", "ground"):
             # The scenario's own data (the kernel's post-push state) but for
@@ -266,16 +276,8 @@ def _thresholds(angles_deg, tolerance_Ns, limit: dict, store, workers) -> Thresh
             data = scenario_to_data(ground_recover if on_ground and mode == "recover" else base)
 
             def passes(items, label, mode=mode, data=data, on_ground=on_ground, where=where):
-                tasks = [
-                    job_task(data, {"kind": "push", "push": PUSH, "angle_deg": angles_deg[k],
-                                    "impulse_Ns": float(J), "mode": mode,
-                                    **({"ground": True} if on_ground else {})})
-                    for k, J in items
-                ]  # fmt: skip
-                answers = run_tasks(
-                    tasks, store=store, workers=workers,
-                    description=f"recovery: {mode} to rest, {where} ({label})",
-                )  # fmt: skip
+                extra = {"mode": mode, **({"ground": True} if on_ground else {})}
+                answers = push_answers(data, items, extra, f"{mode} to rest, {where} ({label})")
                 for (k, J), answer in zip(items, answers, strict=True):
                     asked[(mode, where, k, float(J))] = answer
                 return [bool(a.get("recoverable")) for a in answers]
@@ -284,15 +286,9 @@ def _thresholds(angles_deg, tolerance_Ns, limit: dict, store, workers) -> Thresh
     data = scenario_to_data(base)
 
     def flat_passes(items, label):
-        tasks = [
-            job_task(data, {"kind": "push", "push": PUSH, "angle_deg": angles_deg[k],
-                            "impulse_Ns": float(J), "pulsed": True})
-            for k, J in items
-        ]  # fmt: skip
-        answers = run_tasks(
-            tasks, store=store, workers=workers,
-            description=f"recovery: the kernel for a real foot ({label})",
-        )  # fmt: skip
+        answers = push_answers(
+            data, items, {"pulsed": True}, f"the kernel for a real foot ({label})"
+        )
         ok = [bool(a.get("optimizer_alone")) for a in answers]
         for (k, J), passed in zip(items, ok, strict=True):
             if not passed:
