@@ -349,6 +349,9 @@ def limit_benchmark(*, grid: int = 21, log=print) -> dict:
 # The recover mode's bench run: the 7-DOF's first push (2.6 N·s forward at
 # 1 s), welded, to 2 s, before the lateral one (docs/method.md §15).
 RECOVER_BENCH = Variant("seven_dof_two_pushes", {"controller.mode": "recover", "duration_s": 2.0})
+# And on G1 (29 joints, the URDF's torque limits): its lateral push at 1 s,
+# welded, to 1.6 s (the dance keeps the plan engaged on most ticks).
+G1_RECOVER_BENCH = Variant("g1_push_lateral", {"controller.mode": "recover", "duration_s": 1.6})
 
 
 def recover_benchmark(*, log=print) -> dict:
@@ -360,9 +363,21 @@ def recover_benchmark(*, log=print) -> dict:
         f"recover: solves p50 {details['mpc_solve_ms_p50']:.1f} ms, p99 "
         f"{details['mpc_solve_ms_p99']:.1f} ms over {details['mpc_solves']} ticks"
     )
-    return {
+    out = {
         "recover_solve_ms_p50": details["mpc_solve_ms_p50"],
         "recover_solve_ms_p99": details["mpc_solve_ms_p99"],
         "recover_solves": details["mpc_solves"],
         "recover_push_realtime_factor": summary["simulated_s"] / summary["wall_s"],
     }
+    g1 = simulate(G1_RECOVER_BENCH.build())
+    log(
+        f"G1 recover: solves p50 {g1.details['mpc_solve_ms_p50']:.1f} ms, p99 "
+        f"{g1.details['mpc_solve_ms_p99']:.1f} ms over {g1.details['mpc_solves']} ticks"
+    )
+    out.update(
+        g1_recover_solve_ms_p50=g1.details["mpc_solve_ms_p50"],
+        g1_recover_solve_ms_p99=g1.details["mpc_solve_ms_p99"],
+        g1_recover_solves=g1.details["mpc_solves"],
+        g1_recover_push_realtime_factor=g1.summary["simulated_s"] / g1.summary["wall_s"],
+    )
+    return out
