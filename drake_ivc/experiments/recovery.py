@@ -30,13 +30,14 @@ LATERAL_DEG = 90.0
 MODES = ("qp", "capture", "recover")
 # recover as measured best on the ground (docs/method.md §15.1): the filter's
 # margin 5 mm, the plan's 8 mm, the MPC at 100 Hz, the momentum observer, and
-# the terminal velocity weighed 10 times the default (chosen at 90°: to rest
-# up to 1.98 N·s instead of 1.76).
+# the terminal velocity and posture weighed 10 times the default (chosen on
+# single runs at 90° and 45°; the 8 directions measured after, §15.1).
 RECOVER_GROUND = {
     "controller.mode": "recover",
     "controller.margin_m": 0.005,
     "controller.options": {
         "wrench_feedback": 2, "margin_m": 0.008, "period_s": 0.01, "terminal_v_weight": 1e4,
+        "terminal_q_weight": 1e5,
     },
 }  # fmt: skip
 # Welded, recover runs with its defaults from the kernel's post-push state:
