@@ -216,6 +216,11 @@ def _add_limit(sub) -> tuple:
     limit_basin.add_argument(
         "--slices", default="q1_q2,q2_q2dot,q1_q1dot", help="comma-separated slice names"
     )
+    limit_basin.add_argument(
+        "--modes", default=None,
+        help="comma-separated controller modes scored against the kernel (default: the modes "
+        "compared with it, e.g. nominal,invariance,capture; recover may be added)",
+    )  # fmt: skip
     limit_push = limit_sub.add_parser(
         "push", help="the largest recoverable push per direction, with bounds and controllers"
     )
@@ -448,9 +453,19 @@ def _cmd_limit(args) -> int:
         raise DrakeIvcError(f"--slices: unknown {unknown}; slices: {', '.join(SLICES)}")
     if args.grid < 2 or not args.range_deg > 0 or not args.range_deg_s > 0:
         raise DrakeIvcError("--grid must be >= 2, --range-deg and --range-deg-s > 0")
+    modes = None
+    if args.modes is not None:
+        from drake_ivc import modes as mode_registry
+
+        modes = tuple(m for m in args.modes.split(",") if m)
+        unknown = [m for m in modes if m not in mode_registry.names()]
+        if unknown or not modes:
+            raise DrakeIvcError(
+                f"--modes: unknown {unknown}; modes: {', '.join(mode_registry.names())}"
+            )
     basin = limit_basin(
         scenario, grid=args.grid, range_deg=args.range_deg, range_deg_s=args.range_deg_s,
-        slices=slices, **common,
+        slices=slices, modes=modes, **common,
     )  # fmt: skip
     return _write_sweep(
         args, basin, "limit_basin", lambda b, path: draw_slices(LimitBasin.of(b), path),

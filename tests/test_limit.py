@@ -271,6 +271,7 @@ def test_basin_verdicts_finders_and_the_store(tmp_path):
         (["limit", "push", "two_dof_upright"], "has no push"),
         (["limit", "basin", "--slices", "q1_q2,bogus"], "unknown ['bogus']"),
         (["limit", "basin", "--grid", "1"], "--grid must be >= 2"),
+        (["limit", "basin", "--modes", "invariance,bogus"], "--modes: unknown ['bogus']"),
         (["limit", "push", "seven_dof_two_pushes", "--push", "5"], "has 2 push(es)"),
         (["limit", "basin", "--set", "robot.contact=ground"], "welded foot"),
         (["limit", "basin", "--set", "limit.horizon_s=-1"], "limit.horizon_s"),
@@ -328,3 +329,27 @@ def test_ground_to_rest_needs_a_flat_foot_and_the_cop_on_the_sole():
     assert small["max_foot_tilt_deg"] < jobs.GROUND_TILT_DEG
     large = jobs.run_job(scenario, {**job, "impulse_Ns": 3.0})
     assert not large["recoverable"]
+
+
+def test_limit_basin_scores_the_modes_asked_and_recover_contains_algorithm_2(tmp_path):
+    """`limit basin --modes invariance,recover` on a 3x3 (q2, q̇2) slice:
+    recover's recovered set contains Algorithm 2's (issue 24), both are
+    scored against the optimizer's own in-cells, and neither claims a cell
+    the optimizer did not find there."""
+    import json
+
+    from drake_ivc.cli import main
+
+    argv = ["limit", "basin", "--slices", "q2_q2dot", "--grid", "3", "--modes",
+            "invariance,recover", "--workers", "1", "--output", str(tmp_path)]  # fmt: skip
+    assert main(argv) == 0
+    basin = json.loads((tmp_path / "limit_basin.json").read_text())
+    entry = basin["slices"]["q2_q2dot"]
+    assert set(entry["recovered"]) == {"invariance", "recover"}
+    invariance = np.array(entry["recovered"]["invariance"], bool)
+    recover = np.array(entry["recovered"]["recover"], bool)
+    in_optimizer = np.array(entry["in_optimizer"], bool)
+    assert np.all(recover[invariance]) and recover.sum() > invariance.sum()
+    assert not np.any(recover & ~in_optimizer)
+    fraction = basin["fraction_of_kernel"]["q2_q2dot"]
+    assert fraction["recover"] == pytest.approx((recover & in_optimizer).sum() / in_optimizer.sum())
