@@ -41,16 +41,17 @@ class Check:
 
 
 def _admissible(
-    zmp_model, sole, problem: RecoveryProblem, clearance, plant, context, q, v, u, pulsed=False
+    zmp_model, sole, problem: RecoveryProblem, clearance, plant, context, q, v, u, pulse=None
 ):  # fmt: skip
     """(max h of the ZMP, D, worst torque ratio, lowest link z) at one point
-    (``pulsed``: with the problem's pulse acting on the robot)."""
+    (``pulse``: (ΔND, Δτ) of the problem's pulse acting there, ZmpModel.
+    calc_pulse; None: no pulse)."""
     x = np.concatenate([q, v])
     zmp_map = zmp_model.calc(x)
     ND = zmp_map.ND_u @ u + zmp_map.ND_0
     d_tau = 0.0
-    if pulsed:
-        d_ND, d_tau = zmp_model.calc_pulse(x, problem.pulse)
+    if pulse is not None:
+        d_ND, d_tau = pulse
         ND = ND + d_ND
     D = float(ND[2])
     max_h = float(np.max(sole.h(ND[:2] / D))) if D > 0 else math.inf
@@ -124,8 +125,12 @@ def check_fine(
             reason = _limits_reason(problem, q, v)
             if reason:
                 return result(reason)
+            pulse = (
+                zmp_model.calc_pulse(np.concatenate([q, v]), problem.pulse)
+                if problem.pulsed(k) else None
+            )  # fmt: skip
             max_h, D, ratio, lowest = _admissible(
-                zmp_model, sole, problem, clearance, plant, context, q, v, u, problem.pulsed(k)
+                zmp_model, sole, problem, clearance, plant, context, q, v, u, pulse
             )
             worst, min_load = max(worst, max_h), min(min_load, D)
             reason = _point_reason(problem, max_h, D, ratio, lowest)
@@ -174,11 +179,11 @@ class _Tracker(LeafSystem):
         u = u_ff + self._kp * (q_ref - q) + self._kd * (v_ref - v)
         zmp_model = self._args[0]
         M, bias = zmp_model.calc_dynamics(x)
-        pulsed = k < self._pulse_steps
-        max_h, D, ratio, lowest = _admissible(*self._args[:5], self._args[5], q, v, u, pulsed)
+        pulse = zmp_model.calc_pulse(x, self._args[2].pulse) if k < self._pulse_steps else None
+        max_h, D, ratio, lowest = _admissible(*self._args[:5], self._args[5], q, v, u, pulse)
         tau = M @ u + bias
-        if pulsed:
-            tau = tau + zmp_model.calc_pulse(x, self._args[2].pulse)[1]
+        if pulse is not None:
+            tau = tau + pulse[1]
         discrete_state.get_mutable_vector(self._tau_index).SetFromVector(tau)
         discrete_state.get_mutable_vector(self._checks_index).SetFromVector(
             [max_h, D, ratio, lowest]

@@ -74,8 +74,8 @@ _MODELS = WorkerCache()
 
 def models(scenario: Scenario, *, margin_m: float, pulse: Pulse | None = None):
     """(robot, zmp_model, problem, rows, clearance, above) for the scenario
-    with the optimizer's margin ``margin_m`` (and ``pulse`` over a first
-    interval of its own), built once per worker."""
+    with the optimizer's margin ``margin_m`` (and ``pulse`` over knot
+    intervals of its own: transcription.with_pulse), built once per worker."""
     from drake_ivc.scenario import scenario_to_data
 
     # The whole scenario (its offsets give q_mean, its limits the rows);
@@ -286,7 +286,7 @@ def recover(
     when certified, else "unknown" (never "out": that is
     limit/outer.py's); ``optimizer_alone``: certified with finder
     "optimizer"; ``trajectory``: the certified history when the optimizer
-    found it. ``pulse``: a push acting over the first interval from x0
+    found it. ``pulse``: a push acting over the first intervals from x0
     (transcription.Pulse), the optimizer alone (no controller run has it)."""
     start = time.perf_counter()
     x0 = np.asarray(x0, float)
@@ -482,7 +482,7 @@ def push_pulse(scenario: Scenario, *, push: int, angle_deg: float, impulse_Ns: f
 
 
 def pulsed_push(scenario: Scenario, job: dict) -> dict:
-    """The kernel for a real foot (docs/method.md §13.6): from the state at
+    """The kernel for a real foot (docs/method.md §13): from the state at
     the push's time (before it), the optimizer alone with the pulse inside
     the transcription, so the ZMP, the push force included, stays on the
     sole through the pulse as well as after it."""

@@ -37,7 +37,7 @@ class Pulse:
     force F_W (N, world) at point Bq of ``body`` (p_BoBq_B, m) over the first
     ``periods`` control periods from the start state (knot intervals of
     their own: with_pulse). The ground's wrench then includes it, so the ZMP rows keep a
-    real foot flat through the pulse too (docs/method.md §13.6)."""
+    real foot flat through the pulse too (docs/method.md §13)."""
 
     body: str
     p_BoBq_B: tuple[float, float, float]
